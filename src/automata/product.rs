@@ -1,0 +1,73 @@
+//! The synchronous product (intersection) of two NFAs over one alphabet, reachable part
+//! only. Accepts the intersection of the two languages.
+
+use super::Nfa;
+use std::collections::HashMap;
+
+pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
+    assert_eq!(a.n_letters, b.n_letters, "intersect: alphabets differ");
+    let mut index: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut id = |p: (u32, u32), pairs: &mut Vec<(u32, u32)>| -> u32 {
+        *index.entry(p).or_insert_with(|| {
+            pairs.push(p);
+            (pairs.len() - 1) as u32
+        })
+    };
+    let mut initial = Vec::new();
+    for &x in &a.initial {
+        for &y in &b.initial {
+            initial.push(id((x, y), &mut pairs));
+        }
+    }
+    let mut lists: Vec<Vec<(u32, u32)>> = Vec::new();
+    let mut i = 0;
+    while i < pairs.len() {
+        let (x, y) = pairs[i];
+        let (ex, ey) = (a.edges(x), b.edges(y));
+        let mut out = Vec::new();
+        // Both edge lists are sorted by letter: merge them.
+        let (mut p, mut q) = (0, 0);
+        while p < ex.len() && q < ey.len() {
+            let (la, lb) = (ex[p].0, ey[q].0);
+            if la < lb {
+                p += 1;
+            } else if lb < la {
+                q += 1;
+            } else {
+                let pe = ex[p..].iter().take_while(|e| e.0 == la).count();
+                let qe = ey[q..].iter().take_while(|e| e.0 == la).count();
+                for e1 in &ex[p..p + pe] {
+                    for e2 in &ey[q..q + qe] {
+                        out.push((la, id((e1.1, e2.1), &mut pairs)));
+                    }
+                }
+                p += pe;
+                q += qe;
+            }
+        }
+        lists.push(out);
+        i += 1;
+    }
+    let accepting = pairs.iter().map(|&(x, y)| a.accepting[x as usize] && b.accepting[y as usize]).collect();
+    Nfa::from_lists(a.n_letters, initial, accepting, lists)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intersection_accepts_both_languages_only() {
+        // a: even number of 1s; b: ends with 0.
+        let a = Nfa::from_lists(2, vec![0], vec![true, false], vec![vec![(0, 0), (1, 1)], vec![(0, 1), (1, 0)]]);
+        let b = Nfa::from_lists(2, vec![0], vec![false, true], vec![vec![(0, 1), (1, 0)], vec![(0, 1), (1, 0)]]);
+        let c = intersect(&a, &b);
+        for w in 0..32u32 {
+            for len in 0..5 {
+                let word: Vec<u32> = (0..len).map(|i| (w >> i) & 1).collect();
+                assert_eq!(c.accepts(&word), a.accepts(&word) && b.accepts(&word));
+            }
+        }
+    }
+}

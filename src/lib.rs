@@ -1,0 +1,19 @@
+//! opq: planning with probabilistic opacity and transparency.
+//!
+//! The stages, in the order data flows through them: [`syntax`] → [`check`] →
+//! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
+//! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
+//! [`cli`] sits on top. Each stage has its own data type and one entry function.
+
+pub mod automata;
+pub mod check;
+pub mod cli;
+pub mod diag;
+pub mod lp;
+pub mod ltlf;
+pub mod model;
+pub mod opacity;
+pub mod pipeline;
+pub mod policy;
+pub mod product;
+pub mod syntax;

@@ -1,0 +1,33 @@
+//! Lowering explicit scenarios: the MDP is what the file says; every state name is also
+//! a proposition holding exactly there (semantics.md §3), and `obs(s, a, s')` is the
+//! class of `s'`.
+
+use super::{Mdp, MdpBuilder};
+use crate::check::ExplicitSpec;
+
+pub(super) fn lower(e: &ExplicitSpec) -> Mdp {
+    let n = e.states.len();
+    let mut aps: Vec<String> = e.states.clone();
+    aps.extend(e.labels.iter().map(|(l, _)| l.clone()));
+    let mut label: Vec<Vec<u32>> = (0..n as u32).map(|s| vec![s]).collect();
+    for (i, (_, members)) in e.labels.iter().enumerate() {
+        for &s in members {
+            label[s as usize].push((n + i) as u32);
+        }
+    }
+    let mut rows: Vec<Vec<&(u32, u32, Vec<(u32, f64)>)>> = vec![Vec::new(); n];
+    for r in &e.rows {
+        rows[r.0 as usize].push(r);
+    }
+    let mut b = MdpBuilder::new(e.actions.clone(), aps);
+    for s in 0..n {
+        rows[s].sort_by_key(|r| r.1);
+        for (_, a, succ) in &rows[s] {
+            // Zero-probability successors are not transitions.
+            b.row(*a, succ.iter().filter(|(_, p)| *p > 0.0).map(|&(t, p)| (t, p, e.class_of[t as usize])));
+        }
+        b.end_state(e.states[s].clone(), label[s].iter().copied());
+    }
+    let initial = e.initial.iter().copied().filter(|(_, p)| *p > 0.0).collect();
+    b.finish(initial, e.class_names.clone())
+}

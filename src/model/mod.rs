@@ -1,0 +1,111 @@
+//! Stage 3: lowering a checked scenario to an explicit MDP with an observation function
+//! (semantics.md §1, §3, §4). Gridworlds and explicit scenarios meet here: every later
+//! stage sees only [`Mdp`].
+
+mod explicit;
+mod grid;
+
+use crate::check::{Checked, ModelSpec};
+
+/// A finite MDP `M` with labels and the observer's transition-observation function.
+///
+/// Transitions are stored in CSR form: state `s` owns rows `row_start[s]..row_start[s+1]`
+/// (one per enabled action other than `stop`), and row `r` owns successor entries
+/// `succ_start[r]..succ_start[r+1]`, each with a target, a probability and the
+/// observation `obs(s, a, s')`. The start state `⊤`, the stop state `⊥` and the `stop`
+/// action are not stored: later stages add them as semantics.md §1 says.
+#[derive(Clone, Debug, Default)]
+pub struct Mdp {
+    pub state_names: Vec<String>,
+    pub action_names: Vec<String>,
+    /// `mu0`: initial states with positive probability.
+    pub initial: Vec<(u32, f64)>,
+    pub row_start: Vec<u32>,
+    pub row_action: Vec<u32>,
+    pub succ_start: Vec<u32>,
+    pub succ_target: Vec<u32>,
+    pub succ_prob: Vec<f64>,
+    pub succ_obs: Vec<u32>,
+    /// Atomic propositions and, per state, the sorted ids of those that hold there.
+    pub ap_names: Vec<String>,
+    pub label_start: Vec<u32>,
+    pub label_aps: Vec<u32>,
+    /// Display names of the observation symbols (`obs` values).
+    pub obs_names: Vec<String>,
+}
+
+impl Mdp {
+    pub fn n_states(&self) -> usize {
+        self.state_names.len()
+    }
+    pub fn n_obs(&self) -> u32 {
+        self.obs_names.len() as u32
+    }
+    /// Row ids of state `s`.
+    pub fn rows(&self, s: u32) -> std::ops::Range<usize> {
+        self.row_start[s as usize] as usize..self.row_start[s as usize + 1] as usize
+    }
+    /// Successor entry ids of row `r`.
+    pub fn succs(&self, r: usize) -> std::ops::Range<usize> {
+        self.succ_start[r] as usize..self.succ_start[r + 1] as usize
+    }
+    pub fn label(&self, s: u32) -> &[u32] {
+        &self.label_aps[self.label_start[s as usize] as usize..self.label_start[s as usize + 1] as usize]
+    }
+    pub fn ap_index(&self, name: &str) -> Option<u32> {
+        self.ap_names.iter().position(|a| a == name).map(|i| i as u32)
+    }
+    pub fn n_transitions(&self) -> usize {
+        self.succ_target.len()
+    }
+}
+
+/// Accumulates an [`Mdp`] state by state, in CSR order.
+#[derive(Default)]
+pub(crate) struct MdpBuilder {
+    mdp: Mdp,
+    labels_done: usize,
+}
+
+impl MdpBuilder {
+    pub fn new(action_names: Vec<String>, ap_names: Vec<String>) -> Self {
+        let mut mdp = Mdp { action_names, ap_names, ..Mdp::default() };
+        mdp.row_start.push(0);
+        mdp.succ_start.push(0);
+        mdp.label_start.push(0);
+        MdpBuilder { mdp, labels_done: 0 }
+    }
+    /// Adds a row of the current state. Successors must be distinct.
+    pub fn row(&mut self, action: u32, succs: impl IntoIterator<Item = (u32, f64, u32)>) {
+        for (t, p, o) in succs {
+            self.mdp.succ_target.push(t);
+            self.mdp.succ_prob.push(p);
+            self.mdp.succ_obs.push(o);
+        }
+        self.mdp.succ_start.push(self.mdp.succ_target.len() as u32);
+        self.mdp.row_action.push(action);
+    }
+    /// Closes the current state.
+    pub fn end_state(&mut self, name: String, label: impl IntoIterator<Item = u32>) {
+        self.mdp.state_names.push(name);
+        self.mdp.row_start.push(self.mdp.row_action.len() as u32);
+        let start = self.mdp.label_aps.len();
+        self.mdp.label_aps.extend(label);
+        self.mdp.label_aps[start..].sort_unstable();
+        self.mdp.label_start.push(self.mdp.label_aps.len() as u32);
+        self.labels_done += 1;
+    }
+    pub fn finish(mut self, initial: Vec<(u32, f64)>, obs_names: Vec<String>) -> Mdp {
+        self.mdp.initial = initial;
+        self.mdp.obs_names = obs_names;
+        self.mdp
+    }
+}
+
+/// Lowers the model part of a checked scenario.
+pub fn lower(checked: &Checked) -> Mdp {
+    match &checked.model {
+        ModelSpec::Explicit(e) => explicit::lower(e),
+        ModelSpec::Grid(g) => grid::lower(g),
+    }
+}

@@ -1,0 +1,278 @@
+//! The compiler driver: source text to checked, verified policies, stage by stage.
+//! The core does no IO: it takes the source as a string and returns values; the CLI
+//! and the language server do the reading and printing.
+
+use crate::check::{self, Checked};
+use crate::diag::{Code, Diagnostic, Span};
+use crate::lp::{Goal, Lp, LpError, TOLERANCE};
+use crate::ltlf::{self, LtlfDfa};
+use crate::model::{self, Mdp};
+use crate::opacity::{self, OpaqueDfa};
+use crate::policy::{self, Policy, evaluate::evaluate};
+use crate::product::{self, ProductMdp};
+use crate::syntax::{self, ast::Objective};
+use std::time::Instant;
+
+/// Command-line overrides of what the file says.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    pub objective: Option<Objective>,
+    pub thresholds: Option<Vec<f64>>,
+    pub variant: Option<String>,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Stats {
+    pub mdp_states: usize,
+    pub task_dfa_states: usize,
+    pub secret_dfa_states: usize,
+    pub opaque_dfa_states: usize,
+    pub product_states: usize,
+    pub lp_variables: usize,
+    pub lp_constraints: usize,
+}
+
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct Timings {
+    pub parse: f64,
+    pub automata: f64,
+    pub opaque: f64,
+    pub product: f64,
+    pub lp: f64,
+    pub total: f64,
+}
+
+/// One threshold's verified result.
+#[derive(Clone, Debug)]
+pub struct ThresholdResult {
+    pub threshold: f64,
+    /// `PH` for `opacity`, `PT = 1 − PH` for `transparency`.
+    pub value: f64,
+    pub task_probability: f64,
+    pub policy: Policy,
+}
+
+/// Everything a front end needs to print the result.
+pub struct Compiled {
+    pub scenario: String,
+    pub objective: Objective,
+    pub stats: Stats,
+    pub timings: Timings,
+    pub max_task_probability: f64,
+    pub results: Vec<ThresholdResult>,
+    pub mdp: Mdp,
+    pub task: LtlfDfa,
+    pub secret: LtlfDfa,
+    pub opaque: OpaqueDfa,
+    pub product: ProductMdp,
+    pub start_name: String,
+    pub stop_name: String,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Parses and checks a source, without lowering (what `opq check` and the LSP run).
+pub fn front_end(source: &str, variant: Option<&str>) -> (Option<Checked>, Vec<Diagnostic>) {
+    match syntax::parse(source) {
+        Ok(ast) => check::check_variant(&ast, variant),
+        Err(d) => (None, vec![d]),
+    }
+}
+
+/// The built automata and product of a scenario, before any LP.
+pub struct Built {
+    pub checked: Checked,
+    pub mdp: Mdp,
+    pub task: LtlfDfa,
+    pub secret: LtlfDfa,
+    pub opaque: OpaqueDfa,
+    pub product: ProductMdp,
+    pub timings: Timings,
+}
+
+/// Runs every stage up to the product MDP.
+pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let t0 = Instant::now();
+    let (checked, warnings) = front_end(source, variant);
+    let Some(checked) = checked else {
+        return Err(warnings);
+    };
+    let mdp = model::lower(&checked);
+    let mut timings = Timings { parse: ms(t0), ..Timings::default() };
+
+    let t = Instant::now();
+    let task = ltlf::compile(&checked.task);
+    let secret = ltlf::compile(&checked.secret);
+    let (task, secret) = match (task, secret) {
+        (Ok(a), Ok(b)) => (a, b),
+        (a, b) => return Err(a.err().into_iter().chain(b.err()).collect()),
+    };
+    timings.automata = ms(t);
+
+    let t = Instant::now();
+    let opaque = opacity::build(&mdp, &secret);
+    timings.opaque = ms(t);
+
+    let t = Instant::now();
+    let product = product::build(&mdp, &task, &opaque);
+    timings.product = ms(t);
+    timings.total = ms(t0);
+    Ok((Built { checked, mdp, task, secret, opaque, product, timings }, warnings))
+}
+
+fn solver_error(msg: impl Into<String>) -> Diagnostic {
+    Diagnostic::error(Code::Solver, msg.into())
+        .help("this is a bug or a numerically hard instance; please report it together with the scenario file")
+}
+
+/// Compiles a scenario to verified policies, one per threshold.
+pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let t0 = Instant::now();
+    let (built, warnings) = build(source, opts.variant.as_deref())?;
+    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
+
+    let objective = match opts.objective.or(checked.objective) {
+        Some(o) => o,
+        None => {
+            return Err(vec![
+                Diagnostic::error(
+                    Code::Objective,
+                    "no objective: the file gives none and neither does the command line",
+                )
+                .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
+            ]);
+        }
+    };
+    // Thresholds with the spans they were written at (none when given on the command line).
+    let thresholds: Vec<(f64, Option<Span>)> = match &opts.thresholds {
+        Some(ts) => ts.iter().map(|&t| (t, None)).collect(),
+        None => checked.thresholds.iter().zip(&checked.threshold_spans).map(|(&t, &s)| (t, Some(s))).collect(),
+    };
+    if thresholds.is_empty() {
+        return Err(vec![
+            Diagnostic::error(
+                Code::Threshold,
+                "no task threshold: the file gives none and neither does the command line",
+            )
+            .help("add `thresholds 0.5` to the file, or pass `--threshold 0.5`"),
+        ]);
+    }
+    let mut errors = Vec::new();
+    for &(t, sp) in &thresholds {
+        if !(0.0..=1.0).contains(&t) {
+            let mut d =
+                Diagnostic::error(Code::ProbabilityRange, format!("threshold {} is outside [0, 1]", check::fmt_num(t)))
+                    .help("a threshold is a probability, from 0 to 1");
+            if let Some(sp) = sp {
+                d = d.at(sp, "not a probability");
+            }
+            errors.push(d);
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+
+    let t = Instant::now();
+    let lp = Lp::new(&product);
+    let (lp_variables, lp_constraints) = lp.size();
+    let best = lp
+        .solve(Goal::MaxTask, 0.0)
+        .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
+    let max_task = best.task_probability.min(1.0);
+    let infeasible = |t: f64, sp: Option<Span>| {
+        let mut d = Diagnostic::error(
+            Code::Infeasible,
+            format!(
+                "no policy reaches the task with probability {}: the largest achievable task probability is {:.6}",
+                check::fmt_num(t),
+                max_task
+            ),
+        )
+        .help(format!("lower the threshold to at most {:.6}", (max_task * 1e6).floor() / 1e6));
+        if let Some(sp) = sp {
+            d = d.at(sp, format!("above the largest achievable {:.6}", max_task));
+        }
+        d
+    };
+    for &(t, sp) in &thresholds {
+        if t > max_task + 1e-9 {
+            errors.push(infeasible(t, sp));
+        }
+    }
+    if !errors.is_empty() {
+        return Err(errors);
+    }
+
+    let goal = match objective {
+        Objective::Opacity => Goal::MaxOpacity,
+        Objective::Transparency => Goal::MinOpacity,
+    };
+    let mut results = Vec::new();
+    for &(eps, sp) in &thresholds {
+        // A threshold equal to the maximum up to rounding is solved at the maximum.
+        let occ = match lp.solve(goal, eps.min(max_task)) {
+            Ok(o) => o,
+            Err(LpError::Infeasible) => return Err(vec![infeasible(eps, sp)]),
+            Err(LpError::Solver(m)) => {
+                return Err(vec![solver_error(format!("threshold {eps}: {m}"))]);
+            }
+        };
+        let pol = policy::extract(&product, &occ).map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
+        // Numbers are checked, not trusted: evaluate the policy on its own Markov chain.
+        let ev = evaluate(&product, &pol.distributions(product.n_states()))
+            .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
+        if (ev.opacity - occ.opacity).abs() > TOLERANCE
+            || (ev.task_probability - occ.task_probability).abs() > TOLERANCE
+        {
+            return Err(vec![solver_error(format!(
+                "threshold {eps}: the LP and the policy disagree: PH {} vs {}, task {} vs {}",
+                occ.opacity, ev.opacity, occ.task_probability, ev.task_probability
+            ))]);
+        }
+        if ev.task_probability < eps.min(max_task) - TOLERANCE {
+            return Err(vec![solver_error(format!(
+                "threshold {eps}: the policy reaches the task with probability {} only",
+                ev.task_probability
+            ))]);
+        }
+        let value = match objective {
+            Objective::Opacity => ev.opacity,
+            Objective::Transparency => 1.0 - ev.opacity,
+        };
+        results.push(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol });
+    }
+    timings.lp = ms(t);
+    timings.total += ms(t0) - timings.total.min(ms(t0));
+    timings.total = timings.parse + timings.automata + timings.opaque + timings.product + timings.lp;
+
+    let stats = Stats {
+        mdp_states: mdp.n_states(),
+        task_dfa_states: task.dfa.n_states(),
+        secret_dfa_states: secret.dfa.n_states(),
+        opaque_dfa_states: opaque.dfa.n_states(),
+        product_states: product.n_states(),
+        lp_variables,
+        lp_constraints,
+    };
+    Ok((
+        Compiled {
+            scenario: checked.name.clone(),
+            objective,
+            stats,
+            timings,
+            max_task_probability: max_task,
+            results,
+            mdp,
+            task,
+            secret,
+            opaque,
+            product,
+            start_name: checked.start_name.clone(),
+            stop_name: checked.stop_name.clone(),
+        },
+        warnings,
+    ))
+}

@@ -1,0 +1,201 @@
+//! The abstract syntax of a scenario, with a span on everything a diagnostic may point at.
+
+use crate::diag::Span;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ident {
+    pub name: String,
+    pub span: Span,
+}
+
+/// A probability as written: a decimal or a fraction `p/q`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prob {
+    pub value: f64,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Weighted<T> {
+    pub item: T,
+    /// `None` when the weight was left out (it then takes the rest of the mass).
+    pub prob: Option<Prob>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct TransitionRow {
+    pub state: Ident,
+    pub actions: Vec<Ident>,
+    pub successors: Vec<Weighted<Ident>>,
+    pub span: Span,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    Opacity,
+    Transparency,
+}
+
+impl Objective {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Objective::Opacity => "opacity",
+            Objective::Transparency => "transparency",
+        }
+    }
+}
+
+/// A grid cell as written: its number or its `(row, col)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CellRef {
+    Index(u64),
+    RowCol(u64, u64),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cell {
+    pub at: CellRef,
+    pub span: Span,
+}
+
+/// One item of a cell set: a cell, a numeric range `a..b`, or a rectangle `(r,c)..(r,c)`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CellItem {
+    One(Cell),
+    Range(Cell, Cell, Span),
+}
+
+impl CellItem {
+    pub fn span(&self) -> Span {
+        match self {
+            CellItem::One(c) => c.span,
+            CellItem::Range(_, _, s) => *s,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SensorKind {
+    Binary,
+    Precise,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Direction {
+    North,
+    South,
+    East,
+    West,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum DeclKind {
+    States(Vec<Ident>),
+    Actions(Vec<Ident>),
+    Initial(Vec<Weighted<Ident>>),
+    Transitions(Vec<TransitionRow>),
+    Label { name: Ident, states: Vec<Ident> },
+    Observe(Vec<Vec<Ident>>),
+    StartState(Ident),
+    StopAction(Ident),
+    Grid { width: u64, height: u64 },
+    Walls(Vec<CellItem>),
+    Alarms(Vec<CellItem>),
+    Slip(Prob),
+    Start(Vec<Weighted<Cell>>),
+    Region { name: Ident, cells: Vec<CellItem> },
+    Sensor { name: Ident, kind: SensorKind, cells: Vec<CellItem> },
+    Drone { name: Ident, route: Vec<Cell>, move_prob: Prob, camera: Vec<(Direction, Span)> },
+    Variant { name: Ident, items: Vec<VariantItem> },
+    Task(Formula),
+    Secret(Formula),
+    Objective(Objective),
+    Thresholds(Vec<Prob>),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decl {
+    pub kind: DeclKind,
+    /// The whole declaration.
+    pub span: Span,
+    /// The leading keyword alone.
+    pub keyword: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum VariantItem {
+    Without(Vec<Ident>),
+    Decl(Decl),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    pub name: Ident,
+    pub decls: Vec<Decl>,
+}
+
+/// An LTLf formula as written (semantics.md §2).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Formula {
+    pub kind: FormulaKind,
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum FormulaKind {
+    True,
+    False,
+    Last,
+    Atom(String),
+    Not(Box<Formula>),
+    Next(Box<Formula>),
+    WeakNext(Box<Formula>),
+    Eventually(Box<Formula>),
+    Always(Box<Formula>),
+    And(Box<Formula>, Box<Formula>),
+    Or(Box<Formula>, Box<Formula>),
+    Implies(Box<Formula>, Box<Formula>),
+    Iff(Box<Formula>, Box<Formula>),
+    Until(Box<Formula>, Box<Formula>),
+    Release(Box<Formula>, Box<Formula>),
+}
+
+impl Formula {
+    /// Calls `f` on every atom occurrence, left to right.
+    pub fn for_each_atom<'a>(&'a self, f: &mut impl FnMut(&'a str, Span)) {
+        use FormulaKind::*;
+        match &self.kind {
+            True | False | Last => {}
+            Atom(a) => f(a, self.span),
+            Not(x) | Next(x) | WeakNext(x) | Eventually(x) | Always(x) => x.for_each_atom(f),
+            And(a, b) | Or(a, b) | Implies(a, b) | Iff(a, b) | Until(a, b) | Release(a, b) => {
+                a.for_each_atom(f);
+                b.for_each_atom(f);
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for Formula {
+    /// Fully parenthesised, so that precedence is visible (used by tests and `opq ltlf`).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        use FormulaKind::*;
+        match &self.kind {
+            True => write!(f, "true"),
+            False => write!(f, "false"),
+            Last => write!(f, "last"),
+            Atom(a) => write!(f, "{a}"),
+            Not(x) => write!(f, "!{x}"),
+            Next(x) => write!(f, "X {x}"),
+            WeakNext(x) => write!(f, "WX {x}"),
+            Eventually(x) => write!(f, "F {x}"),
+            Always(x) => write!(f, "G {x}"),
+            And(a, b) => write!(f, "({a} & {b})"),
+            Or(a, b) => write!(f, "({a} | {b})"),
+            Implies(a, b) => write!(f, "({a} -> {b})"),
+            Iff(a, b) => write!(f, "({a} <-> {b})"),
+            Until(a, b) => write!(f, "({a} U {b})"),
+            Release(a, b) => write!(f, "({a} R {b})"),
+        }
+    }
+}

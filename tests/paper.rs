@@ -1,0 +1,80 @@
+//! The paper's running example (Example 1, Fig. 1): Tables I and II, and the properties
+//! that must hold around them.
+
+use opq::pipeline::{Options, compile};
+use opq::syntax::ast::Objective;
+
+const RUNNING: &str = include_str!("../examples/running_example.opq");
+
+fn run(objective: Objective, thresholds: &[f64]) -> Vec<(f64, f64)> {
+    let opts = Options { objective: Some(objective), thresholds: Some(thresholds.to_vec()), variant: None };
+    let (c, _) = compile(RUNNING, &opts).unwrap_or_else(|d| panic!("{d:?}"));
+    c.results.iter().map(|r| (r.value, r.task_probability)).collect()
+}
+
+#[test]
+fn table_one_max_opacity() {
+    // Reference values (shared/design/reference-values.md): 0.7, 0.6, 0.4.
+    let got = run(Objective::Opacity, &[0.4, 0.6, 0.8]);
+    for ((v, task), (want, eps)) in got.iter().zip([(0.7, 0.4), (0.6, 0.6), (0.4, 0.8)]) {
+        assert!((v - want).abs() < 1e-6, "PH {v} vs {want}");
+        assert!(*task >= eps - 1e-6, "task {task} < {eps}");
+    }
+}
+
+#[test]
+fn table_two_max_transparency() {
+    // Exact values 172/175, 341/350, 169/175.
+    let got = run(Objective::Transparency, &[0.4, 0.6, 0.8]);
+    for ((v, task), (want, eps)) in got.iter().zip([(172.0 / 175.0, 0.4), (341.0 / 350.0, 0.6), (169.0 / 175.0, 0.8)]) {
+        assert!((v - want).abs() < 1e-6, "PT {v} vs {want}");
+        assert!(*task >= eps - 1e-6, "task {task} < {eps}");
+    }
+}
+
+#[test]
+fn values_are_monotone_in_the_threshold() {
+    let ts: Vec<f64> = (0..=20).map(|i| i as f64 / 20.0).collect();
+    let ph = run(Objective::Opacity, &ts);
+    let pt = run(Objective::Transparency, &ts);
+    for w in ph.windows(2) {
+        assert!(w[1].0 <= w[0].0 + 1e-7, "max PH rose with the threshold: {w:?}");
+    }
+    for w in pt.windows(2) {
+        assert!(w[1].0 <= w[0].0 + 1e-7, "max PT rose with the threshold: {w:?}");
+    }
+    for (i, t) in ts.iter().enumerate() {
+        assert!(ph[i].1 >= t - 1e-6 && pt[i].1 >= t - 1e-6);
+        // Max opacity plus max transparency is at least 1 (the same policy gives PH + PT = 1).
+        assert!(ph[i].0 + pt[i].0 >= 1.0 - 1e-6);
+    }
+}
+
+#[test]
+fn unconstrained_opacity_is_the_best_and_full_task_is_feasible() {
+    // From s4 nothing else is reachable: task 1 is achievable (s4 can be reached surely).
+    let r = run(Objective::Opacity, &[1.0]);
+    assert!(r[0].1 >= 1.0 - 1e-6);
+    let free = run(Objective::Opacity, &[0.0]);
+    assert!(free[0].0 >= 0.7 - 1e-6);
+}
+
+#[test]
+fn infeasible_threshold_names_the_largest_achievable_probability() {
+    let src = RUNNING.replace("transitions {", "transitions {\n  s9 a -> s9\n").replace("states  s1", "states s9 s1");
+    // s9 is unreachable; make the task impossible instead: reaching s4 only from s2/s3 is
+    // always possible, so use a task that needs s1 twice, which never happens.
+    let _ = src;
+    let opts = Options { objective: None, thresholds: Some(vec![0.5]), variant: None };
+    let src = RUNNING.replace("task   F s4", "task   F (s1 & X s1)");
+    let err = compile(&src, &opts).err().expect("infeasible");
+    assert_eq!(err[0].code, opq::diag::Code::Infeasible);
+    assert!(err[0].message.contains("largest achievable task probability is 0.000000"), "{}", err[0].message);
+}
+
+#[test]
+fn opaque_dfa_equals_the_determinized_intersection() {
+    let (built, _) = opq::pipeline::build(RUNNING, None).unwrap();
+    let by_pairs = opq::opacity::build_by_intersection(&built.mdp, &built.secret);
+    assert_eq!(built.opaque.dfa, by_pairs);
+}
