@@ -67,6 +67,8 @@ pub struct Compiled {
     pub product: ProductMdp,
     pub start_name: String,
     pub stop_name: String,
+    /// The checked scenario (formulas as written, for independent judges).
+    pub checked: Checked,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -272,6 +274,7 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
             product,
             start_name: checked.start_name.clone(),
             stop_name: checked.stop_name.clone(),
+            checked,
         },
         warnings,
     ))

@@ -9,6 +9,7 @@
 //! Only the formula's own atoms make up the alphabet: letter `k` is the valuation where
 //! atom `j` holds iff bit `j` of `k` is set.
 
+pub mod eval;
 pub mod render;
 
 use crate::automata::{Dfa, minimize::minimize};
