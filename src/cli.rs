@@ -35,6 +35,12 @@ enum Format {
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+enum ReportFormat {
+    Table,
+    Json,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 enum DfaFormat {
     Text,
     Json,
@@ -82,6 +88,47 @@ enum Command {
     },
     /// Explain a diagnostic code (or list them all).
     Explain { code: Option<String> },
+    /// Compile, then run each policy on the MDP and compare the frequencies with the LP.
+    Simulate {
+        file: PathBuf,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        /// Override the file's thresholds (one or more).
+        #[arg(long, num_args = 1..)]
+        threshold: Option<Vec<f64>>,
+        /// Runs per policy.
+        #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..))]
+        runs: u64,
+        /// Seed of the random numbers (the same seed gives the same output everywhere).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output format (default: `table` on a terminal, `json` otherwise).
+        #[arg(long, value_enum)]
+        format: Option<ReportFormat>,
+        #[arg(long)]
+        variant: Option<String>,
+    },
+    /// Evaluate a policy file (from `opq compile --format json`) or the uniform policy exactly.
+    Evaluate {
+        file: PathBuf,
+        /// The policy file: the JSON that `opq compile --format json` writes.
+        #[arg(long, conflicts_with = "uniform", required_unless_present = "uniform")]
+        policy: Option<PathBuf>,
+        /// Evaluate the uniform random policy over the enabled actions (stop included).
+        #[arg(long)]
+        uniform: bool,
+        /// Evaluate only the file's policy for this threshold.
+        #[arg(long)]
+        threshold: Option<f64>,
+        /// Output format (default: `table` on a terminal, `json` otherwise).
+        #[arg(long, value_enum)]
+        format: Option<ReportFormat>,
+        #[arg(long)]
+        variant: Option<String>,
+    },
+    /// Run the language server on stdin and stdout (what editors start).
+    Lsp,
 }
 
 /// Diagnostics style for stderr: colour and Unicode only on a terminal.
@@ -234,6 +281,13 @@ fn run(cmd: Command) -> i32 {
             };
             emit(None, &text)
         }
+        Command::Lsp => crate::lsp::run(),
+        Command::Simulate { file, objective, threshold, runs, seed, format, variant } => {
+            simulate_command(&file, objective, threshold, runs, seed, format, variant)
+        }
+        Command::Evaluate { file, policy, uniform, threshold, format, variant } => {
+            evaluate_command(&file, policy.as_deref(), uniform, threshold, format, variant)
+        }
         Command::Explain { code } => match code {
             None => {
                 let mut s = String::new();
@@ -251,4 +305,150 @@ fn run(cmd: Command) -> i32 {
             },
         },
     }
+}
+
+fn report_format(format: Option<ReportFormat>) -> ReportFormat {
+    format.unwrap_or(if std::io::stdout().is_terminal() { ReportFormat::Table } else { ReportFormat::Json })
+}
+
+/// `opq simulate`: compile, simulate every threshold's policy, compare with the LP.
+fn simulate_command(
+    file: &Path,
+    objective: Option<ObjectiveArg>,
+    threshold: Option<Vec<f64>>,
+    runs: u64,
+    seed: u64,
+    format: Option<ReportFormat>,
+    variant: Option<String>,
+) -> i32 {
+    let src = match read(file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let name = file.display().to_string();
+    let opts = Options {
+        objective: objective.map(|o| match o {
+            ObjectiveArg::Opacity => Objective::Opacity,
+            ObjectiveArg::Transparency => Objective::Transparency,
+        }),
+        thresholds: threshold,
+        variant,
+    };
+    let (compiled, warnings) = match pipeline::compile(&src, &opts) {
+        Ok(x) => x,
+        Err(diags) => {
+            report(&diags, &name, &src);
+            return 1;
+        }
+    };
+    report(&warnings, &name, &src);
+    let reports = match crate::sim::simulate_all(&compiled, runs, seed) {
+        Ok(r) => r,
+        Err(m) => {
+            report(&[Diagnostic::error(Code::Simulation, m)], &name, &src);
+            return 1;
+        }
+    };
+    let (sc, obj) = (compiled.scenario.as_str(), compiled.objective);
+    let text = match report_format(format) {
+        ReportFormat::Table => crate::sim::output::simulate_table(sc, obj, runs, seed, &reports),
+        ReportFormat::Json => crate::sim::output::simulate_json(sc, obj, runs, seed, &reports),
+    };
+    let code = emit(None, &text);
+    let problems: Vec<Diagnostic> = reports.iter().flat_map(|r| r.disagreements()).collect();
+    report(&problems, &name, &src);
+    if problems.is_empty() { code } else { 1 }
+}
+
+/// `opq evaluate`: the exact PH, PT and task probability of a given policy.
+fn evaluate_command(
+    file: &Path,
+    policy: Option<&Path>,
+    uniform: bool,
+    threshold: Option<f64>,
+    format: Option<ReportFormat>,
+    variant: Option<String>,
+) -> i32 {
+    use crate::sim::{Model, load, output};
+    if uniform && threshold.is_some() {
+        eprintln!("error: --threshold picks one policy of a --policy file; the uniform policy has no threshold");
+        return 2;
+    }
+    let src = match read(file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let name = file.display().to_string();
+    let (built, warnings) = match pipeline::build(&src, variant.as_deref()) {
+        Ok(x) => x,
+        Err(diags) => {
+            report(&diags, &name, &src);
+            return 1;
+        }
+    };
+    report(&warnings, &name, &src);
+    let (label, text, mut policies) = match (uniform, policy) {
+        (true, _) | (false, None) => {
+            let dist = crate::policy::evaluate::uniform(&built.product);
+            let p = load::LoadedPolicy { threshold: None, recorded_value: None, recorded_task_probability: None, dist };
+            ("uniform".to_string(), String::new(), vec![p])
+        }
+        (false, Some(path)) => {
+            let text = match read(path) {
+                Ok(s) => s,
+                Err(code) => return code,
+            };
+            let pname = path.display().to_string();
+            match load::load(&text, &Model::of_built(&built)) {
+                Ok((f, w)) => {
+                    report(&w, &pname, &text);
+                    (pname, text, f.policies)
+                }
+                Err(diags) => {
+                    report(&diags, &pname, &text);
+                    return 1;
+                }
+            }
+        }
+    };
+    if let Some(t) = threshold {
+        let have: Vec<String> = policies.iter().filter_map(|p| p.threshold).map(crate::check::fmt_num).collect();
+        policies.retain(|p| p.threshold.is_some_and(|x| (x - t).abs() <= 1e-9));
+        if policies.is_empty() {
+            let d = Diagnostic::error(
+                Code::Policy,
+                format!("the policy file has no policy for threshold {}", crate::check::fmt_num(t)),
+            )
+            .help(if have.is_empty() {
+                "its results give no thresholds; leave out --threshold".to_string()
+            } else {
+                format!("it has policies for {}", have.join(", "))
+            });
+            report(&[d], &label, &text);
+            return 1;
+        }
+    }
+    let mut rows = Vec::new();
+    for p in &policies {
+        match crate::policy::evaluate::evaluate(&built.product, &p.dist) {
+            Ok(e) => rows.push(output::Evaluated {
+                threshold: p.threshold,
+                evaluation: e,
+                recorded_value: p.recorded_value,
+                recorded_task_probability: p.recorded_task_probability,
+            }),
+            Err(m) => {
+                let which =
+                    p.threshold.map(|t| format!("threshold {}: ", crate::check::fmt_num(t))).unwrap_or_default();
+                report(&[Diagnostic::error(Code::Policy, format!("{which}{m}"))], &label, &text);
+                return 1;
+            }
+        }
+    }
+    let sc = built.checked.name.as_str();
+    let out = match report_format(format) {
+        ReportFormat::Table => output::evaluate_table(sc, &label, &rows),
+        ReportFormat::Json => output::evaluate_json(sc, &label, &rows),
+    };
+    emit(None, &out)
 }

@@ -53,53 +53,65 @@ macro_rules! codes {
 
 codes! {
     Syntax => "opq::syntax",
-        "The file does not follow the grammar of the .opq language. The message says what was expected at the marked place; a declaration starts with a keyword such as `states`, `transitions`, `task`.";
+        "The file does not follow the grammar of the .opq language. The message says what was expected at the marked place and what was found instead. Every file starts with `scenario NAME`; each declaration then starts with a keyword such as `states`, `transitions`, `grid`, `task` or `secret`.";
     Keyword => "opq::keyword",
-        "A keyword (for example `task`, `F`, `U`, `north`) stands where a name was expected. Keywords are reserved; rename the state, action, region, sensor or drone.";
+        "A reserved word stands where a name was expected. Keywords (for example `task`, `start`, `route`, `north`, and the operators `X`, `F`, `G`, `U`, `R`) cannot name a state, action, label, region, sensor, drone or variant; rename it, e.g. `start` to `home`.";
     UnknownName => "opq::unknown-name",
-        "A name is used that was never declared: a state, an action, a label, a region, a sensor or a drone. Declare it, or fix the spelling (the help line suggests the closest declared name).";
+        "A name is used that was never declared. States, actions and labels must be declared (`states`, `actions`, `label`) before transitions, labels and observation classes may use them. Declare the name, or fix its spelling: the help line suggests the closest declared name.";
     DuplicateName => "opq::duplicate-name",
-        "The same name is declared twice in one namespace (states, actions, propositions, sensors and drones). Each name must be declared once.";
+        "The same name is declared twice in one namespace. States, actions, propositions (state names, labels, regions), sensors and drones, and variants each form a namespace; every name is declared once in its namespace. The start state and stop action names (`start`, `stop` unless set with `start_state`, `stop_action`) must not clash with a state or action either.";
     DuplicateDecl => "opq::duplicate-declaration",
-        "A declaration that may appear only once (for example `task`, `secret`, `initial`, `observe`, `grid`) appears twice. Keep one.";
+        "A declaration that may appear only once appears twice. `task`, `secret`, `objective`, `thresholds`, `initial`, `observe`, `grid`, `walls`, `alarms`, `slip`, `start`, `start_state` and `stop_action` are singletons: keep one of them (a variant may replace them instead).";
     DuplicateRow => "opq::duplicate-transition",
-        "The same state and action have two transition rows, or the same successor appears twice in one row. Merge them into one row with one probability per successor.";
+        "A transition is given twice. Either a state and action have two rows, or one row lists the same successor twice. Merge them into one row that lists each successor once with its total probability.";
     Missing => "opq::missing-declaration",
-        "A scenario needs a model (states and transitions, or a grid), an initial state, an observer, a task and a secret. The message names the declaration that is missing.";
+        "A required declaration is missing. An explicit scenario needs `states`, `initial`, `transitions` and `observe`; a gridworld needs `grid` and `start`; both need `task` and `secret`. The message names the one that is missing.";
     ProbabilityRange => "opq::probability-range",
-        "A probability (a transition or initial weight, a slip or move probability, a threshold) lies outside [0, 1]. Probabilities are numbers like 0.25 or fractions like 1/4.";
+        "A probability lies outside [0, 1]. Transition and initial weights, slip and move probabilities, and thresholds are probabilities: write numbers like `0.25` or fractions like `1/4`.";
     ProbabilitySum => "opq::probability-sum",
-        "The successors of a transition row (or the initial distribution) do not sum to 1 within 1e-9. Fix the numbers, or leave exactly one probability out: it then takes the rest.";
+        "A distribution does not sum to 1. The successors of a transition row, the `initial` states and the `start` cells must sum to 1 within 1e-9. Fix the numbers, or leave exactly one probability out: it then takes the rest.";
     ObservationPartition => "opq::observation-partition",
-        "The observation classes of an explicit scenario must partition the states: every state in exactly one class.";
+        "The observation classes do not partition the states. In `observe { s1 | s2 s3 }` every state must appear in exactly one class: none left out, none in two classes. A class may hold a single state.";
     UnknownProposition => "opq::unknown-proposition",
-        "A task or secret formula names an atomic proposition that the scenario does not define. In an explicit scenario every state name and every label is a proposition; in a gridworld, every region and `alarm`.";
+        "A task or secret formula names a proposition the scenario does not define. In an explicit scenario every state name and every label is a proposition; in a gridworld every region and the built-in `alarm`. Declare a label or region, or fix the spelling.";
     FormulaTooLarge => "opq::formula-too-large",
-        "A formula mentions too many distinct propositions for its automaton's alphabet (at most 16). Split the formula, or group propositions into a label or region.";
+        "A formula mentions more than 16 distinct propositions. Its automaton reads one letter per set of propositions, 2^n letters for n of them. Group propositions under one label or region, or split the formula.";
     MixedScenario => "opq::mixed-scenario",
-        "A scenario is either explicit (states, actions, transitions, observe) or a gridworld (grid, walls, sensors, drones). This declaration belongs to the other kind.";
+        "A declaration of the other kind of scenario was found. A scenario is either explicit (`states`, `actions`, `transitions`, `label`, `observe`) or a gridworld (`grid`, `walls`, `alarms`, `slip`, `start`, `region`, `sensor`, `drone`, `variant`); a file with `grid` is a gridworld. Remove the declaration, or rewrite it in the scenario's own terms.";
     Grid => "opq::grid",
-        "A gridworld declaration is inconsistent: a cell outside the grid, a wall that is also used as a region, start or route cell, a sensor covering a wall, a route that is not a path of neighbouring cells, or an empty set.";
+        "A gridworld declaration does not fit the grid. Causes: a cell outside the grid, a wall cell used as a region, alarm, start, sensor or route cell, a range whose end comes before its start, a range that mixes numbers and (row, col), a drone route whose consecutive cells are not neighbours, or an unsupported grid size. Cells are numbered row by row from 0 at the top left, or written `(row, col)`.";
     Objective => "opq::objective",
-        "No objective was given: write `objective opacity` or `objective transparency` in the file, or pass `--objective`.";
+        "No objective was given. Write `objective opacity` (keep the secret hidden) or `objective transparency` (reveal it) in the file, or pass `--objective` on the command line.";
     Threshold => "opq::threshold",
-        "No task threshold was given: write `thresholds 0.4 0.6` in the file, or pass `--threshold`.";
+        "No task threshold was given. Write `thresholds 0.4 0.6` in the file (one policy is computed per threshold), or pass `--threshold 0.5` on the command line.";
     Infeasible => "opq::infeasible",
-        "No policy satisfies the task with the requested probability. The message states the largest achievable task probability; lower the threshold to at most that.";
+        "No policy satisfies the task with the requested probability. The message states the largest achievable task probability; lower the threshold to at most that, or make the task easier to reach.";
     Solver => "opq::solver",
-        "The LP solver did not reach an optimal solution, or its solution failed verification (flow residuals, the task bound, or the value recomputed from the policy disagree by more than 1e-6). This is a bug or a numerically hard instance; please report it with the scenario.";
+        "The LP solver failed or its solution did not verify. Either it did not reach an optimal solution, or the flow residuals, the task bound, or the value recomputed from the policy disagree by more than 1e-6. This is a bug or a numerically hard instance: please report it with the scenario.";
     Variant => "opq::variant",
-        "A variant names something the base scenario does not have, or the requested variant does not exist.";
+        "A variant is wrong or missing. The requested variant does not exist, `without` names a region, sensor or drone the base scenario does not have, or a variant declares a grid or another variant. `opq check --variant NAME` checks one variant.";
     Policy => "opq::policy",
-        "A policy file does not fit the scenario: an unknown state or action, probabilities that do not sum to 1, or a state the policy reaches but does not cover.";
-    UnusedDeclaration => "opq::unused",
-        "Warning: something is declared but nothing uses it (a label or region no formula mentions, a sensor or drone that observes nothing new).";
+        "A policy file does not fit the scenario. It names an unknown state or action, its probabilities do not sum to 1, or the policy reaches a state it does not cover.";
+    Simulation => "opq::simulation",
+        "A simulation of a policy disagrees with its computed values. Either the frequency of opaque (or transparent) runs or of task runs differs from the LP's value by more than 4 standard errors, or the independent judges of a run (the observer's estimate, the direct LTLf evaluation) disagree with the automata. Beyond 4 standard errors this is a bug, not bad luck: please report it with the scenario, the seed and the number of runs.";
+    UnusedLabel => "opq::unused-label",
+        "Warning: a label that no formula uses. A `label NAME = STATES` only matters through the task or secret formulas (of the scenario or of a variant); use it there, or remove it.";
+    UnusedRegion => "opq::unused-region",
+        "Warning: a region that no formula uses. A `region NAME = CELLS` only matters through the task or secret formulas (of the scenario or of a variant); use it there, or remove it.";
+    UnusedSensor => "opq::unused-sensor",
+        "Warning: a sensor or drone that tells the observer nothing. It repeats another sensor or drone exactly (same kind and coverage; or same route and camera, moving deterministically), or it is a binary sensor that covers every open cell and so always reads `on`. Remove it, or change what it covers.";
+    NoObserver => "opq::no-observer",
+        "Warning: a gridworld with no sensor and no drone. The observer then sees only time passing, so every policy has the same opacity; declare `sensor NAME binary covers CELLS` or `drone NAME route CELLS move P`.";
     Unreachable => "opq::unreachable-state",
-        "Warning: a state that no transition and no initial weight reaches. It cannot influence any result.";
+        "Warning: a state that no transition and no initial weight reaches. It cannot influence any result; remove it, or add a transition into it.";
     TrivialThreshold => "opq::trivial-threshold",
-        "Warning: a threshold of 0 constrains nothing; the result is the unconstrained optimum.";
+        "Warning: a task threshold of 0 constrains nothing. The policy for it is the unconstrained optimum of the objective; remove the threshold unless that is what you want.";
+    UnsatisfiableSecret => "opq::unsatisfiable-secret",
+        "Warning: a secret that no play can satisfy. Its automaton reaches no accepting state over the propositions that actually hold together in some state, so the secret's probability is 0 for every policy: opacity and transparency are then trivial. Check the formula (for example `F (a & b)` where `a` and `b` never hold in the same state).";
+    CertainTask => "opq::certain-task",
+        "Warning: a task that every play satisfies. Its automaton accepts every non-empty trace over the propositions that actually hold, so every threshold is met by every policy; the thresholds then constrain nothing. Check the formula (for example `G true` or `F a | !a`).";
     Io => "opq::io",
-        "A file could not be read or written.";
+        "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
 }
 
 impl fmt::Display for Code {
@@ -242,12 +254,40 @@ pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style)
     let handler = miette::GraphicalReportHandler::new_themed(theme).with_width(style.width).with_links(false);
     let mut out = String::new();
     for d in diags {
+        // miette cannot draw a snippet of a very long line (it pads with the column as a
+        // width, which panics past 65535); say where instead of drawing it.
+        let long = |s: &Span| {
+            let start = s.start.min(source.len());
+            let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
+            let line_end = source[start..].find('\n').map_or(source.len(), |i| start + i);
+            line_end - line_start > MAX_SNIPPET_LINE
+        };
+        let placed;
+        let d = if d.primary.iter().chain(&d.secondary).any(|(s, _)| long(s)) {
+            let at = |s: &Span| {
+                let start = s.start.min(source.len());
+                let line = source[..start].matches('\n').count() + 1;
+                let col = source[source[..start].rfind('\n').map_or(0, |i| i + 1)..start].chars().count() + 1;
+                format!("{file_name}:{line}:{col}")
+            };
+            let mut plain = Diagnostic { primary: None, secondary: Vec::new(), ..d.clone() };
+            for (s, label) in d.primary.iter().chain(&d.secondary) {
+                plain.message.push_str(&format!("\n  at {}: {label}", at(s)));
+            }
+            placed = plain;
+            &placed
+        } else {
+            d
+        };
         let r = Rendered { diag: d, source: &named };
         // Writing into a String cannot fail.
         let _ = handler.render_report(&mut out, &r);
     }
     out
 }
+
+/// Lines longer than this (in bytes) are not drawn in a report.
+const MAX_SNIPPET_LINE: usize = 2000;
 
 /// The closest candidate by edit distance, for "did you mean" help lines.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
@@ -271,4 +311,43 @@ fn edit_distance(a: &str, b: &str) -> usize {
         prev = cur;
     }
     prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn very_long_lines_are_not_drawn() {
+        let source = format!("states {}\n", "s ".repeat(40_000));
+        let d =
+            Diagnostic::warning(Code::Unreachable, "state `s` is never reached").at(Span::new(70_001, 70_002), "here");
+        let out = render(&[d], "f.opq", &source, Style::PLAIN);
+        assert!(out.contains("state `s` is never reached") && out.contains("at f.opq:1:70002: here"), "{out}");
+    }
+
+    #[test]
+    fn codes_are_distinct_and_round_trip() {
+        for (i, a) in Code::ALL.iter().enumerate() {
+            assert!(a.as_str().starts_with("opq::"), "{a}");
+            assert_eq!(Code::from_str(a.as_str()), Some(*a));
+            assert_eq!(Code::from_str(a.as_str().trim_start_matches("opq::")), Some(*a));
+            for b in &Code::ALL[i + 1..] {
+                assert_ne!(a.as_str(), b.as_str());
+            }
+        }
+    }
+
+    #[test]
+    fn every_explanation_starts_with_a_one_line_summary() {
+        // `opq explain` lists the text up to the first ". "; it must stand on its own.
+        for c in Code::ALL {
+            let text = c.explain();
+            let first = text.split(". ").next().unwrap_or("");
+            assert!(first.len() < text.len(), "{c}: the summary must be followed by details");
+            assert!(first.len() <= 80, "{c}: summary too long for one line: {first}");
+            assert!(first.chars().next().is_some_and(char::is_uppercase), "{c}: {first}");
+            assert!(!first.contains('\n'), "{c}");
+        }
+    }
 }

@@ -67,6 +67,8 @@ pub struct Compiled {
     pub product: ProductMdp,
     pub start_name: String,
     pub stop_name: String,
+    /// States of the bisimulation quotient on which the LP was solved.
+    pub quotient_states: usize,
     /// The checked scenario (formulas as written, for independent judges).
     pub checked: Checked,
 }
@@ -76,11 +78,103 @@ fn ms(t: Instant) -> f64 {
 }
 
 /// Parses and checks a source, without lowering (what `opq check` and the LSP run).
+/// Besides the checker's diagnostics it compiles both formulas, so that a formula too
+/// large for its automaton is an error here and an unsatisfiable secret or a certain
+/// task is a warning.
 pub fn front_end(source: &str, variant: Option<&str>) -> (Option<Checked>, Vec<Diagnostic>) {
-    match syntax::parse(source) {
+    let (checked, mut diags) = match syntax::parse(source) {
         Ok(ast) => check::check_variant(&ast, variant),
-        Err(d) => (None, vec![d]),
+        Err(d) => return (None, vec![d]),
+    };
+    let Some(checked) = checked else {
+        return (None, diags);
+    };
+    let ok = formula_warnings(&checked, &mut diags);
+    crate::diag::sort(&mut diags);
+    (ok.then_some(checked), diags)
+}
+
+/// The propositions that hold in each state of the model: an explicit state's name and
+/// labels, an open grid cell's regions and `alarm`.
+fn state_labels(checked: &Checked) -> Vec<Vec<&str>> {
+    match &checked.model {
+        check::ModelSpec::Explicit(e) => (0..e.states.len() as u32)
+            .map(|s| {
+                let mut v = vec![e.states[s as usize].as_str()];
+                v.extend(e.labels.iter().filter(|(_, m)| m.contains(&s)).map(|(l, _)| l.as_str()));
+                v
+            })
+            .collect(),
+        check::ModelSpec::Grid(g) => (0..g.cells())
+            .filter(|&c| !g.wall[c as usize])
+            .map(|c| {
+                let mut v: Vec<&str> =
+                    g.regions.iter().filter(|(_, cs)| cs.binary_search(&c).is_ok()).map(|(r, _)| r.as_str()).collect();
+                if g.alarm[c as usize] {
+                    v.push(check::grid::ALARM);
+                }
+                v
+            })
+            .collect(),
     }
+}
+
+/// The DFA states reached after reading one or more letters of `letters`.
+fn reached_after_a_letter(dfa: &crate::automata::Dfa, letters: &[u32]) -> Vec<bool> {
+    let mut seen = vec![false; dfa.n_states()];
+    let mut stack: Vec<u32> = letters.iter().map(|&l| dfa.next(dfa.initial, l)).collect();
+    while let Some(q) = stack.pop() {
+        if std::mem::replace(&mut seen[q as usize], true) {
+            continue;
+        }
+        stack.extend(letters.iter().map(|&l| dfa.next(q, l)).filter(|&r| !seen[r as usize]));
+    }
+    seen
+}
+
+/// Compiles the task and the secret, reading only the letters some state can produce
+/// (an over-approximation of the plays, so both warnings are sound). Returns false
+/// after reporting a formula that cannot be compiled.
+fn formula_warnings(checked: &Checked, diags: &mut Vec<Diagnostic>) -> bool {
+    let labels = state_labels(checked);
+    let mut ok = true;
+    for (f, is_task) in [(&checked.task, true), (&checked.secret, false)] {
+        let dfa = match ltlf::compile(f) {
+            Ok(d) => d,
+            Err(d) => {
+                diags.push(d);
+                ok = false;
+                continue;
+            }
+        };
+        let mut letters: Vec<u32> = labels
+            .iter()
+            .map(|l| {
+                dfa.aps.iter().enumerate().filter(|(_, a)| l.contains(&a.as_str())).fold(0, |acc, (j, _)| acc | 1 << j)
+            })
+            .collect();
+        letters.sort_unstable();
+        letters.dedup();
+        let reached = reached_after_a_letter(&dfa.dfa, &letters);
+        let accepting = |q: usize| dfa.dfa.accepting[q];
+        if is_task && reached.iter().any(|&r| r) && (0..reached.len()).all(|q| !reached[q] || accepting(q)) {
+            diags.push(
+                Diagnostic::warning(Code::CertainTask, "every play satisfies the task")
+                    .at(f.span, "holds on every trace")
+                    .help("every policy meets every threshold, so the thresholds constrain nothing; check the formula"),
+            );
+        }
+        if !is_task && !(0..reached.len()).any(|q| reached[q] && accepting(q)) {
+            diags.push(
+                Diagnostic::warning(Code::UnsatisfiableSecret, "no play can satisfy the secret")
+                    .at(f.span, "holds on no trace of this model")
+                    .help(
+                        "the secret then has probability 0 under every policy: opacity is 0 and transparency 1; check the formula against the propositions of each state",
+                    ),
+            );
+        }
+    }
+    ok
 }
 
 /// The built automata and product of a scenario, before any LP.
@@ -178,12 +272,20 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     }
 
     let t = Instant::now();
-    let lp = Lp::new(&product);
-    let (lp_variables, lp_constraints) = lp.size();
-    let best = lp
+    // The largest task probability does not depend on the observer: solve it on the much
+    // smaller product with the task DFA alone.
+    let task_only = product::build(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()));
+    let best = Lp::new(&task_only)
         .solve(Goal::MaxTask, 0.0)
         .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
     let max_task = best.task_probability.min(1.0);
+    // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
+    // its policy is lifted back and evaluated on the full product.
+    let t_q = Instant::now();
+    let quotient = product::bisim::quotient(&product);
+    timings.product += ms(t_q);
+    let lp = Lp::new(&quotient.mdp);
+    let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
         let mut d = Diagnostic::error(
             Code::Infeasible,
@@ -212,22 +314,21 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         Objective::Opacity => Goal::MaxOpacity,
         Objective::Transparency => Goal::MinOpacity,
     };
-    let mut results = Vec::new();
-    for &(eps, sp) in &thresholds {
+    // One threshold: solve, lift, and check the policy on its own Markov chain.
+    let solve_one = |eps: f64, sp: Option<Span>| -> Result<ThresholdResult, Vec<Diagnostic>> {
         // A threshold equal to the maximum up to rounding is solved at the maximum.
         let occ = match lp.solve(goal, eps.min(max_task)) {
             Ok(o) => o,
             Err(LpError::Infeasible) => return Err(vec![infeasible(eps, sp)]),
-            Err(LpError::Solver(m)) => {
-                return Err(vec![solver_error(format!("threshold {eps}: {m}"))]);
-            }
+            Err(LpError::Solver(m)) => return Err(vec![solver_error(format!("threshold {eps}: {m}"))]),
         };
-        let pol = policy::extract(&product, &occ).map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
-        // Numbers are checked, not trusted: evaluate the policy on its own Markov chain.
+        let pol = policy::extract(&quotient.mdp, &occ)
+            .and_then(|qp| policy::lift(&product, &quotient, &qp))
+            .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
+        // Numbers are checked, not trusted: evaluate the lifted policy on the full product.
         let ev = evaluate(&product, &pol.distributions(product.n_states()))
             .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
-        if (ev.opacity - occ.opacity).abs() > TOLERANCE
-            || (ev.task_probability - occ.task_probability).abs() > TOLERANCE
+        if (ev.opacity - occ.opacity).abs() > TOLERANCE || (ev.task_probability - occ.task_probability).abs() > TOLERANCE
         {
             return Err(vec![solver_error(format!(
                 "threshold {eps}: the LP and the policy disagree: PH {} vs {}, task {} vs {}",
@@ -244,7 +345,39 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
             Objective::Opacity => ev.opacity,
             Objective::Transparency => 1.0 - ev.opacity,
         };
-        results.push(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol });
+        Ok(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol })
+    };
+    // Thresholds are independent: solve them on all cores, collect in order.
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(thresholds.len()).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut slots: Vec<Option<Result<ThresholdResult, Vec<Diagnostic>>>> = (0..thresholds.len()).map(|_| None).collect();
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(&(eps, sp)) = thresholds.get(i) else { break };
+                        done.push((i, solve_one(eps, sp)));
+                    }
+                    done
+                })
+            })
+            .collect();
+        for h in handles {
+            for (i, r) in h.join().unwrap_or_default() {
+                slots[i] = Some(r);
+            }
+        }
+    });
+    let mut results = Vec::new();
+    for slot in slots {
+        match slot {
+            Some(Ok(r)) => results.push(r),
+            Some(Err(d)) => return Err(d),
+            None => return Err(vec![solver_error("a worker thread failed")]),
+        }
     }
     timings.lp = ms(t);
     timings.total += ms(t0) - timings.total.min(ms(t0));
@@ -274,6 +407,7 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
             product,
             start_name: checked.start_name.clone(),
             stop_name: checked.stop_name.clone(),
+            quotient_states: quotient.mdp.n_states(),
             checked,
         },
         warnings,

@@ -491,7 +491,7 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
     if sensors.is_empty() && drones.is_empty() {
         cx.push(
             Diagnostic::warning(
-                Code::UnusedDeclaration,
+                Code::NoObserver,
                 "the gridworld has no sensors and no drones: the observer sees only time passing",
             )
             .at(g.keyword, "no observer")
@@ -510,4 +510,66 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
         sensors,
         drones,
     })
+}
+
+/// Warns about sensors and drones that tell the observer nothing new: an exact repeat of
+/// another (a binary sensor is also repeated by a precise one with the same coverage),
+/// or a binary sensor covering every open cell, which always reads `on`.
+pub(super) fn redundant_observers(decls: &[Decl], g: &GridSpec, cx: &mut Cx) {
+    let span_of = |name: &str| {
+        decls.iter().find_map(|d| match &d.kind {
+            DeclKind::Sensor { name: n, .. } | DeclKind::Drone { name: n, .. } if n.name == name => Some(n.span),
+            _ => None,
+        })
+    };
+    let open = g.wall.iter().filter(|w| !**w).count();
+    for (i, s) in g.sensors.iter().enumerate() {
+        let Some(sp) = span_of(&s.name) else { continue };
+        let same = g.sensors.iter().enumerate().find(|&(j, o)| {
+            j != i
+                && o.cover == s.cover
+                && ((o.kind == s.kind && j < i) || (o.kind == SensorKind::Precise && s.kind == SensorKind::Binary))
+        });
+        if let Some((_, o)) = same {
+            let mut d = Diagnostic::warning(
+                Code::UnusedSensor,
+                format!("sensor `{}` tells the observer nothing that sensor `{}` does not", s.name, o.name),
+            )
+            .at(sp, "redundant sensor")
+            .help(format!("remove `{}`, or change the cells it covers", s.name));
+            if let Some(osp) = span_of(&o.name) {
+                d = d.also(osp, "the same coverage here");
+            }
+            cx.push(d);
+        } else if s.kind == SensorKind::Binary && s.cover.len() == open {
+            cx.push(
+                Diagnostic::warning(
+                    Code::UnusedSensor,
+                    format!("sensor `{}` covers every open cell, so it always reads `on`", s.name),
+                )
+                .at(sp, "never tells anything")
+                .help("cover only the cells the observer should watch, or make the sensor `precise`"),
+            );
+        }
+    }
+    for (i, dr) in g.drones.iter().enumerate() {
+        let Some(sp) = span_of(&dr.name) else { continue };
+        // Drones that move at random move independently; only deterministic ones coincide.
+        let deterministic = dr.move_prob == 0.0 || dr.move_prob == 1.0;
+        let same = g.drones[..i]
+            .iter()
+            .find(|o| deterministic && o.route == dr.route && o.move_prob == dr.move_prob && o.camera == dr.camera);
+        if let Some(o) = same {
+            let mut d = Diagnostic::warning(
+                Code::UnusedSensor,
+                format!("drone `{}` repeats drone `{}`: same route, move probability and camera", dr.name, o.name),
+            )
+            .at(sp, "redundant drone")
+            .help(format!("remove `{}`, or give it another route or camera", dr.name));
+            if let Some(osp) = span_of(&o.name) {
+                d = d.also(osp, "the same drone here");
+            }
+            cx.push(d);
+        }
+    }
 }

@@ -154,7 +154,7 @@ impl Cx {
                         )
                         .at(whole, format!("sums to {}", fmt_num(given)))
                         .also(sp, "no probability left for this one")
-                        .help("the probabilities of a row must sum to 1"),
+                        .help("the probabilities must sum to 1: lower the given ones so that the one left out gets the rest"),
                     );
                     return None;
                 }
@@ -412,6 +412,10 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, cx: &mut Cx) -> Optio
     if let Some(ModelSpec::Explicit(e)) = &model {
         explicit::check_marker_names(e, start_state, stop_action, &start_name, &stop_name, cx);
     }
+    unused_propositions(scenario, &decls, grid, cx);
+    if let Some(ModelSpec::Grid(g)) = &model {
+        grid::redundant_observers(&decls, g, cx);
+    }
     let variants = grid::variant_names(scenario);
     Some(Checked {
         name: scenario.name.name.clone(),
@@ -425,4 +429,47 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, cx: &mut Cx) -> Optio
         stop_name,
         variants,
     })
+}
+
+/// Warns about labels (explicit) and regions (grid) that no formula names, neither the
+/// scenario's nor any variant's.
+fn unused_propositions(scenario: &Scenario, decls: &[Decl], grid: bool, cx: &mut Cx) {
+    let mut used: std::collections::HashSet<&str> = Default::default();
+    let mut formulas: Vec<&Decl> = Vec::new();
+    for d in &scenario.decls {
+        formulas.push(d);
+        if let DeclKind::Variant { items, .. } = &d.kind {
+            formulas.extend(items.iter().filter_map(|i| match i {
+                VariantItem::Decl(inner) => Some(inner),
+                VariantItem::Without(_) => None,
+            }));
+        }
+    }
+    for d in formulas {
+        if let DeclKind::Task(f) | DeclKind::Secret(f) = &d.kind {
+            f.for_each_atom(&mut |a, _| {
+                used.insert(a);
+            });
+        }
+    }
+    for d in decls {
+        match &d.kind {
+            DeclKind::Label { name, .. } if !grid && !used.contains(name.name.as_str()) => cx.push(
+                Diagnostic::warning(Code::UnusedLabel, format!("label `{}` is not used by any formula", name.name))
+                    .at(name.span, "declared here, never used")
+                    .help(format!("use `{}` in the task or the secret, or remove the label", name.name)),
+            ),
+            DeclKind::Region { name, .. } if grid && name.name != grid::ALARM && !used.contains(name.name.as_str()) => {
+                cx.push(
+                    Diagnostic::warning(
+                        Code::UnusedRegion,
+                        format!("region `{}` is not used by any formula", name.name),
+                    )
+                    .at(name.span, "declared here, never used")
+                    .help(format!("use `{}` in the task or the secret, or remove the region", name.name)),
+                )
+            }
+            _ => {}
+        }
+    }
 }

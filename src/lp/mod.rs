@@ -315,6 +315,18 @@ fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) 
     let mut solver =
         DefaultSolver::new(&pm, q, a, b, cones, settings).map_err(|e| LpError::Solver(format!("solver setup: {e}")))?;
     solver.solve();
+    if std::env::var_os("OPQ_LP_TRACE").is_some() {
+        let sol = &solver.solution;
+        eprintln!(
+            "lp: {} variables, {} rows, {} nonzeros: {:?} after {} iterations in {:.1} ms",
+            n,
+            b.len(),
+            a.nzval.len(),
+            sol.status,
+            sol.iterations,
+            sol.solve_time * 1e3
+        );
+    }
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Err(LpError::Infeasible),

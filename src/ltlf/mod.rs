@@ -1,13 +1,24 @@
 //! Stage 4: LTLf to the minimal complete DFA (semantics.md §2).
 //!
-//! Formulas are put in negation normal form in a hash-consed arena, where `&` and `|`
-//! are flattened, sorted and deduplicated (so the set of reachable formulas is finite).
 //! The DFA is built directly by formula progression: after reading a letter `σ` of a
-//! non-empty trace, `prog(φ, σ)` is what the rest of the trace must satisfy, and
-//! `end(φ, σ)` says whether the trace may end here. A DFA state is the pair
-//! (obligation, may-end); the initial state is the empty prefix (never accepting).
+//! non-empty trace, `prog(φ, σ)` is what the rest of the trace must satisfy
+//! (`σ·w ⊨ φ` iff `w ⊨ prog(φ, σ)` for every non-empty `w`), and `end(φ, σ)` says
+//! whether the trace may end here (`σ ⊨ φ`). A DFA state is the pair (obligation,
+//! may-end); the initial state is the empty prefix (never accepting).
+//!
+//! Obligations are Boolean combinations of the formula's atoms and of its *temporal*
+//! subformulas (`X WX U R F G`), and they are kept as reduced ordered BDDs over those
+//! variables. The temporal subformulas are hash-consed with their operands as BDDs,
+//! so there are finitely many variables, hence finitely many obligations, and two
+//! propositionally equivalent obligations are the same state. (Syntactic normalization
+//! of `&` and `|` alone is not enough: progression can nest them ever deeper, and the
+//! construction then never ends.) Both `prog` and `end` commute with the Boolean
+//! connectives, negation included, so no negation normal form is needed:
+//! `prog(ite(v, h, l)) = ite(prog(v), prog(h), prog(l))`, and likewise for `end`.
+//!
 //! Only the formula's own atoms make up the alphabet: letter `k` is the valuation where
-//! atom `j` holds iff bit `j` of `k` is set.
+//! atom `j` holds iff bit `j` of `k` is set. Nothing here looks at the propositions of a
+//! scenario beyond those the formula mentions.
 
 pub mod eval;
 pub mod render;
@@ -17,6 +28,7 @@ use crate::diag::{Code, Diagnostic};
 use crate::model::Mdp;
 use crate::syntax::ast::{Formula, FormulaKind};
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 /// The most atoms a formula may mention: its alphabet has `2^atoms` letters.
 pub const MAX_ATOMS: usize = 16;
@@ -61,284 +73,320 @@ pub fn compile(f: &Formula) -> Result<LtlfDfa, Diagnostic> {
         .at(f.span, "too many propositions")
         .help("group propositions under one label or region, or split the formula"));
     }
-    let mut arena = Arena::new();
-    let root = arena.nnf(f, false, &aps);
-    let dfa = arena.build_dfa(root, aps.len() as u32);
+    let mut b = Builder::new(aps.len() as u32);
+    let root = b.lower(f, &aps);
+    let dfa = b.build_dfa(root);
     Ok(LtlfDfa { aps, dfa: minimize(&dfa) })
 }
 
-type Id = u32;
-const TRUE: Id = 0;
-const FALSE: Id = 1;
+// ------------------------------------------------------------------ hashing
 
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
-enum Node {
-    True,
-    False,
-    /// An atom (by index) or its negation.
-    Lit(u32, bool),
-    Next(Id),
-    WeakNext(Id),
-    Until(Id, Id),
-    Release(Id, Id),
-    Eventually(Id),
-    Always(Id),
-    And(Box<[Id]>),
-    Or(Box<[Id]>),
+/// A small multiplicative hasher for the integer keys of the tables below (std's SipHash
+/// is several times slower on them, and nothing here is exposed to untrusted keys).
+#[derive(Default)]
+struct IntHasher(u64);
+
+impl Hasher for IntHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u32(&mut self, n: u32) {
+        self.write_u64(u64::from(n));
+    }
+    fn write_u64(&mut self, n: u64) {
+        self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_usize(&mut self, n: usize) {
+        self.write_u64(n as u64);
+    }
 }
 
-struct Arena {
-    nodes: Vec<Node>,
-    index: HashMap<Node, Id>,
-    prog: HashMap<(Id, u32), Id>,
-    end: HashMap<(Id, u32), bool>,
+type Map<K, V> = HashMap<K, V, BuildHasherDefault<IntHasher>>;
+
+// ------------------------------------------------------------------ BDDs
+
+/// A BDD node: `BF` and `BT` are the terminals.
+type Bdd = u32;
+const BF: Bdd = 0;
+const BT: Bdd = 1;
+/// The variable of a terminal: below every real variable.
+const NO_VAR: u32 = u32::MAX;
+
+/// The temporal subformulas, with their operands as BDDs. Each is one BDD variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Temporal {
+    Next(Bdd),
+    WeakNext(Bdd),
+    Until(Bdd, Bdd),
+    Release(Bdd, Bdd),
+    Eventually(Bdd),
+    Always(Bdd),
 }
 
-impl Arena {
-    fn new() -> Self {
-        let mut a = Arena { nodes: Vec::new(), index: HashMap::new(), prog: HashMap::new(), end: HashMap::new() };
-        a.intern(Node::True);
-        a.intern(Node::False);
-        a
-    }
+struct Builder {
+    n_atoms: u32,
+    n_letters: u32,
+    /// `(var, lo, hi)`; entries 0 and 1 are the terminals.
+    nodes: Vec<(u32, Bdd, Bdd)>,
+    unique: Map<(u32, Bdd, Bdd), Bdd>,
+    ite_cache: Map<(Bdd, Bdd, Bdd), Bdd>,
+    /// Variable `n_atoms + t` is `temporal[t]`; variables `0..n_atoms` are the atoms.
+    temporal: Vec<Temporal>,
+    temporal_index: Map<Temporal, u32>,
+    /// Per (BDD or variable, letter): progression and may-end, memoized.
+    prog_bdd: Map<(Bdd, u32), Bdd>,
+    end_bdd: Map<(Bdd, u32), bool>,
+    prog_var: Map<(u32, u32), Bdd>,
+}
 
-    fn intern(&mut self, n: Node) -> Id {
-        if let Some(&id) = self.index.get(&n) {
-            return id;
-        }
-        let id = self.nodes.len() as Id;
-        self.nodes.push(n.clone());
-        self.index.insert(n, id);
-        id
-    }
-
-    /// `&` (`conj`) or `|` over `items`: flattened, units dropped, sorted, deduplicated,
-    /// short-circuited on the absorbing element and on complementary literals.
-    fn junction(&mut self, conj: bool, items: impl IntoIterator<Item = Id>) -> Id {
-        let (unit, zero) = if conj { (TRUE, FALSE) } else { (FALSE, TRUE) };
-        let mut flat: Vec<Id> = Vec::new();
-        for x in items {
-            if x == zero {
-                return zero;
-            }
-            if x == unit {
-                continue;
-            }
-            match &self.nodes[x as usize] {
-                Node::And(xs) if conj => flat.extend_from_slice(xs),
-                Node::Or(xs) if !conj => flat.extend_from_slice(xs),
-                _ => flat.push(x),
-            }
-        }
-        flat.sort_unstable();
-        flat.dedup();
-        for w in flat.windows(2) {
-            if let (Node::Lit(a, pa), Node::Lit(b, pb)) = (&self.nodes[w[0] as usize], &self.nodes[w[1] as usize]) {
-                if a == b && pa != pb {
-                    return zero;
-                }
-            }
-        }
-        match flat.len() {
-            0 => unit,
-            1 => flat[0],
-            _ => self.intern(if conj { Node::And(flat.into()) } else { Node::Or(flat.into()) }),
+impl Builder {
+    fn new(n_atoms: u32) -> Self {
+        Builder {
+            n_atoms,
+            n_letters: 1 << n_atoms,
+            nodes: vec![(NO_VAR, BF, BF), (NO_VAR, BT, BT)],
+            unique: Map::default(),
+            ite_cache: Map::default(),
+            temporal: Vec::new(),
+            temporal_index: Map::default(),
+            prog_bdd: Map::default(),
+            end_bdd: Map::default(),
+            prog_var: Map::default(),
         }
     }
 
-    fn and(&mut self, a: Id, b: Id) -> Id {
-        self.junction(true, [a, b])
-    }
-    fn or(&mut self, a: Id, b: Id) -> Id {
-        self.junction(false, [a, b])
+    fn mk(&mut self, var: u32, lo: Bdd, hi: Bdd) -> Bdd {
+        if lo == hi {
+            return lo;
+        }
+        if let Some(&u) = self.unique.get(&(var, lo, hi)) {
+            return u;
+        }
+        let u = self.nodes.len() as Bdd;
+        self.nodes.push((var, lo, hi));
+        self.unique.insert((var, lo, hi), u);
+        u
     }
 
-    fn next(&mut self, weak: bool, x: Id) -> Id {
-        // X false ≡ false and WX true ≡ true on non-empty traces.
-        match (weak, x) {
-            (false, FALSE) => FALSE,
-            (true, TRUE) => TRUE,
-            (false, _) => self.intern(Node::Next(x)),
-            (true, _) => self.intern(Node::WeakNext(x)),
-        }
-    }
-    fn until(&mut self, a: Id, b: Id) -> Id {
-        match (a, b) {
-            (_, TRUE) | (_, FALSE) => b,
-            (TRUE, _) => self.eventually(b),
-            _ => self.intern(Node::Until(a, b)),
-        }
-    }
-    fn release(&mut self, a: Id, b: Id) -> Id {
-        match (a, b) {
-            (_, TRUE) | (_, FALSE) => b,
-            (FALSE, _) => self.always(b),
-            _ => self.intern(Node::Release(a, b)),
-        }
-    }
-    fn eventually(&mut self, x: Id) -> Id {
-        match self.nodes[x as usize] {
-            Node::True | Node::False | Node::Eventually(_) => x,
-            _ => self.intern(Node::Eventually(x)),
-        }
-    }
-    fn always(&mut self, x: Id) -> Id {
-        match self.nodes[x as usize] {
-            Node::True | Node::False | Node::Always(_) => x,
-            _ => self.intern(Node::Always(x)),
-        }
+    fn var(&mut self, v: u32) -> Bdd {
+        self.mk(v, BF, BT)
     }
 
-    /// Negation normal form of `f` (negated when `neg`).
-    fn nnf(&mut self, f: &Formula, neg: bool, aps: &[String]) -> Id {
-        use FormulaKind::*;
-        match &f.kind {
-            True => {
-                if neg {
-                    FALSE
-                } else {
-                    TRUE
-                }
-            }
-            False => {
-                if neg {
-                    TRUE
-                } else {
-                    FALSE
-                }
-            }
-            // last ≡ WX false; its negation is X true.
-            Last => {
-                if neg {
-                    self.next(false, TRUE)
-                } else {
-                    self.next(true, FALSE)
-                }
-            }
-            Atom(a) => {
-                let i = aps.iter().position(|x| x == a).expect("atoms collected beforehand") as u32;
-                self.intern(Node::Lit(i, !neg))
-            }
-            Not(x) => self.nnf(x, !neg, aps),
-            Next(x) => {
-                let x = self.nnf(x, neg, aps);
-                self.next(neg, x)
-            }
-            WeakNext(x) => {
-                let x = self.nnf(x, neg, aps);
-                self.next(!neg, x)
-            }
-            Eventually(x) => {
-                let x = self.nnf(x, neg, aps);
-                if neg { self.always(x) } else { self.eventually(x) }
-            }
-            Always(x) => {
-                let x = self.nnf(x, neg, aps);
-                if neg { self.eventually(x) } else { self.always(x) }
-            }
-            And(a, b) | Or(a, b) => {
-                let conj = matches!(f.kind, And(..)) != neg;
-                let (a, b) = (self.nnf(a, neg, aps), self.nnf(b, neg, aps));
-                self.junction(conj, [a, b])
-            }
-            Implies(a, b) => {
-                // a -> b ≡ !a | b;  !(a -> b) ≡ a & !b.
-                let (na, b2) = (self.nnf(a, !neg, aps), self.nnf(b, neg, aps));
-                if neg {
-                    let a2 = self.nnf(a, false, aps);
-                    self.and(a2, b2)
-                } else {
-                    self.or(na, b2)
-                }
-            }
-            Iff(a, b) => {
-                // a <-> b ≡ (a & b) | (!a & !b);  its negation ≡ (a & !b) | (!a & b).
-                let (pa, na) = (self.nnf(a, false, aps), self.nnf(a, true, aps));
-                let (pb, nb) = (self.nnf(b, false, aps), self.nnf(b, true, aps));
-                let (l, r) =
-                    if neg { (self.and(pa, nb), self.and(na, pb)) } else { (self.and(pa, pb), self.and(na, nb)) };
-                self.or(l, r)
-            }
-            Until(a, b) => {
-                let (a, b) = (self.nnf(a, neg, aps), self.nnf(b, neg, aps));
-                if neg { self.release(a, b) } else { self.until(a, b) }
-            }
-            Release(a, b) => {
-                let (a, b) = (self.nnf(a, neg, aps), self.nnf(b, neg, aps));
-                if neg { self.until(a, b) } else { self.release(a, b) }
-            }
-        }
+    /// The cofactors of `u` for `var = 0` and `var = 1`.
+    #[inline]
+    fn cofactors(&self, u: Bdd, var: u32) -> (Bdd, Bdd) {
+        let (v, lo, hi) = self.nodes[u as usize];
+        if v == var { (lo, hi) } else { (u, u) }
     }
 
-    /// What a non-empty rest of the trace must satisfy after reading `letter`.
-    fn prog(&mut self, x: Id, letter: u32) -> Id {
-        if let Some(&r) = self.prog.get(&(x, letter)) {
+    /// If-then-else, the one BDD operation everything else is built from.
+    fn ite(&mut self, f: Bdd, g: Bdd, h: Bdd) -> Bdd {
+        if f == BT || g == h {
+            return g;
+        }
+        if f == BF {
+            return h;
+        }
+        if g == BT && h == BF {
+            return f;
+        }
+        if let Some(&r) = self.ite_cache.get(&(f, g, h)) {
             return r;
         }
-        let r = match self.nodes[x as usize].clone() {
-            Node::True => TRUE,
-            Node::False => FALSE,
-            Node::Lit(a, pos) => {
-                if ((letter >> a) & 1 == 1) == pos {
-                    TRUE
-                } else {
-                    FALSE
-                }
-            }
-            Node::Next(y) | Node::WeakNext(y) => y,
-            Node::Until(a, b) => {
-                let (pa, pb) = (self.prog(a, letter), self.prog(b, letter));
-                let keep = self.and(pa, x);
-                self.or(pb, keep)
-            }
-            Node::Release(a, b) => {
-                let (pa, pb) = (self.prog(a, letter), self.prog(b, letter));
-                let keep = self.or(pa, x);
-                self.and(pb, keep)
-            }
-            Node::Eventually(y) => {
-                let py = self.prog(y, letter);
-                self.or(py, x)
-            }
-            Node::Always(y) => {
-                let py = self.prog(y, letter);
-                self.and(py, x)
-            }
-            Node::And(ys) | Node::Or(ys) => {
-                let conj = matches!(self.nodes[x as usize], Node::And(_));
-                let ps: Vec<Id> = ys.iter().map(|&y| self.prog(y, letter)).collect();
-                self.junction(conj, ps)
-            }
-        };
-        self.prog.insert((x, letter), r);
+        let top = self.nodes[f as usize].0.min(self.nodes[g as usize].0).min(self.nodes[h as usize].0);
+        let (f0, f1) = self.cofactors(f, top);
+        let (g0, g1) = self.cofactors(g, top);
+        let (h0, h1) = self.cofactors(h, top);
+        let lo = self.ite(f0, g0, h0);
+        let hi = self.ite(f1, g1, h1);
+        let r = self.mk(top, lo, hi);
+        self.ite_cache.insert((f, g, h), r);
         r
     }
 
-    /// Whether the one-letter trace `letter` satisfies `x`: the trace may end here.
-    fn end(&mut self, x: Id, letter: u32) -> bool {
-        if let Some(&r) = self.end.get(&(x, letter)) {
+    fn not(&mut self, a: Bdd) -> Bdd {
+        self.ite(a, BF, BT)
+    }
+    fn and(&mut self, a: Bdd, b: Bdd) -> Bdd {
+        self.ite(a, b, BF)
+    }
+    fn or(&mut self, a: Bdd, b: Bdd) -> Bdd {
+        self.ite(a, BT, b)
+    }
+
+    /// The variable of a temporal subformula, after the simplifications that hold on
+    /// non-empty traces (`X false ≡ false`, `WX true ≡ true`, `a U true ≡ true`,
+    /// `true U b ≡ F b`, `F F b ≡ F b`, ...).
+    fn temporal(&mut self, t: Temporal) -> Bdd {
+        use Temporal::*;
+        let t = match t {
+            Next(BF) | Until(_, BF) | Release(_, BF) | Eventually(BF) | Always(BF) => return BF,
+            WeakNext(BT) | Until(_, BT) | Release(_, BT) | Eventually(BT) | Always(BT) => return BT,
+            Until(BT, b) => Eventually(b),
+            Release(BF, b) => Always(b),
+            t => t,
+        };
+        if let Eventually(x) | Always(x) = t {
+            match (t, self.temporal_of(x)) {
+                (Eventually(_), Some(Eventually(_))) | (Always(_), Some(Always(_))) => return x,
+                _ => {}
+            }
+        }
+        let next = self.temporal.len() as u32;
+        let t_id = *self.temporal_index.entry(t).or_insert(next);
+        if t_id == next {
+            self.temporal.push(t);
+        }
+        self.var(self.n_atoms + t_id)
+    }
+
+    /// The temporal subformula that `u` is, when `u` is a single positive variable.
+    fn temporal_of(&self, u: Bdd) -> Option<Temporal> {
+        let (v, lo, hi) = self.nodes[u as usize];
+        (v != NO_VAR && v >= self.n_atoms && lo == BF && hi == BT).then(|| self.temporal[(v - self.n_atoms) as usize])
+    }
+
+    /// The formula as a BDD over atoms and temporal subformulas.
+    fn lower(&mut self, f: &Formula, aps: &[String]) -> Bdd {
+        use FormulaKind::*;
+        match &f.kind {
+            True => BT,
+            False => BF,
+            // last ≡ WX false.
+            Last => self.temporal(Temporal::WeakNext(BF)),
+            Atom(a) => {
+                let i = aps.iter().position(|x| x == a).expect("atoms collected beforehand") as u32;
+                self.var(i)
+            }
+            Not(x) => {
+                let x = self.lower(x, aps);
+                self.not(x)
+            }
+            Next(x) => {
+                let x = self.lower(x, aps);
+                self.temporal(Temporal::Next(x))
+            }
+            WeakNext(x) => {
+                let x = self.lower(x, aps);
+                self.temporal(Temporal::WeakNext(x))
+            }
+            Eventually(x) => {
+                let x = self.lower(x, aps);
+                self.temporal(Temporal::Eventually(x))
+            }
+            Always(x) => {
+                let x = self.lower(x, aps);
+                self.temporal(Temporal::Always(x))
+            }
+            And(a, b) | Or(a, b) | Implies(a, b) | Iff(a, b) | Until(a, b) | Release(a, b) => {
+                let (a, b) = (self.lower(a, aps), self.lower(b, aps));
+                match &f.kind {
+                    And(..) => self.and(a, b),
+                    Or(..) => self.or(a, b),
+                    Implies(..) => self.ite(a, b, BT),
+                    Iff(..) => {
+                        let nb = self.not(b);
+                        self.ite(a, b, nb)
+                    }
+                    Until(..) => self.temporal(Temporal::Until(a, b)),
+                    _ => self.temporal(Temporal::Release(a, b)),
+                }
+            }
+        }
+    }
+
+    /// What a non-empty rest of the trace must satisfy after reading `letter`, for the
+    /// obligation `u`.
+    fn prog(&mut self, u: Bdd, letter: u32) -> Bdd {
+        if u <= BT {
+            return u;
+        }
+        if let Some(&r) = self.prog_bdd.get(&(u, letter)) {
             return r;
         }
-        let r = match self.nodes[x as usize].clone() {
-            Node::True => true,
-            Node::False => false,
-            Node::Lit(a, pos) => ((letter >> a) & 1 == 1) == pos,
-            Node::Next(_) => false,
-            Node::WeakNext(_) => true,
-            Node::Until(_, b) | Node::Release(_, b) => self.end(b, letter),
-            Node::Eventually(y) | Node::Always(y) => self.end(y, letter),
-            Node::And(ys) => ys.iter().all(|&y| self.end(y, letter)),
-            Node::Or(ys) => ys.iter().any(|&y| self.end(y, letter)),
+        let (v, lo, hi) = self.nodes[u as usize];
+        let pv = self.prog_variable(v, letter);
+        let r = match pv {
+            BT => self.prog(hi, letter),
+            BF => self.prog(lo, letter),
+            _ => {
+                let (ph, pl) = (self.prog(hi, letter), self.prog(lo, letter));
+                self.ite(pv, ph, pl)
+            }
         };
-        self.end.insert((x, letter), r);
+        self.prog_bdd.insert((u, letter), r);
+        r
+    }
+
+    /// Progression of one variable: an atom reads the letter; a temporal subformula
+    /// unfolds once (`a U b ≡ b | (a & X(a U b))` and so on).
+    fn prog_variable(&mut self, v: u32, letter: u32) -> Bdd {
+        if v < self.n_atoms {
+            return if letter >> v & 1 == 1 { BT } else { BF };
+        }
+        if let Some(&r) = self.prog_var.get(&(v, letter)) {
+            return r;
+        }
+        let me = self.var(v);
+        let r = match self.temporal[(v - self.n_atoms) as usize] {
+            Temporal::Next(x) | Temporal::WeakNext(x) => x,
+            Temporal::Until(a, b) => {
+                let (pa, pb) = (self.prog(a, letter), self.prog(b, letter));
+                let keep = self.and(pa, me);
+                self.or(pb, keep)
+            }
+            Temporal::Release(a, b) => {
+                let (pa, pb) = (self.prog(a, letter), self.prog(b, letter));
+                let keep = self.or(pa, me);
+                self.and(pb, keep)
+            }
+            Temporal::Eventually(x) => {
+                let px = self.prog(x, letter);
+                self.or(px, me)
+            }
+            Temporal::Always(x) => {
+                let px = self.prog(x, letter);
+                self.and(px, me)
+            }
+        };
+        self.prog_var.insert((v, letter), r);
+        r
+    }
+
+    /// Whether the one-letter trace `letter` satisfies the obligation `u`.
+    fn end(&mut self, u: Bdd, letter: u32) -> bool {
+        if u <= BT {
+            return u == BT;
+        }
+        if let Some(&r) = self.end_bdd.get(&(u, letter)) {
+            return r;
+        }
+        let (v, lo, hi) = self.nodes[u as usize];
+        let ev = if v < self.n_atoms {
+            letter >> v & 1 == 1
+        } else {
+            match self.temporal[(v - self.n_atoms) as usize] {
+                Temporal::Next(_) => false,
+                Temporal::WeakNext(_) => true,
+                Temporal::Until(_, b) | Temporal::Release(_, b) => self.end(b, letter),
+                Temporal::Eventually(x) | Temporal::Always(x) => self.end(x, letter),
+            }
+        };
+        let r = self.end(if ev { hi } else { lo }, letter);
+        self.end_bdd.insert((u, letter), r);
         r
     }
 
     /// The (unminimized) DFA of the reachable (obligation, may-end) pairs.
-    fn build_dfa(&mut self, root: Id, n_atoms: u32) -> Dfa {
-        let k = 1u32 << n_atoms;
-        let mut index: HashMap<(Id, bool), u32> = HashMap::new();
-        let mut states: Vec<(Id, bool)> = vec![(root, false)];
+    fn build_dfa(&mut self, root: Bdd) -> Dfa {
+        let k = self.n_letters;
+        let mut index: Map<(Bdd, bool), u32> = Map::default();
+        let mut states: Vec<(Bdd, bool)> = vec![(root, false)];
         index.insert((root, false), 0);
         let mut delta = Vec::new();
         let mut i = 0;

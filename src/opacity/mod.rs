@@ -141,6 +141,12 @@ pub struct OpaqueDfa {
 }
 
 impl OpaqueDfa {
+    /// A one-state DFA that accepts nothing: the product with it is `M × A_task` alone,
+    /// for questions about the task only (such as its largest achievable probability).
+    pub fn blind(n_obs: u32) -> OpaqueDfa {
+        let dfa = Dfa { n_letters: n_obs + 2, initial: 0, accepting: vec![false], delta: vec![0; n_obs as usize + 2] };
+        OpaqueDfa { dfa, n_obs, transducer_states: 0, unminimized_states: 1 }
+    }
     pub fn start_letter(&self) -> u32 {
         self.n_obs
     }

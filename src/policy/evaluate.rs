@@ -1,20 +1,33 @@
 //! Exact evaluation of a policy on the product MDP: the probability of an opaque play
-//! (`PH`) and of the task, by solving the linear system of the Markov chain the policy
-//! induces. The chain is split into strongly connected components, solved from the
-//! sinks back; each component is solved by dense Gaussian elimination with partial
-//! pivoting (or Gauss–Seidel sweeps when it is large).
+//! (`PH`), of a transparent one (`PT`, computed on its own, not as `1 − PH`) and of the
+//! task, by solving the linear system of the Markov chain the policy induces. The chain
+//! is split into strongly connected components, solved from the sinks back; each
+//! component by a sparse LU factorization ([`super::linsolve`]).
 
 use crate::product::ProductMdp;
 use petgraph::graph::{DiGraph, NodeIndex};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Evaluation {
+    /// `PH`: the probability of an opaque play.
     pub opacity: f64,
+    /// `PT`: the probability of a transparent play. Solved for separately, so
+    /// `opacity + transparency` is 1 up to rounding exactly when the policy stops.
+    pub transparency: f64,
     pub task_probability: f64,
 }
 
-/// Components up to this size are solved directly.
-const DENSE_LIMIT: usize = 400;
+/// The uniform random policy: at each product state, every enabled choice (`stop`
+/// included) with the same probability.
+pub fn uniform(p: &ProductMdp) -> Vec<Vec<(u32, f64)>> {
+    (0..p.n_states() as u32)
+        .map(|v| {
+            let cs = p.choices(v);
+            let k = cs.len() as f64;
+            cs.map(|c| (c as u32, 1.0 / k)).collect()
+        })
+        .collect()
+}
 
 /// Evaluates the policy `dist[v] = [(choice, probability)]`. Fails if the policy is
 /// undefined at a state it reaches, or does not stop with probability 1.
@@ -46,7 +59,7 @@ pub fn evaluate(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Evaluation, 
     }
     let m = order.len();
     // Per reached state: immediate rewards and transitions (to local ids).
-    let mut reward = vec![[0.0f64; 2]; m];
+    let mut reward = vec![[0.0f64; 3]; m];
     let mut trans: Vec<Vec<(u32, f64)>> = vec![Vec::new(); m];
     let mut g: DiGraph<(), ()> = DiGraph::with_capacity(m, m);
     for _ in 0..m {
@@ -60,6 +73,9 @@ pub fn evaluate(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Evaluation, 
             }
             if p.task_reward[c] {
                 reward[li][1] += pr;
+            }
+            if p.choice_action[c] == crate::product::STOP && !p.opaque_reward[c] {
+                reward[li][2] += pr;
             }
             for e in p.succs(c) {
                 let t = local[p.succ_target[e] as usize];
@@ -80,7 +96,7 @@ pub fn evaluate(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Evaluation, 
         }
     }
     // Values h(v) = r(v) + Σ P(v, w) h(w), components in reverse topological order.
-    let mut h = vec![[0.0f64; 2]; m];
+    let mut h = vec![[0.0f64; 3]; m];
     let mut comp_of = vec![u32::MAX; m];
     for (ci, comp) in petgraph::algo::tarjan_scc(&g).iter().enumerate() {
         let members: Vec<usize> = comp.iter().map(|x| x.index()).collect();
@@ -88,15 +104,15 @@ pub fn evaluate(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Evaluation, 
             comp_of[x] = ci as u32;
         }
         // Right-hand sides with the already-solved successors folded in.
-        let pos = |x: usize| members.iter().position(|&y| y == x);
         let k = members.len();
-        let mut rhs = vec![[0.0f64; 2]; k];
+        let mut rhs = vec![[0.0f64; 3]; k];
         for (a, &x) in members.iter().enumerate() {
             rhs[a] = reward[x];
             for &(t, pr) in &trans[x] {
                 if comp_of[t as usize] != ci as u32 {
-                    rhs[a][0] += pr * h[t as usize][0];
-                    rhs[a][1] += pr * h[t as usize][1];
+                    for j in 0..3 {
+                        rhs[a][j] += pr * h[t as usize][j];
+                    }
                 }
             }
         }
@@ -111,104 +127,18 @@ pub fn evaluate(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Evaluation, 
                 "the policy does not stop with probability 1 (a closed cycle never takes the stop action)".into()
             );
         }
-        let sol = if k <= DENSE_LIMIT {
-            let mut mat = vec![0.0f64; k * k];
-            for (a, &x) in members.iter().enumerate() {
-                mat[a * k + a] += 1.0;
-                for &(t, pr) in &trans[x] {
-                    if comp_of[t as usize] == ci as u32 {
-                        let b = pos(t as usize).expect("member");
-                        mat[a * k + b] -= pr;
-                    }
-                }
-            }
-            dense_solve(&mut mat, &mut rhs, k)
-                .ok_or("the policy does not stop with probability 1 (a closed cycle never takes the stop action)")?
-        } else {
-            gauss_seidel(&members, &trans, &comp_of, ci as u32, &rhs)?
-        };
+        // (I − Q) h = rhs inside the component, by sparse LU (three right-hand sides).
+        let local: std::collections::HashMap<usize, usize> = members.iter().enumerate().map(|(a, &x)| (x, a)).collect();
+        let q: Vec<Vec<(usize, f64)>> = members
+            .iter()
+            .map(|&x| trans[x].iter().filter_map(|&(t, pr)| local.get(&(t as usize)).map(|&b| (b, pr))).collect())
+            .collect();
+        let mut cols: Vec<Vec<f64>> = (0..3).map(|j| rhs.iter().map(|r| r[j]).collect()).collect();
+        super::linsolve::solve(&q, false, &mut cols)?;
+        let sol: Vec<[f64; 3]> = (0..k).map(|a| [cols[0][a], cols[1][a], cols[2][a]]).collect();
         for (a, &x) in members.iter().enumerate() {
             h[x] = sol[a];
         }
     }
-    Ok(Evaluation { opacity: h[0][0], task_probability: h[0][1] })
-}
-
-/// Solves `mat · x = rhs` (two right-hand sides) in place; `None` if singular.
-fn dense_solve(mat: &mut [f64], rhs: &mut [[f64; 2]], k: usize) -> Option<Vec<[f64; 2]>> {
-    for col in 0..k {
-        let piv = (col..k).max_by(|&a, &b| mat[a * k + col].abs().total_cmp(&mat[b * k + col].abs()))?;
-        if mat[piv * k + col].abs() < 1e-12 {
-            return None;
-        }
-        if piv != col {
-            for j in 0..k {
-                mat.swap(piv * k + j, col * k + j);
-            }
-            rhs.swap(piv, col);
-        }
-        let d = mat[col * k + col];
-        for r in col + 1..k {
-            let f = mat[r * k + col] / d;
-            if f != 0.0 {
-                for j in col..k {
-                    mat[r * k + j] -= f * mat[col * k + j];
-                }
-                rhs[r][0] -= f * rhs[col][0];
-                rhs[r][1] -= f * rhs[col][1];
-            }
-        }
-    }
-    let mut x = vec![[0.0f64; 2]; k];
-    for r in (0..k).rev() {
-        let mut s = rhs[r];
-        for j in r + 1..k {
-            s[0] -= mat[r * k + j] * x[j][0];
-            s[1] -= mat[r * k + j] * x[j][1];
-        }
-        x[r] = [s[0] / mat[r * k + r], s[1] / mat[r * k + r]];
-    }
-    Some(x)
-}
-
-fn gauss_seidel(
-    members: &[usize],
-    trans: &[Vec<(u32, f64)>],
-    comp_of: &[u32],
-    ci: u32,
-    rhs: &[[f64; 2]],
-) -> Result<Vec<[f64; 2]>, String> {
-    let mut local = std::collections::HashMap::new();
-    for (a, &x) in members.iter().enumerate() {
-        local.insert(x as u32, a);
-    }
-    let inner: Vec<Vec<(usize, f64)>> = members
-        .iter()
-        .map(|&x| trans[x].iter().filter(|t| comp_of[t.0 as usize] == ci).map(|&(t, pr)| (local[&t], pr)).collect())
-        .collect();
-    let mut x = vec![[0.0f64; 2]; members.len()];
-    for _ in 0..1_000_000 {
-        let mut delta = 0.0f64;
-        for a in 0..members.len() {
-            let (mut s, mut diag) = (rhs[a], 0.0);
-            for &(b, pr) in &inner[a] {
-                if b == a {
-                    diag += pr;
-                } else {
-                    s[0] += pr * x[b][0];
-                    s[1] += pr * x[b][1];
-                }
-            }
-            if diag >= 1.0 - 1e-15 {
-                return Err("the policy does not stop with probability 1".into());
-            }
-            let new = [s[0] / (1.0 - diag), s[1] / (1.0 - diag)];
-            delta = delta.max((new[0] - x[a][0]).abs()).max((new[1] - x[a][1]).abs());
-            x[a] = new;
-        }
-        if delta < 1e-14 {
-            return Ok(x);
-        }
-    }
-    Err("the evaluation of the policy did not converge".into())
+    Ok(Evaluation { opacity: h[0][0], transparency: h[0][2], task_probability: h[0][1] })
 }

@@ -40,12 +40,13 @@ pub fn table(c: &Compiled, opts: TableOptions) -> String {
     let _ = writeln!(s, "scenario {}: maximize {}", c.scenario, c.objective.as_str());
     let _ = writeln!(
         s,
-        "sizes: MDP {} states | task DFA {} | secret DFA {} | opaque DFA {} | product {} states | LP {} variables x {} constraints",
+        "sizes: MDP {} states | task DFA {} | secret DFA {} | opaque DFA {} | product {} states ({} up to bisimulation) | LP {} variables x {} constraints",
         st.mdp_states,
         st.task_dfa_states,
         st.secret_dfa_states,
         st.opaque_dfa_states,
         st.product_states,
+        c.quotient_states,
         st.lp_variables,
         st.lp_constraints
     );

@@ -4,6 +4,8 @@
 
 pub mod evaluate;
 pub mod format;
+pub mod linsolve;
+pub mod visits;
 
 use crate::lp::Occupancy;
 use crate::product::ProductMdp;
@@ -40,30 +42,84 @@ impl Policy {
 }
 
 /// Extracts the policy of an occupancy measure, keeping the states it reaches.
+///
+/// Interior-point residue can leave a choice with a little mass that leads to a state
+/// whose own occupancy is zero: such a choice is dropped too (and its state's
+/// distribution renormalized), so the policy is defined wherever it goes. The value of
+/// the result is checked by evaluation afterwards, so nothing here can hide an error.
 pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
     let n = p.n_states();
-    let mut dist: Vec<Option<(f64, Vec<(u32, f64)>)>> = vec![None; n];
-    for v in 0..n as u32 {
-        let total: f64 = p.choices(v).map(|c| occ.m[c]).sum();
-        if total <= 0.0 {
-            continue;
+    let total: Vec<f64> = (0..n as u32).map(|v| p.choices(v).map(|c| occ.m[c]).sum()).collect();
+    let mut banned = vec![false; p.n_choices()];
+    for (v, &t) in total.iter().enumerate() {
+        for c in p.choices(v as u32) {
+            banned[c] = !(t > 0.0) || occ.m[c] / t < NEGLIGIBLE;
         }
-        let mut acts: Vec<(u32, f64)> =
-            p.choices(v).filter(|&c| occ.m[c] / total >= NEGLIGIBLE).map(|c| (c as u32, occ.m[c] / total)).collect();
-        let s: f64 = acts.iter().map(|a| a.1).sum();
-        acts.iter_mut().for_each(|a| a.1 /= s);
-        dist[v as usize] = Some((total, acts));
     }
-    // The states the cleaned policy reaches from v0.
+    'retry: loop {
+        let mut seen = vec![false; n];
+        let mut stack = vec![ProductMdp::INITIAL];
+        seen[ProductMdp::INITIAL as usize] = true;
+        let mut rows = Vec::new();
+        while let Some(v) = stack.pop() {
+            let live: Vec<usize> = p.choices(v).filter(|&c| !banned[c]).collect();
+            if live.is_empty() {
+                return Err(format!("the policy reaches product state {v}, where the occupancy is zero"));
+            }
+            for &c in &live {
+                for e in p.succs(c) {
+                    let t = p.succ_target[e] as usize;
+                    if p.succ_prob[e] > 0.0 && !p.choices(t as u32).any(|d| !banned[d]) {
+                        // `c` leads where the policy is undefined: drop it, start again.
+                        banned[c] = true;
+                        continue 'retry;
+                    }
+                }
+            }
+            for &c in &live {
+                for e in p.succs(c) {
+                    let t = p.succ_target[e];
+                    if p.succ_prob[e] > 0.0 && !seen[t as usize] {
+                        seen[t as usize] = true;
+                        stack.push(t);
+                    }
+                }
+            }
+            let s: f64 = live.iter().map(|&c| occ.m[c]).sum();
+            let actions = live.iter().map(|&c| (c as u32, occ.m[c] / s)).collect();
+            rows.push(PolicyRow { state: v, occupancy: total[v as usize], actions });
+        }
+        rows.sort_by_key(|r| {
+            let st = p.states[r.state as usize];
+            (st.mdp.wrapping_add(1), st.task, st.opaque)
+        });
+        return Ok(Policy { rows });
+    }
+}
+
+/// Lifts a policy of the bisimulation quotient to the product: every member of a class
+/// plays its class's distribution (choices correspond by position, since bisimilar
+/// states offer the same actions in the same order). Lists the product states the
+/// lifted policy reaches, with their expected visits.
+pub fn lift(p: &ProductMdp, q: &crate::product::bisim::Quotient, qpol: &Policy) -> Result<Policy, String> {
+    let n = p.n_states();
+    let mut class_dist: Vec<Option<&[(u32, f64)]>> = vec![None; q.mdp.n_states()];
+    for r in &qpol.rows {
+        class_dist[r.state as usize] = Some(&r.actions);
+    }
+    let mut dist: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
     let mut seen = vec![false; n];
     let mut stack = vec![ProductMdp::INITIAL];
     seen[ProductMdp::INITIAL as usize] = true;
-    let mut rows = Vec::new();
     while let Some(v) = stack.pop() {
-        let Some((occupancy, acts)) = &dist[v as usize] else {
-            return Err(format!("the policy reaches product state {v}, where the occupancy is zero"));
+        let b = q.class_of[v as usize];
+        let Some(acts) = class_dist[b as usize] else {
+            return Err(format!("the lifted policy reaches product state {v}, whose class has no policy"));
         };
-        for &(c, _) in acts {
+        let first_q = q.mdp.choice_start[b as usize];
+        let first_p = p.choice_start[v as usize];
+        dist[v as usize] = acts.iter().map(|&(c, pr)| (first_p + (c - first_q), pr)).collect();
+        for &(c, _) in &dist[v as usize] {
             for e in p.succs(c as usize) {
                 let t = p.succ_target[e];
                 if p.succ_prob[e] > 0.0 && !seen[t as usize] {
@@ -72,14 +128,15 @@ pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
                 }
             }
         }
-        rows.push(PolicyRow { state: v, occupancy: *occupancy, actions: acts.clone() });
     }
+    let x = visits::visits(p, &dist)?;
+    let mut rows: Vec<PolicyRow> = (0..n as u32)
+        .filter(|&v| seen[v as usize])
+        .map(|v| PolicyRow { state: v, occupancy: x[v as usize], actions: std::mem::take(&mut dist[v as usize]) })
+        .collect();
     rows.sort_by_key(|r| {
-        (
-            p.states[r.state as usize].mdp.wrapping_add(1),
-            p.states[r.state as usize].task,
-            p.states[r.state as usize].opaque,
-        )
+        let st = p.states[r.state as usize];
+        (st.mdp.wrapping_add(1), st.task, st.opaque)
     });
     Ok(Policy { rows })
 }

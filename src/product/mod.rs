@@ -5,6 +5,8 @@
 //! successors likewise. The stop choice has no successors: it leads to `⊥`, which holds
 //! no decision and gets no variable, and it carries the two rewards.
 
+pub mod bisim;
+
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
 use crate::opacity::OpaqueDfa;

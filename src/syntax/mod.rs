@@ -2,6 +2,7 @@
 //! diagnostic that says in words what was expected.
 
 pub mod ast;
+pub mod index;
 
 use crate::diag::{Code, Diagnostic, Span};
 use ast::*;
@@ -16,7 +17,7 @@ struct OpqParser;
 
 /// Parses a whole scenario file.
 pub fn parse(source: &str) -> Result<Scenario, Diagnostic> {
-    let mut pairs = OpqParser::parse(Rule::file, source).map_err(|e| syntax_error(source, e))?;
+    let mut pairs = parse_rule(Rule::file, source)?;
     let file = pairs.next().ok_or_else(|| Diagnostic::error(Code::Syntax, "empty parse"))?;
     let mut inner = file.into_inner();
     let header = inner.next().ok_or_else(|| Diagnostic::error(Code::Syntax, "missing header"))?;
@@ -27,15 +28,48 @@ pub fn parse(source: &str) -> Result<Scenario, Diagnostic> {
 
 /// Parses a standalone LTLf formula (the argument of `opq ltlf`).
 pub fn parse_formula(source: &str) -> Result<Formula, Diagnostic> {
-    let mut pairs = OpqParser::parse(Rule::formula_only, source).map_err(|e| syntax_error(source, e))?;
+    let mut pairs = parse_rule(Rule::formula_only, source).map_err(formula_diagnostic)?;
     let top = pairs.next().expect("grammar: formula_only");
     let f = top.into_inner().next().expect("grammar: formula_only holds a formula");
     Ok(formula(f))
 }
 
+/// Parses with pest. A failure is parsed again with pest's parse attempts tracked (three
+/// times slower, so only then), so that the error can name the punctuation it expected.
+fn parse_rule(rule: Rule, source: &str) -> Result<pest::iterators::Pairs<'_, Rule>, Diagnostic> {
+    OpqParser::parse(rule, source).or_else(|_| {
+        // The flag is global: it is only set under this lock, and only for this parse.
+        static DETAIL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _only_us = DETAIL.lock().unwrap_or_else(|e| e.into_inner());
+        pest::set_error_detail(true);
+        let again = OpqParser::parse(rule, source);
+        pest::set_error_detail(false);
+        again.map_err(|e| syntax_error(source, e))
+    })
+}
+
 fn span(p: &Pair<Rule>) -> Span {
     let s = p.as_span();
     Span::new(s.start(), s.end())
+}
+
+/// The span of a declaration or row without the whitespace and comments that pest may
+/// leave at its end (so that a diagnostic does not underline a trailing comment).
+fn tight_span(p: &Pair<Rule>) -> Span {
+    let mut text = p.as_str();
+    loop {
+        let trimmed = text.trim_end();
+        let line_start = trimmed.rfind('\n').map_or(0, |i| i + 1);
+        match trimmed[line_start..].find("//") {
+            Some(c) => text = &trimmed[..line_start + c],
+            None => {
+                text = trimmed;
+                break;
+            }
+        }
+    }
+    let start = p.as_span().start();
+    Span::new(start, start + text.len())
 }
 
 fn ident(p: Pair<Rule>) -> Ident {
@@ -108,7 +142,7 @@ fn cell_set(p: Pair<Rule>) -> Vec<CellItem> {
 }
 
 fn decl(p: Pair<Rule>) -> Decl {
-    let sp = span(&p);
+    let sp = tight_span(&p);
     let rule = p.as_rule();
     let mut it = p.into_inner();
     let kw = it.next().expect("grammar: declarations start with a keyword");
@@ -119,7 +153,7 @@ fn decl(p: Pair<Rule>) -> Decl {
         Rule::initial_decl => DeclKind::Initial(weighted_states(it.next().expect("grammar"))),
         Rule::transitions_decl => DeclKind::Transitions(
             it.map(|row| {
-                let rsp = span(&row);
+                let rsp = tight_span(&row);
                 let mut parts: Vec<Pair<Rule>> = row.into_inner().collect();
                 let succ = parts.pop().expect("grammar: row has successors");
                 let mut names = parts.into_iter().map(ident);
@@ -291,7 +325,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         ident | atom => "a name",
         prob | number => "a probability",
         integer => "a whole number",
-        cell | rowcol => "a cell (a number or `(row, col)`)",
+        cell | rowcol | cell_set | cell_range | weighted_cell | weighted_cells => "a cell (a number or `(row, col)`)",
         formula | paren | op_not | op_next | op_wnext | op_eventually | op_always | lit_true | lit_false | lit_last => {
             "a formula"
         }
@@ -388,7 +422,10 @@ fn previous_token(source: &str, pos: usize) -> Option<&str> {
     let t = &before[..end];
     let last = t.chars().next_back()?;
     let start = if last.is_alphanumeric() || last == '_' || last == '.' {
-        t.rfind(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.')).map_or(0, |i| i + 1)
+        t.char_indices()
+            .rev()
+            .find(|&(_, c)| !(c.is_alphanumeric() || c == '_' || c == '.'))
+            .map_or(0, |(i, c)| i + c.len_utf8())
     } else if t.ends_with("->") {
         t.len() - 2
     } else {
@@ -397,35 +434,157 @@ fn previous_token(source: &str, pos: usize) -> Option<&str> {
     Some(&t[start..])
 }
 
-fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
-    let pos = match e.location {
-        pest::error::InputLocation::Pos(p) => p,
-        pest::error::InputLocation::Span((s, _)) => s,
-    };
-    let positives = match &e.variant {
-        pest::error::ErrorVariant::ParsingError { positives, .. } => positives.clone(),
-        pest::error::ErrorVariant::CustomError { .. } => Vec::new(),
-    };
-    let mut wanted: Vec<&str> = Vec::new();
-    for r in positives {
-        if let Some(d) = describe(r) {
-            if !wanted.contains(&d) {
-                wanted.push(d);
+/// How each declaration is written, for help lines.
+const FORMS: &[(&str, &str)] = &[
+    ("scenario", "`scenario NAME`"),
+    ("states", "`states S1 S2 ...`"),
+    ("actions", "`actions A1 A2 ...`"),
+    ("initial", "`initial S` or `initial S1: P, S2: P`"),
+    ("transitions", "`transitions { STATE ACTION ... -> SUCCESSOR: P, SUCCESSOR: P }`, one row per line"),
+    ("label", "`label NAME = S1 S2 ...`"),
+    ("observe", "`observe { S1 | S2 S3 | ... }`"),
+    ("start_state", "`start_state NAME`"),
+    ("stop_action", "`stop_action NAME`"),
+    ("task", "`task FORMULA`, for example `task F goal`"),
+    ("secret", "`secret FORMULA`, for example `secret F (a & X b)`"),
+    ("objective", "`objective opacity` or `objective transparency`"),
+    ("thresholds", "`thresholds P1 P2 ...`"),
+    ("threshold", "`threshold P ...`"),
+    ("grid", "`grid WIDTH x HEIGHT`, for example `grid 6 x 6`"),
+    ("walls", "`walls CELLS`, for example `walls 3 7..9 (2,0)..(3,1)`"),
+    ("alarms", "`alarms CELLS`"),
+    ("slip", "`slip P`"),
+    ("start", "`start CELL` or `start C1: P, C2: P`"),
+    ("region", "`region NAME = CELLS`"),
+    ("sensor", "`sensor NAME binary covers CELLS` (or `precise`)"),
+    ("drone", "`drone NAME route C1 C2 ... move P`, optionally followed by `camera north east ...`"),
+    ("variant", "`variant NAME { without NAME ... DECLARATIONS }`"),
+];
+
+/// The code of each line before `pos` (comments cut off), with the offset it starts at.
+fn code_before(source: &str, pos: usize) -> impl Iterator<Item = (usize, &str)> {
+    let before = &source[..pos];
+    before.split_inclusive('\n').scan(0, |start, line| {
+        let at = *start;
+        *start += line.len();
+        Some((at, line.split("//").next().unwrap_or("")))
+    })
+}
+
+/// The keyword of the declaration that `pos` lies in.
+fn current_declaration(source: &str, pos: usize) -> Option<&'static str> {
+    let mut last = None;
+    for (_, code) in code_before(source, pos) {
+        for w in code.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_')) {
+            if let Some((k, _)) = FORMS.iter().find(|(k, _)| *k == w) {
+                last = Some(*k);
             }
         }
     }
-    // pest reports literal tokens (`{`, `->`, `:`) only by their enclosing rule; name the
-    // punctuation that the grammar allows at this point when the rule list says nothing.
+    last
+}
+
+/// The offset of the last `open` bracket before `pos` that is not closed before it.
+fn unclosed(source: &str, pos: usize, open: char, close: char) -> Option<usize> {
+    let mut stack = Vec::new();
+    for (at, code) in code_before(source, pos) {
+        for (i, c) in code.char_indices() {
+            if c == open {
+                stack.push(at + i);
+            } else if c == close {
+                stack.pop();
+            }
+        }
+    }
+    stack.pop()
+}
+
+fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
+    let mut pos = match e.location {
+        pest::error::InputLocation::Pos(p) => p,
+        pest::error::InputLocation::Span((s, _)) => s,
+    };
+    let mut positives = match &e.variant {
+        pest::error::ErrorVariant::ParsingError { positives, .. } => positives.clone(),
+        pest::error::ErrorVariant::CustomError { .. } => Vec::new(),
+    };
+    // pest names only rules; the literal tokens (`->`, `:`, `x`, `}`) that the grammar
+    // wanted come from its parse attempts, which also see past a failed declaration
+    // (pest backtracks to the declaration's start, the attempts remember the failure).
+    let mut tokens: Vec<String> = Vec::new();
+    if let Some(attempts) = e.parse_attempts() {
+        // Punctuation, and the `x` of `grid W x H`: not whitespace, comments, character
+        // ranges (shown as `a..z`) or the letters of names and keywords.
+        let literal = |t: &String| {
+            let punctuation = t.chars().all(|c| c.is_ascii_punctuation()) && !["//", "_"].contains(&t.as_str());
+            (punctuation && !(t.len() > 2 && t.contains(".."))) || t == "x"
+        };
+        let found: Vec<String> =
+            attempts.expected_tokens().iter().map(|t| t.to_string()).filter(|t| literal(t)).collect();
+        if attempts.max_position >= pos && !found.is_empty() {
+            if attempts.max_position > pos {
+                pos = attempts.max_position;
+                positives = attempts.call_stacks().iter().filter_map(|c| c.deepest.get_rule().copied()).collect();
+            }
+            tokens = found;
+        }
+    }
+    let mut wanted: Vec<String> = Vec::new();
+    for d in positives.into_iter().filter_map(describe) {
+        if !wanted.iter().any(|w| w == d) {
+            wanted.push(d.to_string());
+        }
+    }
+    let has = |wanted: &[String], s: &str| wanted.iter().any(|w| w == s);
+    for t in tokens {
+        // Tokens that start or make up what a description already says.
+        let said = match t.as_str() {
+            "&" | "|" | "->" | "<->" => has(&wanted, "an operator"),
+            "!" => has(&wanted, "a formula"),
+            "." => has(&wanted, "a probability"),
+            "(" => has(&wanted, "a formula") || has(&wanted, "a cell (a number or `(row, col)`)"),
+            _ => false,
+        };
+        if said {
+            continue;
+        }
+        let t = format!("`{t}`");
+        if !wanted.contains(&t) {
+            wanted.push(t);
+        }
+    }
+    if has(&wanted, "a declaration") {
+        wanted.retain(|w| w != "the end of the file");
+    }
+    if has(&wanted, "a formula") {
+        // A name is a formula.
+        wanted.retain(|w| w != "a name");
+    }
+    let word = word_at(source, pos);
+    let starts_declaration = FORMS.iter().any(|(k, _)| *k == word);
+    // A declaration keyword inside an open `{ ... }` or `( ... )`: it was never closed.
+    let unclosed = if starts_declaration {
+        unclosed(source, pos, '{', '}')
+            .map(|b| (b, '{', '}'))
+            .or_else(|| unclosed(source, pos, '(', ')').filter(|_| has(&wanted, "`)`")).map(|b| (b, '(', ')')))
+    } else {
+        None
+    };
+    if let Some((_, _, close)) = unclosed {
+        let close = format!("`{close}`");
+        if !has(&wanted, &close) {
+            wanted.push(close);
+        }
+    }
     let expected = match wanted.len() {
         0 => "something else".to_string(),
-        1 => wanted[0].to_string(),
+        1 => wanted[0].clone(),
         _ => {
             let (last, init) = wanted.split_last().expect("non-empty");
             format!("{} or {}", init.join(", "), last)
         }
     };
     let at_end = pos >= source.trim_end().len();
-    let word = word_at(source, pos);
     let found = if at_end {
         "the end of the file".to_string()
     } else if !word.is_empty() {
@@ -434,28 +593,191 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
         let c = source[pos..].chars().next().unwrap_or(' ');
         format!("`{c}`")
     };
-    let message = match previous_token(source, pos) {
+    let prev = previous_token(source, pos);
+    let message = match prev {
         Some(prev) => format!("expected {expected} after `{prev}`, found {found}"),
         None => format!("expected {expected}, found {found}"),
     };
     let len = if at_end { 0 } else { word.len().max(source[pos..].chars().next().map_or(0, char::len_utf8)) };
     let sp = Span::new(pos, pos + len);
     let mut d = Diagnostic::error(Code::Syntax, message).at(sp, format!("expected {expected}"));
-    if KEYWORDS.contains(&word) && wanted.contains(&"a name") {
+    let wants = |s: &str| has(&wanted, s);
+    // A misspelt declaration keyword.
+    let suggestion = if word.is_empty() || KEYWORDS.contains(&word) {
+        None
+    } else {
+        crate::diag::suggest(word, FORMS.iter().map(|(k, _)| *k).filter(|k| *k != "scenario"))
+    };
+    // A keyword on a new line where a name was expected usually starts the next
+    // declaration: the one before it is unfinished.
+    let same_line = source[..pos].rfind('\n').is_none_or(|nl| {
+        let line = &source[nl + 1..pos];
+        !line.trim().is_empty() && !line.trim_start().starts_with("//")
+    });
+    let unfinished = starts_declaration && !same_line;
+    if wants(describe(Rule::kw_scenario).unwrap_or_default()) {
+        d = d.help("every .opq file starts with `scenario NAME`, after comments only: add it as the first line");
+    } else if KEYWORDS.contains(&word) && (wants("a name") || wants("a formula")) && !unfinished {
         d.code = Code::Keyword;
         d = d.help(format!("`{word}` is a keyword of the language and cannot be used as a name; rename it"));
-    } else if wanted.contains(&"a probability") {
+    } else if let Some((b, open, close)) = unclosed {
+        let line = source[..b].matches('\n').count() + 1;
+        d = d
+            .also(Span::new(b, b + 1), "opened here")
+            .help(format!("the `{open}` on line {line} is never closed: add `{close}` before `{word}`"));
+    } else if unfinished {
+        let form = current_declaration(source, pos).and_then(|k| FORMS.iter().find(|(f, _)| *f == k));
+        d = d.help(match form {
+            Some((k, f)) => {
+                format!("`{word}` starts a new declaration, but the `{k}` before it is unfinished: it is written {f}")
+            }
+            None => format!("`{word}` starts a new declaration, but the one before it is unfinished"),
+        });
+    } else if wants("a probability") {
         d = d.help("a probability is a number in [0, 1] such as `0.25`, or a fraction such as `1/4`");
-    } else if wanted.contains(&"a formula") {
+    } else if wants("a formula") || wants("an operator") {
         d = d.help(
             "a formula is built from names, `true`, `false`, `last`, `! & | -> <->`, `X WX F G U R` and parentheses",
         );
-    } else if wanted.contains(&"a declaration") {
+    } else if let (true, Some(k)) = (wants("a declaration"), suggestion) {
+        d = d.help(format!("did you mean `{k}`? {} `{k}` declaration is written {}", article(k, true), form_of(k)));
+    } else if let (false, Some(k)) = (wanted.len() == 1 && wants("a declaration"), current_declaration(source, pos)) {
+        d = d.help(format!("{} `{k}` declaration is written {}", article(k, false), form_of(k)));
+    } else if wants("a declaration") {
         d = d.help("each declaration starts with a keyword: states, actions, initial, transitions, label, observe, task, secret, objective, thresholds (or grid, walls, alarms, slip, start, region, sensor, drone, variant)");
     } else {
         d = d.help("see the language tour in the README for the form of each declaration");
     }
+    refine_formula_error(source, pos, &wanted, d)
+}
+
+/// A syntax error in a standalone formula (`opq ltlf`): its input ends with the formula.
+fn formula_diagnostic(mut d: Diagnostic) -> Diagnostic {
+    d.message = d.message.replace("the end of the file", "the end of the formula");
+    if let Some((_, label)) = &mut d.primary {
+        *label = label.replace("the end of the file", "the end of the formula");
+    }
     d
+}
+
+/// Operators of other notations, with the one to write instead and what it means.
+const FOREIGN_OPERATORS: &[(&str, &str, &str)] = &[
+    ("&&", "&", "and"),
+    ("||", "|", "or"),
+    ("=>", "->", "implies"),
+    ("==>", "->", "implies"),
+    ("<=>", "<->", "if and only if"),
+    ("==", "<->", "if and only if"),
+    ("=", "<->", "if and only if"),
+    ("~", "!", "not"),
+    ("∧", "&", "and"),
+    ("∨", "|", "or"),
+    ("¬", "!", "not"),
+    ("→", "->", "implies"),
+    ("⇒", "->", "implies"),
+    ("↔", "<->", "if and only if"),
+    ("⇔", "<->", "if and only if"),
+];
+
+/// A foreign operator at `pos`, perhaps continuing a valid one just before it (the
+/// second `&` of `&&`): its span, the operator to write instead, and its meaning.
+fn foreign_operator(source: &str, pos: usize) -> Option<(Span, &'static str, &'static str)> {
+    let is_op = |c: char| "&|=<>~-!∧∨¬→⇒↔⇔".contains(c);
+    let end = source[pos..].char_indices().find(|&(_, c)| !is_op(c)).map_or(source.len(), |(i, _)| pos + i);
+    let start = source[..pos].char_indices().rev().take_while(|&(_, c)| is_op(c)).last().map_or(pos, |(i, _)| i);
+    let lookup = |run: &str| -> Option<(&'static str, &'static str)> {
+        if let Some(&(_, fix, meaning)) = FOREIGN_OPERATORS.iter().find(|(op, _, _)| *op == run) {
+            return Some((fix, meaning));
+        }
+        // `&&&`, `|||`: a repeated connective.
+        let first = run.chars().next()?;
+        match (first, run.len() > 1 && run.chars().all(|c| c == first)) {
+            ('&', true) => Some(("&", "and")),
+            ('|', true) => Some(("|", "or")),
+            _ => None,
+        }
+    };
+    [(start, end), (pos, end)]
+        .into_iter()
+        .filter(|&(s, e)| s < e)
+        .find_map(|(s, e)| lookup(&source[s..e]).map(|(fix, meaning)| (Span::new(s, e), fix, meaning)))
+}
+
+/// The positions of the `(` still open at `pos`, comments skipped.
+fn open_parens(source: &str, pos: usize) -> Vec<usize> {
+    let mut open = Vec::new();
+    for (at, code) in code_before(source, pos) {
+        for (i, c) in code.char_indices() {
+            if c == '(' {
+                open.push(at + i);
+            } else if c == ')' {
+                open.pop();
+            }
+        }
+    }
+    open
+}
+
+/// Sharper words for mistakes inside a formula: an operator of another notation (`&&`,
+/// `=>`, `~`), a temporal keyword used as a name in operand position (`G X`, `a & F`),
+/// and unbalanced parentheses.
+fn refine_formula_error(source: &str, pos: usize, wanted: &[String], mut d: Diagnostic) -> Diagnostic {
+    let wants = |s: &str| wanted.iter().any(|w| w == s);
+    if !(wants("a formula") || wants("an operator")) || pos > source.len() || !source.is_char_boundary(pos) {
+        return d;
+    }
+    let at_end = pos >= source.trim_end_matches(|c: char| c.is_whitespace() || c == '\u{FEFF}').len();
+    if !at_end && let Some((sp, fix, meaning)) = foreign_operator(source, pos) {
+        let op = &source[sp.start..sp.end];
+        d.code = Code::Syntax;
+        d.message = format!("`{op}` is not an operator of this language: write `{fix}` for \"{meaning}\"");
+        d.primary = Some((sp, "unknown operator".into()));
+        return d;
+    }
+    let open = open_parens(source, pos);
+    if source[pos..].starts_with(')') && open.is_empty() && d.message.ends_with("found `)`") {
+        d.message.push_str(" without a matching `(`");
+    }
+    if at_end
+        && wants("`)`")
+        && d.secondary.is_empty()
+        && let Some(&p) = open.last()
+    {
+        d = d.also(Span::new(p, p + 1), "this `(` is never closed");
+    }
+    // `X` in `G X`: an operator without its operand, where a name is more likely meant.
+    let offset = |t: &str| t.as_ptr() as usize - source.as_ptr() as usize;
+    if wants("a formula")
+        && d.code == Code::Syntax
+        && let Some(prev) = previous_token(source, pos).filter(|p| ["X", "WX", "F", "G"].contains(p))
+    {
+        let start = offset(prev);
+        let operand_position = previous_token(source, start)
+            .is_some_and(|p| ["X", "WX", "F", "G", "U", "R", "!", "&", "|", "->", "<->", "("].contains(&p));
+        if operand_position {
+            d.code = Code::Keyword;
+            d.primary = Some((Span::new(start, start + prev.len()), format!("`{prev}` is an operator, not a name")));
+            d.help = Some(format!(
+                "`{prev}` is a keyword (an LTLf operator) and needs an operand; if it is meant as a proposition, rename it"
+            ));
+        }
+    }
+    d
+}
+
+/// "a" or "an" before a word (capitalised at the start of a sentence).
+fn article(word: &str, capital: bool) -> &'static str {
+    let vowel = word.starts_with(['a', 'e', 'i', 'o', 'u']);
+    match (vowel, capital) {
+        (true, true) => "An",
+        (true, false) => "an",
+        (false, true) => "A",
+        (false, false) => "a",
+    }
+}
+
+fn form_of(keyword: &str) -> &'static str {
+    FORMS.iter().find(|(k, _)| *k == keyword).map_or("as the README shows", |(_, f)| f)
 }
 
 #[cfg(test)]
@@ -497,6 +819,36 @@ mod tests {
         assert_eq!(d.code, Code::Keyword);
         let d = parse_formula("a & (b | c").unwrap_err();
         assert!(d.message.contains("expected an operator"), "{}", d.message);
+    }
+
+    #[test]
+    fn declaration_spans_end_at_their_last_token() {
+        let src = "scenario x\ninitial a: 0.5, b // the rest\n// more\nstates a b\n";
+        let s = parse(src).unwrap();
+        let sp = s.decls[0].span;
+        assert_eq!(&src[sp.start..sp.end], "initial a: 0.5, b");
+    }
+
+    #[test]
+    fn syntax_errors_name_the_punctuation_they_expected() {
+        let msg = |src: &str| parse(src).unwrap_err().message;
+        assert_eq!(msg("scenario x\ngrid 4 3\n"), "expected `x` after `4`, found `3`");
+        assert_eq!(msg("scenario x\nlabel l a b\n"), "expected `=` after `l`, found `a`");
+        assert_eq!(msg("scenario x\ntransitions {\n a go b\n}\n"), "expected a name or `->` after `b`, found `}`");
+        let d = parse("scenario x\nobserve { a | b\ntask F a\n").unwrap_err();
+        assert_eq!(d.message, "expected a name or `}` after `b`, found `task`");
+        assert_eq!(d.code, Code::Syntax, "an unclosed brace, not a keyword used as a name");
+        assert!(d.help.unwrap().contains("never closed"));
+        let d = parse("scenario x\nstate a\n").unwrap_err();
+        assert_eq!(
+            d.help.as_deref(),
+            Some("did you mean `states`? A `states` declaration is written `states S1 S2 ...`")
+        );
+        // No message names a grammar rule.
+        for src in ["scenario", "scenario x\ngrid", "scenario x\ndrone d route 1 move", "scenario x\nsensor s", "x"] {
+            let m = msg(src);
+            assert!(!m.contains('_') && !m.contains("kw"), "{src:?}: {m}");
+        }
     }
 
     #[test]

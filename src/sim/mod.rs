@@ -1,0 +1,699 @@
+//! Monte-Carlo simulation of policies on the original MDP, judged independently of the
+//! opaque-observation DFA and of the product MDP (issue 5, "trust the numbers").
+//!
+//! A run starts at `⊤`, samples `s0` from `mu0` and then repeatedly samples an action from
+//! the policy and a successor from `P(· | s, a)`, until the policy stops. The policy is a
+//! policy on the product MDP, so the run's product state `(s, q_task, q_opaque)` is
+//! tracked alongside by stepping the task DFA on `L(s')` and the opaque DFA on
+//! `obs(s, a, s')` (markers included); that is the policy's memory and nothing more.
+//!
+//! Each run is judged twice:
+//! - independently: opacity by the observer's own estimate, the set of
+//!   `(MDP state, secret DFA state)` pairs consistent with the observation word so far
+//!   (opaque iff at the end it holds a pair with the secret satisfied and one with it
+//!   violated, semantics.md §3); the task by evaluating the formula on the run's trace with
+//!   the direct LTLf evaluator [`crate::ltlf::eval`];
+//! - by the automata the LP uses: the opaque DFA after `⋉` and the task DFA's state.
+//!
+//! The two judges must agree on every run ([`Outcome::opacity_mismatches`],
+//! [`Outcome::task_mismatches`]); the empirical frequencies must agree with the LP's values
+//! up to sampling noise ([`Report::disagreements`]).
+//!
+//! The random numbers come from [`Rng`] (xoshiro256** seeded through SplitMix64): integer
+//! arithmetic only, then one exact conversion to `f64`, so one seed gives the same runs on
+//! every machine.
+
+pub mod load;
+pub mod output;
+
+use crate::check::Checked;
+use crate::diag::{Code, Diagnostic};
+use crate::ltlf::LtlfDfa;
+use crate::model::Mdp;
+use crate::opacity::OpaqueDfa;
+use crate::pipeline::{Built, Compiled};
+use crate::product::{ProductMdp, ProductState, STOP, TOP};
+use crate::syntax::ast::Objective;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+// ------------------------------------------------------------------------- random numbers
+
+/// A small, portable pseudo-random generator: xoshiro256** (Blackman and Vigna), its
+/// state filled from the seed by SplitMix64.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Rng {
+    s: [u64; 4],
+}
+
+/// One step of SplitMix64: advances `x` and returns the mixed value.
+fn splitmix64(x: &mut u64) -> u64 {
+    *x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *x;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        let mut x = seed;
+        let s = [splitmix64(&mut x), splitmix64(&mut x), splitmix64(&mut x), splitmix64(&mut x)];
+        // SplitMix64 never yields four zero words in a row, but be safe: an all-zero
+        // state would be a fixed point.
+        if s == [0; 4] { Rng { s: [1, 0, 0, 0] } } else { Rng { s } }
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        let s = &mut self.s;
+        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
+        let t = s[1] << 17;
+        s[2] ^= s[0];
+        s[3] ^= s[1];
+        s[1] ^= s[2];
+        s[0] ^= s[3];
+        s[2] ^= t;
+        s[3] = s[3].rotate_left(45);
+        result
+    }
+
+    /// A uniform number in `[0, 1)` with 53 random bits (the conversion is exact).
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Samples an index from the cumulative weights `cum` (non-decreasing, last > 0).
+    /// Entries of zero weight are never drawn.
+    pub fn pick(&mut self, cum: &[f64]) -> usize {
+        let x = self.next_f64() * cum[cum.len() - 1];
+        match cum.iter().position(|&c| x < c) {
+            Some(i) => i,
+            // `x` rounded up to the total: the last entry of positive weight.
+            None => (0..cum.len()).rev().find(|&i| cum[i] > if i == 0 { 0.0 } else { cum[i - 1] }).unwrap_or(0),
+        }
+    }
+}
+
+/// Cumulative sums of `w`, added up left to right (so the same on every machine).
+fn cumulative(w: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    let mut acc = 0.0;
+    w.into_iter()
+        .map(|p| {
+            acc += p.max(0.0);
+            acc
+        })
+        .collect()
+}
+
+// ------------------------------------------------------------------------- a fast hasher
+
+/// A multiplicative hasher for the small integer keys of the simulation's caches (the
+/// standard SipHash is several times slower on them). Only lookups use it, never
+/// iteration order, so results do not depend on it.
+#[derive(Default, Clone, Copy)]
+struct FxHasher(u64);
+
+const FX_K: u64 = 0x51_7c_c1_b7_27_22_0a_95;
+
+impl FxHasher {
+    #[inline]
+    fn add(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(FX_K);
+    }
+}
+
+impl Hasher for FxHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            self.add(u64::from_le_bytes(c.try_into().expect("8 bytes")));
+        }
+        for &b in chunks.remainder() {
+            self.add(b as u64);
+        }
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.add(i as u64);
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.add(i);
+    }
+    fn write_usize(&mut self, i: usize) {
+        self.add(i as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+// ------------------------------------------------------------------------- the model
+
+/// What a simulation reads: the original MDP, the automata, the product (for the
+/// policy's state ids only) and the checked scenario (for the task formula and names).
+#[derive(Clone, Copy)]
+pub struct Model<'a> {
+    pub mdp: &'a Mdp,
+    pub task: &'a LtlfDfa,
+    pub secret: &'a LtlfDfa,
+    pub opaque: &'a OpaqueDfa,
+    pub product: &'a ProductMdp,
+    pub checked: &'a Checked,
+}
+
+impl<'a> Model<'a> {
+    pub fn of_compiled(c: &'a Compiled) -> Self {
+        Model {
+            mdp: &c.mdp,
+            task: &c.task,
+            secret: &c.secret,
+            opaque: &c.opaque,
+            product: &c.product,
+            checked: &c.checked,
+        }
+    }
+    pub fn of_built(b: &'a Built) -> Self {
+        Model {
+            mdp: &b.mdp,
+            task: &b.task,
+            secret: &b.secret,
+            opaque: &b.opaque,
+            product: &b.product,
+            checked: &b.checked,
+        }
+    }
+}
+
+// ------------------------------------------------------------------------- the observer's estimate
+
+/// Interned estimate sets: sorted pair codes `s · n_secret + q`, with cached transitions.
+struct Estimates {
+    n_secret: u32,
+    sets: Vec<Box<[u32]>>,
+    index: FxMap<Box<[u32]>, u32>,
+    /// Per set: the play is opaque if it stops here (a satisfied and a violated pair).
+    opaque_at_end: Vec<bool>,
+    next: FxMap<(u32, u32), u32>,
+    scratch: Vec<u32>,
+}
+
+impl Estimates {
+    fn intern(&mut self, mut codes: Vec<u32>, accepting: &[bool]) -> u32 {
+        codes.sort_unstable();
+        codes.dedup();
+        let codes = codes.into_boxed_slice();
+        if let Some(&id) = self.index.get(&codes) {
+            return id;
+        }
+        let id = self.sets.len() as u32;
+        let n = self.n_secret;
+        let sat = codes.iter().any(|&c| accepting[(c % n) as usize]);
+        let viol = codes.iter().any(|&c| !accepting[(c % n) as usize]);
+        self.opaque_at_end.push(sat && viol);
+        self.sets.push(codes.clone());
+        self.index.insert(codes, id);
+        id
+    }
+
+    /// The estimate after observing `o` from estimate `set`: every `(s', δ_s(q, L(s')))`
+    /// with `(s, q)` in the set, some action at `s`, `P(s' | s, a) > 0`, `obs = o`.
+    fn step(&mut self, set: u32, o: u32, mdp: &Mdp, secret: &LtlfDfa, letters: &[u32]) -> u32 {
+        if let Some(&t) = self.next.get(&(set, o)) {
+            return t;
+        }
+        let n = self.n_secret;
+        let mut out = std::mem::take(&mut self.scratch);
+        out.clear();
+        for &c in self.sets[set as usize].iter() {
+            let (s, q) = (c / n, c % n);
+            for r in mdp.rows(s) {
+                for e in mdp.succs(r) {
+                    if mdp.succ_obs[e] == o && mdp.succ_prob[e] > 0.0 {
+                        let s2 = mdp.succ_target[e];
+                        out.push(s2 * n + secret.dfa.next(q, letters[s2 as usize]));
+                    }
+                }
+            }
+        }
+        let t = self.intern(out.clone(), &secret.dfa.accepting);
+        self.scratch = out;
+        self.next.insert((set, o), t);
+        t
+    }
+}
+
+// ------------------------------------------------------------------------- simulation
+
+/// One finished run, as the visitor of [`Simulator::run`] sees it.
+pub struct Run<'r> {
+    /// `s0 … sn`: the trace's states (markers excluded).
+    pub states: &'r [u32],
+    /// The observation word, markers included: `⋊ o1 … on ⋉`, as opaque DFA letters.
+    pub word: &'r [u32],
+    /// The independent judges: the observer's estimate and the direct LTLf evaluation.
+    pub opaque: bool,
+    pub task: bool,
+    /// Whether the run itself satisfies the secret (its own secret DFA run).
+    pub secret: bool,
+    /// The automata's verdicts: the opaque DFA after `⋉`, the task DFA's last state.
+    pub dfa_opaque: bool,
+    pub dfa_task: bool,
+}
+
+/// Counts over the runs of one simulation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Outcome {
+    pub runs: u64,
+    /// Runs judged opaque by the observer's estimate.
+    pub opaque: u64,
+    /// Runs whose trace satisfies the task formula (direct evaluation).
+    pub task: u64,
+    /// Runs whose trace satisfies the secret.
+    pub secret: u64,
+    /// Moves taken, the stop move included.
+    pub steps: u64,
+    /// Runs where the estimate judge and the opaque DFA disagree (must be 0).
+    pub opacity_mismatches: u64,
+    /// Runs where the LTLf evaluator and the task DFA disagree (must be 0).
+    pub task_mismatches: u64,
+    /// Runs whose own (state, secret state) was missing from the observer's estimate (must be 0).
+    pub estimate_misses: u64,
+}
+
+/// A run longer than this many moves is taken for a policy that never stops.
+pub const MAX_STEPS: u64 = 10_000_000;
+
+/// The precomputed tables of a model, shared by all simulations on it (the estimate
+/// cache keeps growing across them).
+pub struct Simulator<'a> {
+    pub model: Model<'a>,
+    task_letters: Vec<u32>,
+    secret_letters: Vec<u32>,
+    /// Per MDP successor entry: cumulative probability within its row.
+    succ_cum: Vec<f64>,
+    init_cum: Vec<f64>,
+    product_index: FxMap<ProductState, u32>,
+    estimates: Estimates,
+    initial_estimate: u32,
+    /// The task formula's atoms and their proposition ids.
+    atoms: Vec<(String, Option<u32>)>,
+}
+
+impl<'a> Simulator<'a> {
+    pub fn new(model: Model<'a>) -> Result<Self, String> {
+        let mdp = model.mdp;
+        let n_secret = model.secret.dfa.n_states() as u64;
+        if (mdp.n_states() as u64).saturating_mul(n_secret) >= u32::MAX as u64 {
+            return Err(format!(
+                "the observer's estimate needs {} x {} pair codes, more than 32 bits hold",
+                mdp.n_states(),
+                n_secret
+            ));
+        }
+        let mut succ_cum = vec![0.0; mdp.n_transitions()];
+        for r in 0..mdp.row_action.len() {
+            let range = mdp.succs(r);
+            let c = cumulative(mdp.succ_prob[range.clone()].iter().copied());
+            succ_cum[range].copy_from_slice(&c);
+        }
+        let init_cum = cumulative(mdp.initial.iter().map(|x| x.1));
+        if init_cum.last().is_none_or(|&t| t <= 0.0) {
+            return Err("the initial distribution is empty".into());
+        }
+        let product_index = model.product.states.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
+        let secret_letters = model.secret.letters(mdp);
+        let mut estimates = Estimates {
+            n_secret: n_secret as u32,
+            sets: Vec::new(),
+            index: FxMap::default(),
+            opaque_at_end: Vec::new(),
+            next: FxMap::default(),
+            scratch: Vec::new(),
+        };
+        let sdfa = &model.secret.dfa;
+        let init: Vec<u32> = mdp
+            .initial
+            .iter()
+            .filter(|x| x.1 > 0.0)
+            .map(|&(s0, _)| s0 * n_secret as u32 + sdfa.next(sdfa.initial, secret_letters[s0 as usize]))
+            .collect();
+        let initial_estimate = estimates.intern(init, &sdfa.accepting);
+        let mut atoms: Vec<(String, Option<u32>)> = Vec::new();
+        model.checked.task.for_each_atom(&mut |a, _| {
+            if !atoms.iter().any(|x| x.0 == a) {
+                atoms.push((a.to_string(), mdp.ap_index(a)));
+            }
+        });
+        Ok(Simulator {
+            model,
+            task_letters: model.task.letters(mdp),
+            secret_letters,
+            succ_cum,
+            init_cum,
+            product_index,
+            estimates,
+            initial_estimate,
+            atoms,
+        })
+    }
+
+    /// Distinct observer estimates met so far.
+    pub fn estimate_sets(&self) -> usize {
+        self.estimates.sets.len()
+    }
+
+    /// Simulates `runs` runs of the policy `dist[v] = [(product choice, probability)]`
+    /// from `seed`, calling `visit` after each run. Fails if a run reaches a product state
+    /// where the policy gives no action, or does not stop within [`MAX_STEPS`] moves.
+    pub fn run(
+        &mut self,
+        dist: &[Vec<(u32, f64)>],
+        runs: u64,
+        seed: u64,
+        mut visit: impl FnMut(&Run),
+    ) -> Result<Outcome, String> {
+        let m = self.model;
+        let (mdp, p) = (m.mdp, m.product);
+        let (tdfa, sdfa, odfa) = (&m.task.dfa, &m.secret.dfa, &m.opaque.dfa);
+        let (start_letter, end_letter) = (m.opaque.start_letter(), m.opaque.end_letter());
+        // The policy per product state as (MDP row or STOP, cumulative probability).
+        let mut pol_start = Vec::with_capacity(p.n_states() + 1);
+        let mut pol_row: Vec<u32> = Vec::new();
+        let mut pol_cum: Vec<f64> = Vec::new();
+        pol_start.push(0u32);
+        for (v, d) in dist.iter().enumerate().take(p.n_states()) {
+            let s = p.states[v].mdp;
+            let mut acc = 0.0;
+            for &(c, pr) in d {
+                if pr <= 0.0 || s == TOP {
+                    continue;
+                }
+                let a = p.choice_action[c as usize];
+                let row = if a == STOP {
+                    STOP
+                } else {
+                    match mdp.rows(s).find(|&r| mdp.row_action[r] == a) {
+                        Some(r) => r as u32,
+                        None => {
+                            return Err(format!(
+                                "the policy picks an action at product state {v} that its MDP state does not enable"
+                            ));
+                        }
+                    }
+                };
+                acc += pr;
+                pol_row.push(row);
+                pol_cum.push(acc);
+            }
+            pol_start.push(pol_row.len() as u32);
+        }
+        pol_start.resize(p.n_states() + 1, pol_row.len() as u32);
+
+        let mut rng = Rng::new(seed);
+        let mut out = Outcome { runs, ..Outcome::default() };
+        let mut states: Vec<u32> = Vec::new();
+        let mut word: Vec<u32> = Vec::new();
+        let nq = self.estimates.n_secret;
+        for _ in 0..runs {
+            states.clear();
+            word.clear();
+            let mut s = mdp.initial[rng.pick(&self.init_cum)].0;
+            let mut qt = tdfa.next(tdfa.initial, self.task_letters[s as usize]);
+            let mut qo = odfa.next(odfa.initial, start_letter);
+            let mut qs = sdfa.next(sdfa.initial, self.secret_letters[s as usize]);
+            let mut est = self.initial_estimate;
+            states.push(s);
+            word.push(start_letter);
+            let mut steps = 0u64;
+            loop {
+                let key = ProductState { mdp: s, task: qt, opaque: qo };
+                let Some(&v) = self.product_index.get(&key) else {
+                    return Err(format!(
+                        "the run reached ({}, {qt}, {qo}), which is not a state of the product MDP",
+                        mdp.state_names[s as usize]
+                    ));
+                };
+                let (a, b) = (pol_start[v as usize] as usize, pol_start[v as usize + 1] as usize);
+                if a == b {
+                    return Err(format!(
+                        "the policy reaches product state {v} ({}, {qt}, {qo}) but gives no action there",
+                        mdp.state_names[s as usize]
+                    ));
+                }
+                steps += 1;
+                let row = pol_row[a + rng.pick(&pol_cum[a..b])];
+                if row == STOP {
+                    break;
+                }
+                if steps > MAX_STEPS {
+                    return Err(format!(
+                        "a run did not stop within {MAX_STEPS} moves: the policy does not stop with probability 1"
+                    ));
+                }
+                let range = mdp.succs(row as usize);
+                let e = range.start + rng.pick(&self.succ_cum[range]);
+                let (s2, o) = (mdp.succ_target[e], mdp.succ_obs[e]);
+                qt = tdfa.next(qt, self.task_letters[s2 as usize]);
+                qo = odfa.next(qo, o);
+                qs = sdfa.next(qs, self.secret_letters[s2 as usize]);
+                est = self.estimates.step(est, o, mdp, m.secret, &self.secret_letters);
+                s = s2;
+                states.push(s);
+                word.push(o);
+            }
+            word.push(end_letter);
+            out.steps += steps;
+            let opaque = self.estimates.opaque_at_end[est as usize];
+            let label = |i: usize| mdp.label(states[i]);
+            let atoms = &self.atoms;
+            let holds = |i: usize, a: &str| {
+                atoms.iter().find(|x| x.0 == a).and_then(|x| x.1).is_some_and(|id| label(i).binary_search(&id).is_ok())
+            };
+            let task = crate::ltlf::eval::satisfies(&m.checked.task, states.len(), &holds);
+            let secret = sdfa.accepting[qs as usize];
+            let dfa_opaque = odfa.accepting[odfa.next(qo, end_letter) as usize];
+            let dfa_task = tdfa.accepting[qt as usize];
+            if self.estimates.sets[est as usize].binary_search(&(s * nq + qs)).is_err() {
+                out.estimate_misses += 1;
+            }
+            out.opaque += opaque as u64;
+            out.task += task as u64;
+            out.secret += secret as u64;
+            out.opacity_mismatches += (opaque != dfa_opaque) as u64;
+            out.task_mismatches += (task != dfa_task) as u64;
+            visit(&Run { states: &states, word: &word, opaque, task, secret, dfa_opaque, dfa_task });
+        }
+        Ok(out)
+    }
+}
+
+// ------------------------------------------------------------------------- statistics
+
+/// The normal quantile of 0.975.
+const Z95: f64 = 1.959_963_984_540_054;
+/// How many standard errors make a disagreement.
+pub const SIGMAS: f64 = 4.0;
+/// Differences this small are never disagreements (the verification tolerance).
+const SLACK: f64 = 1e-6;
+
+/// A count of successes in a number of runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Proportion {
+    pub count: u64,
+    pub runs: u64,
+}
+
+impl Proportion {
+    pub fn value(self) -> f64 {
+        if self.runs == 0 { 0.0 } else { self.count as f64 / self.runs as f64 }
+    }
+    /// The Wilson score interval at 95%.
+    pub fn ci95(self) -> (f64, f64) {
+        if self.runs == 0 {
+            return (0.0, 1.0);
+        }
+        let n = self.runs as f64;
+        let p = self.value();
+        let z2 = Z95 * Z95;
+        let denom = 1.0 + z2 / n;
+        let centre = (p + z2 / (2.0 * n)) / denom;
+        let half = Z95 / denom * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
+        ((centre - half).max(0.0), (centre + half).min(1.0))
+    }
+    /// The standard error of the frequency if `expected` is the true probability.
+    pub fn standard_error(self, expected: f64) -> f64 {
+        let e = expected.clamp(0.0, 1.0);
+        (e * (1.0 - e) / self.runs.max(1) as f64).sqrt()
+    }
+    /// `|frequency − expected|` in standard errors (infinite when the expected value is
+    /// 0 or 1 and the frequency differs).
+    pub fn sigmas(self, expected: f64) -> f64 {
+        let d = (self.value() - expected).abs();
+        if d <= SLACK {
+            return 0.0;
+        }
+        let se = self.standard_error(expected);
+        if se == 0.0 { f64::INFINITY } else { d / se }
+    }
+    /// A difference beyond [`SIGMAS`] standard errors (and beyond the 1e-6 tolerance).
+    pub fn disagrees(self, expected: f64) -> bool {
+        (self.value() - expected).abs() > SIGMAS * self.standard_error(expected) + SLACK
+    }
+}
+
+/// One threshold's simulation beside the LP's values.
+#[derive(Clone, Debug)]
+pub struct Report {
+    pub threshold: f64,
+    pub objective: Objective,
+    /// `PH` (opacity) or `PT` (transparency) of the LP's policy.
+    pub lp_value: f64,
+    pub lp_task_probability: f64,
+    /// Runs judged opaque (opacity) or transparent (transparency).
+    pub value: Proportion,
+    pub task: Proportion,
+    pub outcome: Outcome,
+    pub seed: u64,
+}
+
+impl Report {
+    /// The problems found: a disagreement with the LP beyond [`SIGMAS`] standard errors,
+    /// or a run where the independent judges and the automata disagree.
+    pub fn disagreements(&self) -> Vec<Diagnostic> {
+        let mut d = Vec::new();
+        let t = crate::check::fmt_num(self.threshold);
+        let name = match self.objective {
+            Objective::Opacity => "opacity PH",
+            Objective::Transparency => "transparency PT",
+        };
+        let runs = self.outcome.runs;
+        let seed = self.seed;
+        for (what, prop, lp) in
+            [(name, self.value, self.lp_value), ("task probability", self.task, self.lp_task_probability)]
+        {
+            if prop.disagrees(lp) {
+                let (lo, hi) = prop.ci95();
+                d.push(
+                    Diagnostic::error(
+                        Code::Simulation,
+                        format!(
+                            "threshold {t}: the simulated {what} {:.6} (95% CI [{lo:.6}, {hi:.6}]) differs from the LP's {lp:.6} by {:.1} standard errors ({runs} runs, seed {seed})",
+                            prop.value(),
+                            prop.sigmas(lp)
+                        ),
+                    )
+                    .help("beyond 4 standard errors this is a bug, not bad luck; please report it with the scenario, the seed and the number of runs"),
+                );
+            }
+        }
+        let o = &self.outcome;
+        for (n, what) in [
+            (o.opacity_mismatches, "the observer's estimate and the opaque-observation DFA"),
+            (o.task_mismatches, "the direct LTLf evaluation of the task and the task DFA"),
+            (o.estimate_misses, "the run's own state and the observer's estimate (the estimate lost the true state)"),
+        ] {
+            if n > 0 {
+                d.push(
+                    Diagnostic::error(
+                        Code::Simulation,
+                        format!("threshold {t}: {what} disagree on {n} of {runs} runs (seed {seed})"),
+                    )
+                    .help("the automata do not match the semantics; please report this with the scenario"),
+                );
+            }
+        }
+        d
+    }
+}
+
+/// Simulates the policy of `compiled.results[index]` for `runs` runs from `seed`.
+pub fn simulate(compiled: &Compiled, index: usize, runs: u64, seed: u64) -> Result<Report, String> {
+    let mut sim = Simulator::new(Model::of_compiled(compiled))?;
+    simulate_with(&mut sim, compiled, index, runs, seed)
+}
+
+/// Simulates every threshold's policy, each from the same `seed` (so a threshold's row
+/// does not depend on which other thresholds are simulated).
+pub fn simulate_all(compiled: &Compiled, runs: u64, seed: u64) -> Result<Vec<Report>, String> {
+    let mut sim = Simulator::new(Model::of_compiled(compiled))?;
+    (0..compiled.results.len()).map(|i| simulate_with(&mut sim, compiled, i, runs, seed)).collect()
+}
+
+/// [`simulate`] reusing a simulator (and its estimate cache) across thresholds.
+pub fn simulate_with(
+    sim: &mut Simulator,
+    compiled: &Compiled,
+    index: usize,
+    runs: u64,
+    seed: u64,
+) -> Result<Report, String> {
+    let r = compiled.results.get(index).ok_or_else(|| format!("no result {index}"))?;
+    let dist = r.policy.distributions(compiled.product.n_states());
+    let outcome = sim.run(&dist, runs, seed, |_| {})?;
+    let value = match compiled.objective {
+        Objective::Opacity => outcome.opaque,
+        Objective::Transparency => runs - outcome.opaque,
+    };
+    Ok(Report {
+        threshold: r.threshold,
+        objective: compiled.objective,
+        lp_value: r.value,
+        lp_task_probability: r.task_probability,
+        value: Proportion { count: value, runs },
+        task: Proportion { count: outcome.task, runs },
+        outcome,
+        seed,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_generator_is_fixed_bit_for_bit() {
+        // Golden values: any change here changes every simulation on every machine.
+        let mut r = Rng::new(1);
+        let got: Vec<u64> = (0..4).map(|_| r.next_u64()).collect();
+        let mut again = Rng::new(1);
+        assert_eq!(got, (0..4).map(|_| again.next_u64()).collect::<Vec<_>>());
+        assert_eq!(got, GOLDEN);
+        assert_ne!(Rng::new(1), Rng::new(2));
+    }
+
+    /// The first outputs for seed 1, also computed by an independent Python transcription
+    /// of SplitMix64 and xoshiro256** with arbitrary-precision integers masked to 64 bits.
+    const GOLDEN: [u64; 4] = [12966619160104079557, 9600361134598540522, 10590380919521690900, 7218738570589545383];
+
+    #[test]
+    fn uniform_numbers_look_uniform_and_pick_follows_weights() {
+        let mut r = Rng::new(7);
+        let n = 200_000;
+        let mean: f64 = (0..n).map(|_| r.next_f64()).sum::<f64>() / n as f64;
+        assert!((mean - 0.5).abs() < 0.005, "{mean}");
+        let cum = cumulative([0.0, 0.25, 0.0, 0.75]);
+        let mut counts = [0u32; 4];
+        for _ in 0..n {
+            counts[r.pick(&cum)] += 1;
+        }
+        assert_eq!(counts[0], 0);
+        assert_eq!(counts[2], 0);
+        let f = counts[1] as f64 / n as f64;
+        assert!((f - 0.25).abs() < 0.005, "{f}");
+    }
+
+    #[test]
+    fn wilson_interval_and_sigmas() {
+        let p = Proportion { count: 50, runs: 100 };
+        let (lo, hi) = p.ci95();
+        assert!((lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3, "{lo} {hi}");
+        assert!(!p.disagrees(0.5));
+        assert!(!p.disagrees(0.32)); // 3.86 standard errors
+        assert!(p.disagrees(0.3)); // 4.36
+        assert!(Proportion { count: 99, runs: 100 }.disagrees(1.0));
+        assert!(!Proportion { count: 100, runs: 100 }.disagrees(1.0));
+        let zero = Proportion { count: 0, runs: 10 };
+        assert_eq!(zero.ci95().0, 0.0);
+    }
+}

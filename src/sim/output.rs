@@ -1,0 +1,191 @@
+//! Output of `opq simulate` and `opq evaluate`: a table for people, JSON for programs.
+//! Numbers are printed by fixed rules (and the simulation is seeded), so equal inputs
+//! give byte-identical output.
+
+use super::Report;
+use crate::policy::evaluate::Evaluation;
+use crate::syntax::ast::Objective;
+use serde::Serialize;
+use std::fmt::Write;
+
+fn value_name(o: Objective) -> &'static str {
+    match o {
+        Objective::Opacity => "opacity PH",
+        Objective::Transparency => "transparency PT",
+    }
+}
+
+#[derive(Serialize)]
+struct SimResultJson {
+    threshold: f64,
+    lp_value: f64,
+    simulated_value: f64,
+    value_ci95: [f64; 2],
+    lp_task_probability: f64,
+    simulated_task_probability: f64,
+    task_ci95: [f64; 2],
+}
+
+#[derive(Serialize)]
+struct SimJson<'a> {
+    scenario: &'a str,
+    objective: &'a str,
+    runs: u64,
+    seed: u64,
+    results: Vec<SimResultJson>,
+}
+
+/// The JSON of `opq simulate --format json`.
+pub fn simulate_json(scenario: &str, objective: Objective, runs: u64, seed: u64, reports: &[Report]) -> String {
+    let results = reports
+        .iter()
+        .map(|r| {
+            let (vl, vh) = r.value.ci95();
+            let (tl, th) = r.task.ci95();
+            SimResultJson {
+                threshold: r.threshold,
+                lp_value: r.lp_value,
+                simulated_value: r.value.value(),
+                value_ci95: [vl, vh],
+                lp_task_probability: r.lp_task_probability,
+                simulated_task_probability: r.task.value(),
+                task_ci95: [tl, th],
+            }
+        })
+        .collect();
+    let j = SimJson { scenario, objective: objective.as_str(), runs, seed, results };
+    let mut s = serde_json::to_string_pretty(&j).expect("serializing plain data cannot fail");
+    s.push('\n');
+    s
+}
+
+/// The table of `opq simulate`.
+pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64, reports: &[Report]) -> String {
+    let mut s = String::new();
+    let vn = value_name(objective);
+    let _ = writeln!(
+        s,
+        "scenario {scenario}: maximize {}; {runs} runs of each policy on the MDP, seed {seed}",
+        objective.as_str()
+    );
+    let _ =
+        writeln!(s, "(simulated values with 95% Wilson intervals; `!` marks a difference beyond 4 standard errors)");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "{:>10}  {:>18}  {:>10}  {:>20}  {:>9}  {:>10}  {:>20}",
+        "threshold",
+        format!("LP {vn}"),
+        "simulated",
+        "95% CI",
+        "LP task",
+        "simulated",
+        "95% CI"
+    );
+    for r in reports {
+        let (vl, vh) = r.value.ci95();
+        let (tl, th) = r.task.ci95();
+        let mark = |bad: bool| if bad { '!' } else { ' ' };
+        let _ = writeln!(
+            s,
+            "{:>10}  {:>18.6}  {:>10.6}{}{:>20}  {:>9.6}  {:>10.6}{}{:>20}",
+            crate::check::fmt_num(r.threshold),
+            r.lp_value,
+            r.value.value(),
+            mark(r.value.disagrees(r.lp_value)),
+            format!("[{vl:.6}, {vh:.6}]"),
+            r.lp_task_probability,
+            r.task.value(),
+            mark(r.task.disagrees(r.lp_task_probability)),
+            format!("[{tl:.6}, {th:.6}]"),
+        );
+    }
+    let _ = writeln!(s);
+    let runs_total: u64 = reports.iter().map(|r| r.outcome.runs).sum();
+    let steps: u64 = reports.iter().map(|r| r.outcome.steps).sum();
+    let sum = |f: fn(&Report) -> u64| reports.iter().map(f).sum::<u64>();
+    let _ = writeln!(
+        s,
+        "judges: estimate vs opaque DFA {} mismatches, LTLf evaluation vs task DFA {} mismatches, estimate misses {}",
+        sum(|r| r.outcome.opacity_mismatches),
+        sum(|r| r.outcome.task_mismatches),
+        sum(|r| r.outcome.estimate_misses)
+    );
+    let _ = writeln!(s, "mean moves per run (stop included): {:.3}", steps as f64 / runs_total.max(1) as f64);
+    s
+}
+
+/// One evaluated policy.
+#[derive(Clone, Debug)]
+pub struct Evaluated {
+    pub threshold: Option<f64>,
+    pub evaluation: Evaluation,
+    pub recorded_value: Option<f64>,
+    pub recorded_task_probability: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct EvalResultJson {
+    threshold: Option<f64>,
+    opacity: f64,
+    transparency: f64,
+    task_probability: f64,
+    recorded_value: Option<f64>,
+    recorded_task_probability: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct EvalJson<'a> {
+    scenario: &'a str,
+    policy: &'a str,
+    results: Vec<EvalResultJson>,
+}
+
+/// The JSON of `opq evaluate --format json`. `policy` is the policy file's path, or
+/// `uniform`.
+pub fn evaluate_json(scenario: &str, policy: &str, rows: &[Evaluated]) -> String {
+    let results = rows
+        .iter()
+        .map(|r| EvalResultJson {
+            threshold: r.threshold,
+            opacity: r.evaluation.opacity,
+            transparency: r.evaluation.transparency,
+            task_probability: r.evaluation.task_probability,
+            recorded_value: r.recorded_value,
+            recorded_task_probability: r.recorded_task_probability,
+        })
+        .collect();
+    let mut s = serde_json::to_string_pretty(&EvalJson { scenario, policy, results })
+        .expect("serializing plain data cannot fail");
+    s.push('\n');
+    s
+}
+
+/// The table of `opq evaluate`.
+pub fn evaluate_table(scenario: &str, policy: &str, rows: &[Evaluated]) -> String {
+    let mut s = String::new();
+    let what =
+        if policy == "uniform" { "the uniform random policy".to_string() } else { format!("the policy of {policy}") };
+    let _ = writeln!(s, "scenario {scenario}: exact evaluation of {what}");
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "{:>10}  {:>12}  {:>15}  {:>16}  {:>14}  {:>13}",
+        "threshold", "opacity PH", "transparency PT", "task probability", "file's value", "file's task"
+    );
+    let opt = |x: Option<f64>| x.map(|x| format!("{x:.6}")).unwrap_or_else(|| "-".into());
+    for r in rows {
+        let e = &r.evaluation;
+        let _ = writeln!(
+            s,
+            "{:>10}  {:>12.6}  {:>15.6}  {:>16.6}  {:>14}  {:>13}",
+            r.threshold.map(crate::check::fmt_num).unwrap_or_else(|| "-".into()),
+            e.opacity,
+            e.transparency,
+            e.task_probability,
+            opt(r.recorded_value),
+            opt(r.recorded_task_probability)
+        );
+    }
+    s
+}
