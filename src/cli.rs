@@ -73,6 +73,9 @@ enum Command {
         /// Print zero timings in JSON, for byte-identical output across runs.
         #[arg(long)]
         no_timings: bool,
+        /// Compile the base scenario and every variant, and compare them.
+        #[arg(long, conflicts_with = "variant")]
+        all_variants: bool,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -207,28 +210,40 @@ pub fn main() -> i32 {
 
 fn run(cmd: Command) -> i32 {
     match cmd {
-        Command::Compile { file, objective, threshold, format, output, variant, timings, no_timings } => {
+        Command::Compile { file, objective, threshold, format, output, variant, timings, no_timings, all_variants } => {
             let src = match read(&file) {
                 Ok(s) => s,
                 Err(code) => return code,
             };
             let name = file.display().to_string();
-            let opts = Options {
-                objective: objective.map(|o| match o {
-                    ObjectiveArg::Opacity => Objective::Opacity,
-                    ObjectiveArg::Transparency => Objective::Transparency,
-                }),
-                thresholds: threshold,
-                variant,
-            };
-            let (compiled, warnings) = match pipeline::compile(&src, &opts) {
-                Ok(x) => x,
-                Err(diags) => {
+            let objective = objective.map(|o| match o {
+                ObjectiveArg::Opacity => Objective::Opacity,
+                ObjectiveArg::Transparency => Objective::Transparency,
+            });
+            let variants: Vec<Option<String>> = if all_variants {
+                let (checked, diags) = pipeline::front_end(&src, None);
+                let Some(checked) = checked else {
                     report(&diags, &name, &src);
                     return 1;
-                }
+                };
+                std::iter::once(None).chain(checked.variants.into_iter().map(Some)).collect()
+            } else {
+                vec![variant]
             };
-            report(&warnings, &name, &src);
+            let mut compiled = Vec::new();
+            for v in variants {
+                let opts = Options { objective, thresholds: threshold.clone(), variant: v };
+                match pipeline::compile(&src, &opts) {
+                    Ok((c, warnings)) => {
+                        report(&warnings, &name, &src);
+                        compiled.push(c);
+                    }
+                    Err(diags) => {
+                        report(&diags, &name, &src);
+                        return 1;
+                    }
+                }
+            }
             let format =
                 format.unwrap_or_else(|| match output.as_ref().and_then(|p| p.extension()).and_then(|e| e.to_str()) {
                     Some("json") => Format::Json,
@@ -237,10 +252,29 @@ fn run(cmd: Command) -> i32 {
                     None if std::io::stdout().is_terminal() => Format::Table,
                     None => Format::Json,
                 });
-            let text = match format {
-                Format::Table => fmt::table(&compiled, TableOptions { timings }),
-                Format::Json => fmt::json(&compiled, !no_timings),
-                Format::Csv => fmt::csv(&compiled),
+            let text = match (format, compiled.as_slice()) {
+                (Format::Table, [one]) => fmt::table(one, TableOptions { timings }),
+                (Format::Json, [one]) => fmt::json(one, !no_timings),
+                (Format::Csv, [one]) => fmt::csv(one),
+                (Format::Table, many) => {
+                    let mut t = fmt::comparison(many);
+                    for c in many {
+                        t.push_str("\n");
+                        t.push_str(&fmt::table(c, TableOptions { timings }));
+                    }
+                    t
+                }
+                (Format::Json, many) => {
+                    let parts: Vec<String> = many.iter().map(|c| fmt::json(c, !no_timings).trim_end().to_string()).collect();
+                    format!("[\n{}\n]\n", parts.join(",\n"))
+                }
+                (Format::Csv, many) => many.iter().enumerate().map(|(i, c)| {
+                    let body = fmt::csv(c);
+                    let mut lines = body.lines();
+                    let header = lines.next().unwrap_or_default();
+                    let rows: String = lines.map(|l| format!("{},{l}\n", c.scenario)).collect();
+                    if i == 0 { format!("scenario,{header}\n{rows}") } else { rows }
+                }).collect(),
             };
             emit(output.as_deref(), &text)
         }

@@ -394,7 +394,10 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     };
     Ok((
         Compiled {
-            scenario: checked.name.clone(),
+            scenario: match &opts.variant {
+                Some(v) => format!("{}/{v}", checked.name),
+                None => checked.name.clone(),
+            },
             objective,
             stats,
             timings,

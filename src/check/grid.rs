@@ -488,7 +488,9 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
             _ => {}
         }
     }
-    if sensors.is_empty() && drones.is_empty() {
+    // Only when none is declared at all: a declaration with an error is reported already.
+    let declared_observers = decls.iter().any(|d| matches!(d.kind, DeclKind::Sensor { .. } | DeclKind::Drone { .. }));
+    if !declared_observers {
         cx.push(
             Diagnostic::warning(
                 Code::NoObserver,

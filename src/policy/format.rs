@@ -94,6 +94,27 @@ pub fn table(c: &Compiled, opts: TableOptions) -> String {
     s
 }
 
+/// A variant comparison: one line per scenario variant, one column per threshold.
+pub fn comparison(all: &[Compiled]) -> String {
+    let mut s = String::new();
+    let Some(first) = all.first() else { return s };
+    let w = all.iter().map(|c| c.scenario.len()).max().unwrap_or(8).max(8);
+    let _ = writeln!(s, "{} by threshold (task probability in parentheses):", value_name(first));
+    let _ = write!(s, "{:<w$}", "scenario");
+    for r in &first.results {
+        let _ = write!(s, "  {:>20}", crate::check::fmt_num(r.threshold));
+    }
+    let _ = writeln!(s);
+    for c in all {
+        let _ = write!(s, "{:<w$}", c.scenario);
+        for r in &c.results {
+            let _ = write!(s, "  {:>20}", format!("{:.6} ({:.4})", r.value, r.task_probability));
+        }
+        let _ = writeln!(s);
+    }
+    s
+}
+
 /// Probabilities in the table: exact-looking when they are, 6 digits otherwise.
 fn fmt_prob(p: f64) -> String {
     if (p - 1.0).abs() < 5e-7 { "1".into() } else { format!("{p:.6}") }
