@@ -81,21 +81,29 @@ fn running_example_simulation_agrees_with_table_two() {
     check_agreement(&c, 20_000, 1, Some(&[172.0 / 175.0, 341.0 / 350.0, 169.0 / 175.0]));
 }
 
+fn check_sweep(file: &str) {
+    let Some(src) = example(file) else {
+        eprintln!("examples/{file} does not exist; skipped");
+        return;
+    };
+    let c = compiled(&src, None);
+    assert!(c.results.len() >= 2, "{file}: a sweep has several thresholds");
+    check_agreement(&c, 10_000, 1, None);
+}
+
 /// Compiling the power plant solves LPs of 60,000 variables: minutes in a debug build
 /// (where the solver's AMD ordering also trips an overflow check), so this runs in
 /// release only: `cargo test --release --test simulate`.
 #[test]
 #[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
 fn power_plant_simulation_agrees_for_every_threshold_of_the_sweep() {
-    for file in ["power_plant.opq", "power_plant_transparency.opq"] {
-        let Some(src) = example(file) else {
-            eprintln!("examples/{file} does not exist; skipped");
-            continue;
-        };
-        let c = compiled(&src, None);
-        assert!(c.results.len() >= 2, "{file}: a sweep has several thresholds");
-        check_agreement(&c, 10_000, 1, None);
-    }
+    check_sweep("power_plant.opq");
+}
+
+#[test]
+#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+fn power_plant_transparency_simulation_agrees_for_every_threshold_of_the_sweep() {
+    check_sweep("power_plant_transparency.opq");
 }
 
 /// A random policy that stops with probability `stop` and otherwise picks one of the

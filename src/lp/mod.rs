@@ -109,19 +109,10 @@ impl<'a> Lp<'a> {
             for e in p.succs(c) {
                 col.push((node_of[p.succ_target[e] as usize] as usize, -p.succ_prob[e]));
             }
-            col.sort_by_key(|x| x.0);
-            let mut k = 0;
-            while k < col.len() {
-                let row = col[k].0;
-                let mut s = 0.0;
-                while k < col.len() && col[k].0 == row {
-                    s += col[k].1;
-                    k += 1;
-                }
-                if s != 0.0 {
-                    rowval.push(row);
-                    nzval.push(s);
-                }
+            crate::sparse::sum_duplicates(&mut col);
+            for &(row, s) in col.iter().filter(|e| e.1 != 0.0) {
+                rowval.push(row);
+                nzval.push(s);
             }
             if p.task_reward[c] {
                 rowval.push(n_nodes);
@@ -236,19 +227,10 @@ impl<'a> Lp<'a> {
                 col.push((row_of[p.succ_target[e] as usize], -p.succ_prob[e]));
             }
             col.retain(|x| x.0 != usize::MAX);
-            col.sort_by_key(|x| x.0);
-            let mut k = 0;
-            while k < col.len() {
-                let row = col[k].0;
-                let mut s = 0.0;
-                while k < col.len() && col[k].0 == row {
-                    s += col[k].1;
-                    k += 1;
-                }
-                if s != 0.0 {
-                    rowval.push(row);
-                    nzval.push(s);
-                }
+            crate::sparse::sum_duplicates(&mut col);
+            for &(row, s) in col.iter().filter(|e| e.1 != 0.0) {
+                rowval.push(row);
+                nzval.push(s);
             }
             rowval.push(n_rows + j);
             nzval.push(-1.0);

@@ -20,15 +20,8 @@ pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> 
     let mut m = Sprs { nzmax: 0, m: k, n: k, p: Vec::with_capacity(k + 1), i: Vec::new(), x: Vec::new() };
     m.p.push(0);
     for col in &mut cols {
-        col.sort_unstable_by_key(|e| e.0);
-        let mut j = 0;
-        while j < col.len() {
-            let r = col[j].0;
-            let mut v = 0.0;
-            while j < col.len() && col[j].0 == r {
-                v += col[j].1;
-                j += 1;
-            }
+        crate::sparse::sum_duplicates(col);
+        for &(r, v) in col.iter() {
             m.i.push(r);
             m.x.push(v);
         }

@@ -29,15 +29,8 @@ fn signature(p: &ProductMdp, class: &[u32], v: u32, key: &mut Vec<i64>, acc: &mu
         key.push(p.task_reward[c] as i64 * 2 + p.opaque_reward[c] as i64);
         acc.clear();
         acc.extend(p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob[e])));
-        acc.sort_unstable_by_key(|x| x.0);
-        let mut i = 0;
-        while i < acc.len() {
-            let b = acc[i].0;
-            let mut s = 0.0;
-            while i < acc.len() && acc[i].0 == b {
-                s += acc[i].1;
-                i += 1;
-            }
+        crate::sparse::sum_duplicates(acc);
+        for &(b, s) in acc.iter() {
             key.push(b as i64);
             key.push((s * (1u64 << 40) as f64).round() as i64);
         }
@@ -91,15 +84,8 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
         for c in p.choices(r) {
             acc.clear();
             acc.extend(p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob[e])));
-            acc.sort_unstable_by_key(|x| x.0);
-            let mut i = 0;
-            while i < acc.len() {
-                let b = acc[i].0;
-                let mut s = 0.0;
-                while i < acc.len() && acc[i].0 == b {
-                    s += acc[i].1;
-                    i += 1;
-                }
+            crate::sparse::sum_duplicates(&mut acc);
+            for &(b, s) in &acc {
                 q.succ_target.push(b);
                 q.succ_prob.push(s);
             }
