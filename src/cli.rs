@@ -265,16 +265,21 @@ fn run(cmd: Command) -> i32 {
                     t
                 }
                 (Format::Json, many) => {
-                    let parts: Vec<String> = many.iter().map(|c| fmt::json(c, !no_timings).trim_end().to_string()).collect();
+                    let parts: Vec<String> =
+                        many.iter().map(|c| fmt::json(c, !no_timings).trim_end().to_string()).collect();
                     format!("[\n{}\n]\n", parts.join(",\n"))
                 }
-                (Format::Csv, many) => many.iter().enumerate().map(|(i, c)| {
-                    let body = fmt::csv(c);
-                    let mut lines = body.lines();
-                    let header = lines.next().unwrap_or_default();
-                    let rows: String = lines.map(|l| format!("{},{l}\n", c.scenario)).collect();
-                    if i == 0 { format!("scenario,{header}\n{rows}") } else { rows }
-                }).collect(),
+                (Format::Csv, many) => many
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| {
+                        let body = fmt::csv(c);
+                        let mut lines = body.lines();
+                        let header = lines.next().unwrap_or_default();
+                        let rows: String = lines.map(|l| format!("{},{l}\n", c.scenario)).collect();
+                        if i == 0 { format!("scenario,{header}\n{rows}") } else { rows }
+                    })
+                    .collect(),
             };
             emit(output.as_deref(), &text)
         }

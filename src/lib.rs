@@ -17,6 +17,6 @@ pub mod opacity;
 pub mod pipeline;
 pub mod policy;
 pub mod product;
-pub mod sparse;
 pub mod sim;
+pub mod sparse;
 pub mod syntax;

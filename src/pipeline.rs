@@ -328,7 +328,8 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         // Numbers are checked, not trusted: evaluate the lifted policy on the full product.
         let ev = evaluate(&product, &pol.distributions(product.n_states()))
             .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
-        if (ev.opacity - occ.opacity).abs() > TOLERANCE || (ev.task_probability - occ.task_probability).abs() > TOLERANCE
+        if (ev.opacity - occ.opacity).abs() > TOLERANCE
+            || (ev.task_probability - occ.task_probability).abs() > TOLERANCE
         {
             return Err(vec![solver_error(format!(
                 "threshold {eps}: the LP and the policy disagree: PH {} vs {}, task {} vs {}",
@@ -350,7 +351,8 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     // Thresholds are independent: solve them on all cores, collect in order.
     let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(thresholds.len()).max(1);
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut slots: Vec<Option<Result<ThresholdResult, Vec<Diagnostic>>>> = (0..thresholds.len()).map(|_| None).collect();
+    let mut slots: Vec<Option<Result<ThresholdResult, Vec<Diagnostic>>>> =
+        (0..thresholds.len()).map(|_| None).collect();
     std::thread::scope(|scope| {
         let handles: Vec<_> = (0..workers)
             .map(|_| {

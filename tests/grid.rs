@@ -28,14 +28,16 @@ fn mdp(src: &str) -> Mdp {
 }
 
 fn state(m: &Mdp, name: &str) -> u32 {
-    m.state_names.iter().position(|n| n == name).unwrap_or_else(|| panic!("no state {name}: {:?}", m.state_names)) as u32
+    m.state_names.iter().position(|n| n == name).unwrap_or_else(|| panic!("no state {name}: {:?}", m.state_names))
+        as u32
 }
 
 /// The successors of `(s, action)` as `(state name, probability)`, sorted by name.
 fn row(m: &Mdp, s: u32, action: &str) -> Vec<(String, f64)> {
     let a = m.action_names.iter().position(|x| x == action).unwrap() as u32;
     let r = m.rows(s).find(|&r| m.row_action[r] == a).expect("action enabled");
-    let mut v: Vec<(String, f64)> = m.succs(r).map(|i| (m.state_names[m.succ_target[i] as usize].clone(), m.succ_prob[i])).collect();
+    let mut v: Vec<(String, f64)> =
+        m.succs(r).map(|i| (m.state_names[m.succ_target[i] as usize].clone(), m.succ_prob[i])).collect();
     v.sort_by(|x, y| x.0.cmp(&y.0));
     v
 }
@@ -114,7 +116,8 @@ fn observations_carry_sensor_readings_and_the_drones_camera() {
 }
 
 fn sweep(variant: Option<&str>, thresholds: &[f64]) -> Vec<(f64, f64)> {
-    let opts = Options { thresholds: Some(thresholds.to_vec()), variant: variant.map(str::to_string), ..Options::default() };
+    let opts =
+        Options { thresholds: Some(thresholds.to_vec()), variant: variant.map(str::to_string), ..Options::default() };
     let (c, _) = compile(PLANT, &opts).unwrap_or_else(|d| panic!("{d:?}"));
     c.results.iter().map(|r| (r.value, r.task_probability)).collect()
 }

@@ -29,7 +29,8 @@ pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> 
     }
     m.nzmax = m.x.len();
     let mut sym = rsparse::sqr(&m, 1, false);
-    let num = rsparse::lu(&m, &mut sym, 1.0).map_err(|e| format!("singular chain (the policy does not stop surely?): {e:?}"))?;
+    let num = rsparse::lu(&m, &mut sym, 1.0)
+        .map_err(|e| format!("singular chain (the policy does not stop surely?): {e:?}"))?;
     let mut x = vec![0.0; k];
     for b in rhs.iter_mut() {
         permute(&num.pinv, b, &mut x);
