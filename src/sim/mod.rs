@@ -83,13 +83,23 @@ impl Rng {
     }
 
     /// Samples an index from the cumulative weights `cum` (non-decreasing, last > 0).
-    /// Entries of zero weight are never drawn.
+    /// Entries of zero weight are never drawn. A single entry draws no random number.
     pub fn pick(&mut self, cum: &[f64]) -> usize {
-        let x = self.next_f64() * cum[cum.len() - 1];
-        match cum.iter().position(|&c| x < c) {
+        self.pick_by(cum, |&c| c)
+    }
+
+    /// [`Rng::pick`] over items that carry their cumulative weight.
+    #[inline]
+    pub fn pick_by<T>(&mut self, items: &[T], cum: impl Fn(&T) -> f64) -> usize {
+        let n = items.len();
+        if n == 1 {
+            return 0;
+        }
+        let x = self.next_f64() * cum(&items[n - 1]);
+        match items.iter().position(|t| x < cum(t)) {
             Some(i) => i,
             // `x` rounded up to the total: the last entry of positive weight.
-            None => (0..cum.len()).rev().find(|&i| cum[i] > if i == 0 { 0.0 } else { cum[i - 1] }).unwrap_or(0),
+            None => (0..n).rev().find(|&i| cum(&items[i]) > if i == 0 { 0.0 } else { cum(&items[i - 1]) }).unwrap_or(0),
         }
     }
 }
@@ -142,7 +152,9 @@ impl Hasher for FxHasher {
         self.add(i as u64);
     }
     fn finish(&self) -> u64 {
-        self.0
+        // The multiplications carry low bits up only; hashbrown picks buckets by the low
+        // bits, so bring the well-mixed high bits down.
+        self.0.rotate_left(26)
     }
 }
 
@@ -194,9 +206,19 @@ struct Estimates {
     index: FxMap<Box<[u32]>, u32>,
     /// Per set: the play is opaque if it stops here (a satisfied and a violated pair).
     opaque_at_end: Vec<bool>,
-    next: FxMap<(u32, u32), u32>,
+    /// The cached transitions. The first [`Estimates::dense_sets`] sets have a dense
+    /// row of `n_obs` entries (`u32::MAX`: not computed yet); later sets (a scenario
+    /// with very many observations or estimates) use the map, keyed by
+    /// `(set << 32) | observation`.
+    n_obs: u32,
+    dense_sets: u32,
+    dense: Vec<u32>,
+    next: FxMap<u64, u32>,
     scratch: Vec<u32>,
 }
+
+/// The dense transition table of the estimates holds at most this many entries.
+const DENSE_ENTRIES: usize = 1 << 23;
 
 impl Estimates {
     fn intern(&mut self, mut codes: Vec<u32>, accepting: &[bool]) -> u32 {
@@ -211,6 +233,9 @@ impl Estimates {
         let sat = codes.iter().any(|&c| accepting[(c % n) as usize]);
         let viol = codes.iter().any(|&c| !accepting[(c % n) as usize]);
         self.opaque_at_end.push(sat && viol);
+        if id < self.dense_sets {
+            self.dense.resize(self.dense.len() + self.n_obs as usize, u32::MAX);
+        }
         self.sets.push(codes.clone());
         self.index.insert(codes, id);
         id
@@ -219,7 +244,14 @@ impl Estimates {
     /// The estimate after observing `o` from estimate `set`: every `(s', δ_s(q, L(s')))`
     /// with `(s, q)` in the set, some action at `s`, `P(s' | s, a) > 0`, `obs = o`.
     fn step(&mut self, set: u32, o: u32, mdp: &Mdp, secret: &LtlfDfa, letters: &[u32]) -> u32 {
-        if let Some(&t) = self.next.get(&(set, o)) {
+        let dense = set < self.dense_sets;
+        let slot = set as usize * self.n_obs as usize + o as usize;
+        let key = (set as u64) << 32 | o as u64;
+        if dense {
+            if self.dense[slot] != u32::MAX {
+                return self.dense[slot];
+            }
+        } else if let Some(&t) = self.next.get(&key) {
             return t;
         }
         let n = self.n_secret;
@@ -238,7 +270,11 @@ impl Estimates {
         }
         let t = self.intern(out.clone(), &secret.dfa.accepting);
         self.scratch = out;
-        self.next.insert((set, o), t);
+        if dense {
+            self.dense[slot] = t;
+        } else {
+            self.next.insert(key, t);
+        }
         t
     }
 }
@@ -281,6 +317,29 @@ pub struct Outcome {
     pub estimate_misses: u64,
 }
 
+/// An MDP successor entry, packed for the simulation loop.
+#[derive(Clone, Copy, Debug)]
+struct Succ {
+    /// Cumulative probability within its row.
+    cum: f64,
+    target: u32,
+    obs: u32,
+}
+
+/// One action of the policy at a product state, packed for the simulation loop.
+#[derive(Clone, Copy, Debug)]
+struct Act {
+    /// Cumulative probability within the state's distribution.
+    cum: f64,
+    /// The MDP row of the action, or [`STOP`].
+    row: u32,
+    /// The row's successor entries, `first..first + len`.
+    first: u32,
+    len: u32,
+    /// Where this action's memo of successor product states starts.
+    memo: u32,
+}
+
 /// A run longer than this many moves is taken for a policy that never stops.
 pub const MAX_STEPS: u64 = 10_000_000;
 
@@ -290,14 +349,14 @@ pub struct Simulator<'a> {
     pub model: Model<'a>,
     task_letters: Vec<u32>,
     secret_letters: Vec<u32>,
-    /// Per MDP successor entry: cumulative probability within its row.
-    succ_cum: Vec<f64>,
+    /// Per MDP successor entry: cumulative probability within its row, target, obs.
+    succs: Vec<Succ>,
     init_cum: Vec<f64>,
     product_index: FxMap<ProductState, u32>,
     estimates: Estimates,
     initial_estimate: u32,
-    /// The task formula's atoms and their proposition ids.
-    atoms: Vec<(String, Option<u32>)>,
+    /// The task formula's atoms, each with the MDP states where it holds (from `L`).
+    atoms: Vec<(String, Vec<bool>)>,
 }
 
 impl<'a> Simulator<'a> {
@@ -311,11 +370,11 @@ impl<'a> Simulator<'a> {
                 n_secret
             ));
         }
-        let mut succ_cum = vec![0.0; mdp.n_transitions()];
+        let mut succs = Vec::with_capacity(mdp.n_transitions());
         for r in 0..mdp.row_action.len() {
             let range = mdp.succs(r);
             let c = cumulative(mdp.succ_prob[range.clone()].iter().copied());
-            succ_cum[range].copy_from_slice(&c);
+            succs.extend(range.zip(c).map(|(e, cum)| Succ { cum, target: mdp.succ_target[e], obs: mdp.succ_obs[e] }));
         }
         let init_cum = cumulative(mdp.initial.iter().map(|x| x.1));
         if init_cum.last().is_none_or(|&t| t <= 0.0) {
@@ -328,6 +387,9 @@ impl<'a> Simulator<'a> {
             sets: Vec::new(),
             index: FxMap::default(),
             opaque_at_end: Vec::new(),
+            n_obs: mdp.n_obs(),
+            dense_sets: (DENSE_ENTRIES / mdp.n_obs().max(1) as usize).min(u32::MAX as usize) as u32,
+            dense: Vec::new(),
             next: FxMap::default(),
             scratch: Vec::new(),
         };
@@ -339,17 +401,21 @@ impl<'a> Simulator<'a> {
             .map(|&(s0, _)| s0 * n_secret as u32 + sdfa.next(sdfa.initial, secret_letters[s0 as usize]))
             .collect();
         let initial_estimate = estimates.intern(init, &sdfa.accepting);
-        let mut atoms: Vec<(String, Option<u32>)> = Vec::new();
+        let mut atoms: Vec<(String, Vec<bool>)> = Vec::new();
         model.checked.task.for_each_atom(&mut |a, _| {
             if !atoms.iter().any(|x| x.0 == a) {
-                atoms.push((a.to_string(), mdp.ap_index(a)));
+                let id = mdp.ap_index(a);
+                let holds = (0..mdp.n_states() as u32)
+                    .map(|s| id.is_some_and(|id| mdp.label(s).binary_search(&id).is_ok()))
+                    .collect();
+                atoms.push((a.to_string(), holds));
             }
         });
         Ok(Simulator {
             model,
             task_letters: model.task.letters(mdp),
             secret_letters,
-            succ_cum,
+            succs,
             init_cum,
             product_index,
             estimates,
@@ -377,14 +443,16 @@ impl<'a> Simulator<'a> {
         let (mdp, p) = (m.mdp, m.product);
         let (tdfa, sdfa, odfa) = (&m.task.dfa, &m.secret.dfa, &m.opaque.dfa);
         let (start_letter, end_letter) = (m.opaque.start_letter(), m.opaque.end_letter());
-        // The policy per product state as (MDP row or STOP, cumulative probability).
+        // The policy per product state as (MDP row or STOP, cumulative probability), and
+        // for each of its rows a memo of the product state each successor entry leads to
+        // (found once by stepping the DFAs and looking the triple up, then reused).
         let mut pol_start = Vec::with_capacity(p.n_states() + 1);
-        let mut pol_row: Vec<u32> = Vec::new();
-        let mut pol_cum: Vec<f64> = Vec::new();
+        let mut pol: Vec<Act> = Vec::new();
+        let mut memo_len = 0usize;
         pol_start.push(0u32);
         for (v, d) in dist.iter().enumerate().take(p.n_states()) {
             let s = p.states[v].mdp;
-            let mut acc = 0.0;
+            let mut cum = 0.0;
             for &(c, pr) in d {
                 if pr <= 0.0 || s == TOP {
                     continue;
@@ -402,13 +470,15 @@ impl<'a> Simulator<'a> {
                         }
                     }
                 };
-                acc += pr;
-                pol_row.push(row);
-                pol_cum.push(acc);
+                cum += pr;
+                let range = if row == STOP { 0..0 } else { mdp.succs(row as usize) };
+                pol.push(Act { cum, row, first: range.start as u32, len: range.len() as u32, memo: memo_len as u32 });
+                memo_len += range.len();
             }
-            pol_start.push(pol_row.len() as u32);
+            pol_start.push(pol.len() as u32);
         }
-        pol_start.resize(p.n_states() + 1, pol_row.len() as u32);
+        pol_start.resize(p.n_states() + 1, pol.len() as u32);
+        let mut memo = vec![u32::MAX; memo_len];
 
         let mut rng = Rng::new(seed);
         let mut out = Outcome { runs, ..Outcome::default() };
@@ -426,14 +496,16 @@ impl<'a> Simulator<'a> {
             states.push(s);
             word.push(start_letter);
             let mut steps = 0u64;
-            loop {
-                let key = ProductState { mdp: s, task: qt, opaque: qo };
-                let Some(&v) = self.product_index.get(&key) else {
-                    return Err(format!(
+            let lookup = |s: u32, qt: u32, qo: u32| {
+                self.product_index.get(&ProductState { mdp: s, task: qt, opaque: qo }).copied().ok_or_else(|| {
+                    format!(
                         "the run reached ({}, {qt}, {qo}), which is not a state of the product MDP",
                         mdp.state_names[s as usize]
-                    ));
-                };
+                    )
+                })
+            };
+            let mut v = lookup(s, qt, qo)?;
+            loop {
                 let (a, b) = (pol_start[v as usize] as usize, pol_start[v as usize + 1] as usize);
                 if a == b {
                     return Err(format!(
@@ -442,8 +514,8 @@ impl<'a> Simulator<'a> {
                     ));
                 }
                 steps += 1;
-                let row = pol_row[a + rng.pick(&pol_cum[a..b])];
-                if row == STOP {
+                let act = pol[a + rng.pick_by(&pol[a..b], |x| x.cum)];
+                if act.row == STOP {
                     break;
                 }
                 if steps > MAX_STEPS {
@@ -451,25 +523,31 @@ impl<'a> Simulator<'a> {
                         "a run did not stop within {MAX_STEPS} moves: the policy does not stop with probability 1"
                     ));
                 }
-                let range = mdp.succs(row as usize);
-                let e = range.start + rng.pick(&self.succ_cum[range]);
-                let (s2, o) = (mdp.succ_target[e], mdp.succ_obs[e]);
-                qt = tdfa.next(qt, self.task_letters[s2 as usize]);
-                qo = odfa.next(qo, o);
+                let row = &self.succs[act.first as usize..(act.first + act.len) as usize];
+                let j = rng.pick_by(row, |x| x.cum);
+                let Succ { target: s2, obs: o, .. } = row[j];
                 qs = sdfa.next(qs, self.secret_letters[s2 as usize]);
                 est = self.estimates.step(est, o, mdp, m.secret, &self.secret_letters);
-                s = s2;
+                // The product state: the task DFA reads L(s'), the opaque DFA reads obs.
+                let slot = &mut memo[act.memo as usize + j];
+                if *slot == u32::MAX {
+                    let qt2 = tdfa.next(qt, self.task_letters[s2 as usize]);
+                    let qo2 = odfa.next(qo, o);
+                    *slot = lookup(s2, qt2, qo2)?;
+                }
+                v = *slot;
+                let st = p.states[v as usize];
+                (s, qt, qo) = (s2, st.task, st.opaque);
                 states.push(s);
                 word.push(o);
             }
             word.push(end_letter);
             out.steps += steps;
             let opaque = self.estimates.opaque_at_end[est as usize];
-            let label = |i: usize| mdp.label(states[i]);
             let atoms = &self.atoms;
-            let holds = |i: usize, a: &str| {
-                atoms.iter().find(|x| x.0 == a).and_then(|x| x.1).is_some_and(|id| label(i).binary_search(&id).is_ok())
-            };
+            let states_ref = &states;
+            let holds =
+                |i: usize, a: &str| atoms.iter().find(|x| x.0 == a).is_some_and(|x| x.1[states_ref[i] as usize]);
             let task = crate::ltlf::eval::satisfies(&m.checked.task, states.len(), &holds);
             let secret = sdfa.accepting[qs as usize];
             let dfa_opaque = odfa.accepting[odfa.next(qo, end_letter) as usize];
