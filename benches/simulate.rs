@@ -3,14 +3,15 @@
 //!
 //! Times `opq simulate`'s work for each LP policy of the shipped gridworld and the
 //! running example, and for two random policies that need no LP (the uniform one and
-//! one that stops with probability 0.02 at each step, for long runs). Each timing starts
-//! from a fresh simulator (tables and an empty estimate cache), so it is what one
-//! `opq simulate` call pays after compiling.
+//! one that stops with probability 0.02 at each step, for long runs), on one thread and
+//! on all of them (what `opq simulate` uses). Each timing starts from a fresh simulator
+//! (tables and an empty estimate cache), so it is what one `opq simulate` call pays
+//! after compiling.
 
 use opq::pipeline::{Options, build, compile};
 use opq::policy::evaluate::uniform;
 use opq::product::{ProductMdp, STOP};
-use opq::sim::{Model, Simulator, simulate_with};
+use opq::sim::{Model, Outcome, Simulator, simulate_all};
 use std::time::Instant;
 
 /// Stops with probability `stop`, else picks one of the other enabled actions uniformly.
@@ -36,13 +37,30 @@ fn rarely_stopping(p: &ProductMdp, stop: f64) -> Vec<Vec<(u32, f64)>> {
         .collect()
 }
 
-fn line(label: &str, secs: f64, runs: u64, steps: u64, value: f64, task: f64, sets: usize) {
+fn line(label: &str, secs: f64, out: &Outcome, sets: usize) {
+    let n = out.runs as f64;
     println!(
-        "  {label:<22} {:>8.1} ms  {:>6.2} M moves/s  mean {:>6.2} moves/run  PH/PT {value:.4}  task {task:.4}  estimates {sets}",
+        "  {label:<26} {:>8.1} ms  {:>6.2} M moves/s  mean {:>6.2} moves/run  PH {:.4}  task {:.4}  estimates {sets}",
         secs * 1e3,
-        steps as f64 / secs / 1e6,
-        steps as f64 / runs as f64
+        out.steps as f64 / secs / 1e6,
+        out.steps as f64 / n,
+        out.opaque as f64 / n,
+        out.task as f64 / n
     );
+}
+
+/// Times a policy serially and on every core, from fresh simulators; both must agree.
+fn time(model: Model, label: &str, dist: &[Vec<(u32, f64)>], runs: u64) {
+    let t = Instant::now();
+    let mut sim = Simulator::new(model).expect("simulator");
+    let serial = sim.run(dist, runs, 1, |_| {}).expect("simulation");
+    line(&format!("{label}, 1 thread"), t.elapsed().as_secs_f64(), &serial, sim.estimate_sets());
+    let t = Instant::now();
+    let mut sim = Simulator::new(model).expect("simulator");
+    let parallel = sim.run_parallel(dist, runs, 1, 0).expect("simulation");
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    line(&format!("{label}, {threads} threads"), t.elapsed().as_secs_f64(), &parallel, sim.estimate_sets());
+    assert_eq!(serial, parallel, "the thread count changed the result");
 }
 
 fn main() {
@@ -56,15 +74,15 @@ fn main() {
         println!("{file}: {runs} runs per policy");
         match compile(&src, &Options::default()) {
             Ok((c, _)) => {
-                for i in 0..c.results.len() {
-                    let t = Instant::now();
-                    let mut sim = Simulator::new(Model::of_compiled(&c)).expect("simulator");
-                    let r = simulate_with(&mut sim, &c, i, runs, 1).expect("simulation");
-                    let secs = t.elapsed().as_secs_f64();
-                    let label = format!("LP policy at {}", r.threshold);
-                    line(&label, secs, runs, r.outcome.steps, r.value.value(), r.task.value(), sim.estimate_sets());
-                    if !r.disagreements().is_empty() {
-                        println!("    disagreement: {:?}", r.disagreements());
+                for r in &c.results {
+                    let dist = r.policy.distributions(c.product.n_states());
+                    time(Model::of_compiled(&c), &format!("LP policy at {}", r.threshold), &dist, runs);
+                }
+                // What `opq simulate` reports, with the 4-standard-error check.
+                let reports = simulate_all(&c, runs, 1).expect("simulation");
+                for r in &reports {
+                    for d in r.disagreements() {
+                        println!("    disagreement: {}", d.message);
                     }
                 }
             }
@@ -72,12 +90,7 @@ fn main() {
         }
         let (b, _) = build(&src, None).expect("build");
         for (label, dist) in [("uniform", uniform(&b.product)), ("stop 0.02", rarely_stopping(&b.product, 0.02))] {
-            let t = Instant::now();
-            let mut sim = Simulator::new(Model::of_built(&b)).expect("simulator");
-            let out = sim.run(&dist, runs, 1, |_| {}).expect("simulation");
-            let secs = t.elapsed().as_secs_f64();
-            let n = out.runs as f64;
-            line(label, secs, runs, out.steps, out.opaque as f64 / n, out.task as f64 / n, sim.estimate_sets());
+            time(Model::of_built(&b), label, &dist, runs);
         }
     }
 }

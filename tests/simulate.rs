@@ -39,46 +39,61 @@ fn example(name: &str) -> Option<String> {
 
 // ------------------------------------------------------------------ agreement with the LP
 
-/// Simulates every threshold and checks: the expected values lie in the 95% intervals
-/// (when given), nothing differs from the LP by 4 standard errors, the judges agree.
-fn check_agreement(c: &Compiled, runs: u64, seed: u64, expected: Option<&[f64]>) {
+/// Simulates every threshold and checks what `opq simulate` checks (no difference from
+/// the LP beyond 4 standard errors, the judges agree on every run) and that the LP's
+/// values are the expected ones. Returns how many of the 95% intervals (value and task)
+/// hold the exact value, and how many intervals there were.
+fn check_agreement(c: &Compiled, runs: u64, seed: u64, expected: Option<&[f64]>) -> (usize, usize) {
     let reports = simulate_all(c, runs, seed).unwrap();
     assert_eq!(reports.len(), c.results.len());
+    let mut covered = 0;
     for (i, r) in reports.iter().enumerate() {
         let problems = r.disagreements();
         assert!(problems.is_empty(), "{}: {problems:?}", c.scenario);
-        let (lo, hi) = r.value.ci95();
-        assert!(
-            lo <= r.lp_value && r.lp_value <= hi,
-            "threshold {}: LP {} outside [{lo}, {hi}]",
-            r.threshold,
-            r.lp_value
-        );
-        let (lo, hi) = r.task.ci95();
-        assert!(
-            lo - 1e-9 <= r.lp_task_probability && r.lp_task_probability <= hi + 1e-9,
-            "threshold {}: LP task {} outside [{lo}, {hi}]",
-            r.threshold,
-            r.lp_task_probability
-        );
+        let inside = |(lo, hi): (f64, f64), x: f64| lo - 1e-9 <= x && x <= hi + 1e-9;
+        covered += inside(r.value.ci95(), r.lp_value) as usize + inside(r.task.ci95(), r.lp_task_probability) as usize;
         if let Some(want) = expected {
             assert!((r.lp_value - want[i]).abs() < 1e-6, "LP {} vs the paper's {}", r.lp_value, want[i]);
         }
         let o = &r.outcome;
         assert_eq!((o.opacity_mismatches, o.task_mismatches, o.estimate_misses), (0, 0, 0));
     }
+    (covered, 2 * reports.len())
+}
+
+const TABLE_ONE: [f64; 3] = [0.7, 0.6, 0.4];
+const TABLE_TWO: [f64; 3] = [172.0 / 175.0, 341.0 / 350.0, 169.0 / 175.0];
+
+/// Over many seeds, the 95% intervals hold the exact values about 95% of the time: at
+/// least 88% of 2 x 3 x 40 intervals per table (the expected 95% less 4.5 standard
+/// deviations of the binomial count), and the simulation never differs by 4 standard
+/// errors.
+#[test]
+fn running_example_intervals_cover_tables_one_and_two() {
+    for (objective, table) in [(Objective::Opacity, TABLE_ONE), (Objective::Transparency, TABLE_TWO)] {
+        let c = compiled(RUNNING, Some(objective));
+        let (mut covered, mut total) = (0, 0);
+        for seed in 100..140 {
+            let (a, b) = check_agreement(&c, 2_000, seed, Some(&table));
+            covered += a;
+            total += b;
+        }
+        let rate = covered as f64 / total as f64;
+        eprintln!("{objective:?}: the 95% intervals held the exact value {covered} times of {total} ({rate:.3})");
+        assert!(rate >= 0.88, "{objective:?}: coverage {rate}");
+    }
 }
 
 #[test]
 fn running_example_simulation_agrees_with_table_one() {
     let c = compiled(RUNNING, Some(Objective::Opacity));
-    check_agreement(&c, 20_000, 1, Some(&[0.7, 0.6, 0.4]));
+    check_agreement(&c, 20_000, 1, Some(&TABLE_ONE));
 }
 
 #[test]
 fn running_example_simulation_agrees_with_table_two() {
     let c = compiled(RUNNING, Some(Objective::Transparency));
-    check_agreement(&c, 20_000, 1, Some(&[172.0 / 175.0, 341.0 / 350.0, 169.0 / 175.0]));
+    check_agreement(&c, 20_000, 1, Some(&TABLE_TWO));
 }
 
 fn check_sweep(file: &str) {
@@ -100,8 +115,10 @@ fn power_plant_simulation_agrees_for_every_threshold_of_the_sweep() {
     check_sweep("power_plant.opq");
 }
 
+/// Its LP did not finish within 15 minutes in release at the time of writing (the
+/// opacity variant takes 5 s): run it with `cargo test --release -- --ignored`.
 #[test]
-#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
+#[ignore = "the transparency power plant takes over 15 minutes to compile; run with --release --ignored"]
 fn power_plant_transparency_simulation_agrees_for_every_threshold_of_the_sweep() {
     check_sweep("power_plant_transparency.opq");
 }
@@ -151,6 +168,21 @@ fn random_policies_simulate_to_their_exact_values() {
             assert_eq!((out.opacity_mismatches, out.task_mismatches, out.estimate_misses), (0, 0, 0), "{name}");
         }
     }
+}
+
+#[test]
+fn the_thread_count_does_not_change_the_result() {
+    let c = compiled(RUNNING, Some(Objective::Opacity));
+    let dist = c.results[1].policy.distributions(c.product.n_states());
+    let runs = 5 * opq::sim::BLOCK + 17; // a partial last block
+    let serial = Simulator::new(Model::of_compiled(&c)).unwrap().run(&dist, runs, 5, |_| {}).unwrap();
+    assert_eq!(serial.runs, runs);
+    for threads in [1, 2, 3, 8] {
+        let mut sim = Simulator::new(Model::of_compiled(&c)).unwrap();
+        assert_eq!(sim.run_parallel(&dist, runs, 5, threads).unwrap(), serial, "{threads} threads");
+    }
+    let other = Simulator::new(Model::of_compiled(&c)).unwrap().run(&dist, runs, 6, |_| {}).unwrap();
+    assert_ne!(other, serial, "another seed, other runs");
 }
 
 #[test]

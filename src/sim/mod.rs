@@ -21,7 +21,14 @@
 //!
 //! The random numbers come from [`Rng`] (xoshiro256** seeded through SplitMix64): integer
 //! arithmetic only, then one exact conversion to `f64`, so one seed gives the same runs on
-//! every machine.
+//! every machine. Runs come in blocks of [`BLOCK`], each with its own stream derived from
+//! the seed and the block number, so [`Simulator::run_parallel`] spreads blocks over the
+//! cores and still returns exactly what the serial [`Simulator::run`] returns.
+//!
+//! Speed: the observer's estimates are interned (sorted pair codes) with their
+//! transitions cached per `(estimate, observation)`, and the product state a policy
+//! action and a successor lead to is memoized after its first lookup, so a move costs a
+//! few table reads (about 20 million moves per second and core on the power plant).
 
 pub mod load;
 pub mod output;
@@ -200,6 +207,7 @@ impl<'a> Model<'a> {
 // ------------------------------------------------------------------------- the observer's estimate
 
 /// Interned estimate sets: sorted pair codes `s · n_secret + q`, with cached transitions.
+#[derive(Clone, Default)]
 struct Estimates {
     n_secret: u32,
     sets: Vec<Box<[u32]>>,
@@ -317,6 +325,19 @@ pub struct Outcome {
     pub estimate_misses: u64,
 }
 
+impl Outcome {
+    fn add(&mut self, o: &Outcome) {
+        self.runs += o.runs;
+        self.opaque += o.opaque;
+        self.task += o.task;
+        self.secret += o.secret;
+        self.steps += o.steps;
+        self.opacity_mismatches += o.opacity_mismatches;
+        self.task_mismatches += o.task_mismatches;
+        self.estimate_misses += o.estimate_misses;
+    }
+}
+
 /// An MDP successor entry, packed for the simulation loop.
 #[derive(Clone, Copy, Debug)]
 struct Succ {
@@ -340,8 +361,27 @@ struct Act {
     memo: u32,
 }
 
+/// A policy laid out for the simulation loop: per product state its actions
+/// `acts[start[v]..start[v + 1]]`.
+struct Table {
+    start: Vec<u32>,
+    acts: Vec<Act>,
+    memo_len: usize,
+}
+
 /// A run longer than this many moves is taken for a policy that never stops.
 pub const MAX_STEPS: u64 = 10_000_000;
+
+/// Runs come in blocks of this many, each block with its own random stream derived from
+/// the seed and the block number. The results do not depend on how blocks are spread
+/// over threads.
+pub const BLOCK: u64 = 1024;
+
+/// The seed of block `b`'s stream.
+fn block_seed(seed: u64, b: u64) -> u64 {
+    let mut x = seed ^ b.wrapping_mul(0xd1b5_4a32_d192_ed03);
+    splitmix64(&mut x)
+}
 
 /// The precomputed tables of a model, shared by all simulations on it (the estimate
 /// cache keeps growing across them).
@@ -355,8 +395,9 @@ pub struct Simulator<'a> {
     product_index: FxMap<ProductState, u32>,
     estimates: Estimates,
     initial_estimate: u32,
-    /// The task formula's atoms, each with the MDP states where it holds (from `L`).
-    atoms: Vec<(String, Vec<bool>)>,
+    /// Every atom occurrence of the task formula (compared by address first), with the
+    /// MDP states where the atom holds (from `L`).
+    atoms: Vec<(&'a str, Vec<bool>)>,
 }
 
 impl<'a> Simulator<'a> {
@@ -401,15 +442,13 @@ impl<'a> Simulator<'a> {
             .map(|&(s0, _)| s0 * n_secret as u32 + sdfa.next(sdfa.initial, secret_letters[s0 as usize]))
             .collect();
         let initial_estimate = estimates.intern(init, &sdfa.accepting);
-        let mut atoms: Vec<(String, Vec<bool>)> = Vec::new();
+        let mut atoms: Vec<(&'a str, Vec<bool>)> = Vec::new();
         model.checked.task.for_each_atom(&mut |a, _| {
-            if !atoms.iter().any(|x| x.0 == a) {
-                let id = mdp.ap_index(a);
-                let holds = (0..mdp.n_states() as u32)
-                    .map(|s| id.is_some_and(|id| mdp.label(s).binary_search(&id).is_ok()))
-                    .collect();
-                atoms.push((a.to_string(), holds));
-            }
+            let id = mdp.ap_index(a);
+            let holds = (0..mdp.n_states() as u32)
+                .map(|s| id.is_some_and(|id| mdp.label(s).binary_search(&id).is_ok()))
+                .collect();
+            atoms.push((a, holds));
         });
         Ok(Simulator {
             model,
@@ -424,36 +463,24 @@ impl<'a> Simulator<'a> {
         })
     }
 
-    /// Distinct observer estimates met so far.
+    /// Distinct observer estimates met so far by serial runs (parallel runs work on
+    /// copies of the cache).
     pub fn estimate_sets(&self) -> usize {
         self.estimates.sets.len()
     }
 
-    /// Simulates `runs` runs of the policy `dist[v] = [(product choice, probability)]`
-    /// from `seed`, calling `visit` after each run. Fails if a run reaches a product state
-    /// where the policy gives no action, or does not stop within [`MAX_STEPS`] moves.
-    pub fn run(
-        &mut self,
-        dist: &[Vec<(u32, f64)>],
-        runs: u64,
-        seed: u64,
-        mut visit: impl FnMut(&Run),
-    ) -> Result<Outcome, String> {
-        let m = self.model;
-        let (mdp, p) = (m.mdp, m.product);
-        let (tdfa, sdfa, odfa) = (&m.task.dfa, &m.secret.dfa, &m.opaque.dfa);
-        let (start_letter, end_letter) = (m.opaque.start_letter(), m.opaque.end_letter());
-        // The policy per product state as (MDP row or STOP, cumulative probability), and
-        // for each of its rows a memo of the product state each successor entry leads to
-        // (found once by stepping the DFAs and looking the triple up, then reused).
-        let mut pol_start = Vec::with_capacity(p.n_states() + 1);
-        let mut pol: Vec<Act> = Vec::new();
+    /// Lays the policy `dist[v] = [(product choice, probability)]` out for the loop.
+    fn table(&self, dist: &[Vec<(u32, f64)>]) -> Result<Table, String> {
+        let (mdp, p) = (self.model.mdp, self.model.product);
+        let mut start = Vec::with_capacity(p.n_states() + 1);
+        let mut acts: Vec<Act> = Vec::new();
         let mut memo_len = 0usize;
-        pol_start.push(0u32);
+        start.push(0u32);
         for (v, d) in dist.iter().enumerate().take(p.n_states()) {
             let s = p.states[v].mdp;
             let mut cum = 0.0;
             for &(c, pr) in d {
+                // At ⊤ the only action is `start`, which samples `mu0`.
                 if pr <= 0.0 || s == TOP {
                     continue;
                 }
@@ -472,20 +499,133 @@ impl<'a> Simulator<'a> {
                 };
                 cum += pr;
                 let range = if row == STOP { 0..0 } else { mdp.succs(row as usize) };
-                pol.push(Act { cum, row, first: range.start as u32, len: range.len() as u32, memo: memo_len as u32 });
+                acts.push(Act { cum, row, first: range.start as u32, len: range.len() as u32, memo: memo_len as u32 });
                 memo_len += range.len();
             }
-            pol_start.push(pol.len() as u32);
+            start.push(acts.len() as u32);
         }
-        pol_start.resize(p.n_states() + 1, pol.len() as u32);
-        let mut memo = vec![u32::MAX; memo_len];
+        start.resize(p.n_states() + 1, acts.len() as u32);
+        Ok(Table { start, acts, memo_len })
+    }
 
+    /// Simulates `runs` runs of the policy `dist[v] = [(product choice, probability)]`
+    /// from `seed`, calling `visit` after each run, in order. Fails if a run reaches a
+    /// product state where the policy gives no action, or does not stop within
+    /// [`MAX_STEPS`] moves.
+    pub fn run(
+        &mut self,
+        dist: &[Vec<(u32, f64)>],
+        runs: u64,
+        seed: u64,
+        mut visit: impl FnMut(&Run),
+    ) -> Result<Outcome, String> {
+        let table = self.table(dist)?;
+        let mut memo = vec![u32::MAX; table.memo_len];
+        let mut est = std::mem::take(&mut self.estimates);
+        let mut out = Outcome::default();
+        let mut res = Ok(());
+        for b in 0..runs.div_ceil(BLOCK) {
+            let n = BLOCK.min(runs - b * BLOCK);
+            res = self.run_block(&table, &mut memo, &mut est, n, block_seed(seed, b), &mut out, &mut visit);
+            if res.is_err() {
+                break;
+            }
+        }
+        self.estimates = est;
+        res.map(|()| out)
+    }
+
+    /// [`Simulator::run`] without a visitor, on up to `threads` threads (0: as many as
+    /// the machine has). The result is the same as [`Simulator::run`]'s, whatever the
+    /// number of threads.
+    pub fn run_parallel(
+        &mut self,
+        dist: &[Vec<(u32, f64)>],
+        runs: u64,
+        seed: u64,
+        threads: usize,
+    ) -> Result<Outcome, String> {
+        let blocks = runs.div_ceil(BLOCK);
+        let threads = match threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            t => t,
+        }
+        .min(blocks as usize)
+        .max(1);
+        if threads == 1 {
+            return self.run(dist, runs, seed, |_| {});
+        }
+        let table = self.table(dist)?;
+        let me = &*self;
+        let next = std::sync::atomic::AtomicU64::new(0);
+        // Each thread takes blocks in increasing order and stops at its first error; the
+        // error of the lowest block is reported, as a serial run would.
+        let results: Vec<(Outcome, Option<(u64, String)>)> = std::thread::scope(|scope| {
+            let handles: Vec<_> = (0..threads)
+                .map(|_| {
+                    let (table, next) = (&table, &next);
+                    scope.spawn(move || {
+                        let mut memo = vec![u32::MAX; table.memo_len];
+                        let mut est = me.estimates.clone();
+                        let mut out = Outcome::default();
+                        loop {
+                            let b = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            if b >= blocks {
+                                return (out, None);
+                            }
+                            let n = BLOCK.min(runs - b * BLOCK);
+                            let mut block = Outcome::default();
+                            let seed = block_seed(seed, b);
+                            if let Err(e) = me.run_block(table, &mut memo, &mut est, n, seed, &mut block, &mut |_| {}) {
+                                return (out, Some((b, e)));
+                            }
+                            out.add(&block);
+                        }
+                    })
+                })
+                .collect();
+            handles.into_iter().map(|h| h.join().expect("a simulation thread panicked")).collect()
+        });
+        if let Some((_, e)) = results.iter().filter_map(|r| r.1.as_ref()).min_by_key(|e| e.0) {
+            return Err(e.clone());
+        }
+        let mut out = Outcome::default();
+        for r in &results {
+            out.add(&r.0);
+        }
+        Ok(out)
+    }
+
+    /// `n` runs from one random stream, added to `out`.
+    #[allow(clippy::too_many_arguments)]
+    fn run_block(
+        &self,
+        table: &Table,
+        memo: &mut [u32],
+        estimates: &mut Estimates,
+        n: u64,
+        seed: u64,
+        out: &mut Outcome,
+        visit: &mut dyn FnMut(&Run),
+    ) -> Result<(), String> {
+        let m = self.model;
+        let (mdp, p) = (m.mdp, m.product);
+        let (tdfa, sdfa, odfa) = (&m.task.dfa, &m.secret.dfa, &m.opaque.dfa);
+        let (start_letter, end_letter) = (m.opaque.start_letter(), m.opaque.end_letter());
+        let (start, pol) = (&table.start, &table.acts);
         let mut rng = Rng::new(seed);
-        let mut out = Outcome { runs, ..Outcome::default() };
         let mut states: Vec<u32> = Vec::new();
         let mut word: Vec<u32> = Vec::new();
-        let nq = self.estimates.n_secret;
-        for _ in 0..runs {
+        let nq = estimates.n_secret;
+        let lookup = |s: u32, qt: u32, qo: u32| {
+            self.product_index.get(&ProductState { mdp: s, task: qt, opaque: qo }).copied().ok_or_else(|| {
+                format!(
+                    "the run reached ({}, {qt}, {qo}), which is not a state of the product MDP",
+                    mdp.state_names[s as usize]
+                )
+            })
+        };
+        for _ in 0..n {
             states.clear();
             word.clear();
             let mut s = mdp.initial[rng.pick(&self.init_cum)].0;
@@ -496,17 +636,9 @@ impl<'a> Simulator<'a> {
             states.push(s);
             word.push(start_letter);
             let mut steps = 0u64;
-            let lookup = |s: u32, qt: u32, qo: u32| {
-                self.product_index.get(&ProductState { mdp: s, task: qt, opaque: qo }).copied().ok_or_else(|| {
-                    format!(
-                        "the run reached ({}, {qt}, {qo}), which is not a state of the product MDP",
-                        mdp.state_names[s as usize]
-                    )
-                })
-            };
             let mut v = lookup(s, qt, qo)?;
             loop {
-                let (a, b) = (pol_start[v as usize] as usize, pol_start[v as usize + 1] as usize);
+                let (a, b) = (start[v as usize] as usize, start[v as usize + 1] as usize);
                 if a == b {
                     return Err(format!(
                         "the policy reaches product state {v} ({}, {qt}, {qo}) but gives no action there",
@@ -527,8 +659,9 @@ impl<'a> Simulator<'a> {
                 let j = rng.pick_by(row, |x| x.cum);
                 let Succ { target: s2, obs: o, .. } = row[j];
                 qs = sdfa.next(qs, self.secret_letters[s2 as usize]);
-                est = self.estimates.step(est, o, mdp, m.secret, &self.secret_letters);
-                // The product state: the task DFA reads L(s'), the opaque DFA reads obs.
+                est = estimates.step(est, o, mdp, m.secret, &self.secret_letters);
+                // The product state: the task DFA reads L(s'), the opaque DFA reads obs
+                // (memoized per policy action and successor entry).
                 let slot = &mut memo[act.memo as usize + j];
                 if *slot == u32::MAX {
                     let qt2 = tdfa.next(qt, self.task_letters[s2 as usize]);
@@ -542,19 +675,22 @@ impl<'a> Simulator<'a> {
                 word.push(o);
             }
             word.push(end_letter);
-            out.steps += steps;
-            let opaque = self.estimates.opaque_at_end[est as usize];
             let atoms = &self.atoms;
-            let states_ref = &states;
-            let holds =
-                |i: usize, a: &str| atoms.iter().find(|x| x.0 == a).is_some_and(|x| x.1[states_ref[i] as usize]);
+            let trace = &states;
+            let holds = |i: usize, a: &str| {
+                let hit = atoms.iter().find(|x| std::ptr::eq(x.0, a)).or_else(|| atoms.iter().find(|x| x.0 == a));
+                hit.is_some_and(|x| x.1[trace[i] as usize])
+            };
             let task = crate::ltlf::eval::satisfies(&m.checked.task, states.len(), &holds);
+            let opaque = estimates.opaque_at_end[est as usize];
             let secret = sdfa.accepting[qs as usize];
             let dfa_opaque = odfa.accepting[odfa.next(qo, end_letter) as usize];
             let dfa_task = tdfa.accepting[qt as usize];
-            if self.estimates.sets[est as usize].binary_search(&(s * nq + qs)).is_err() {
+            if estimates.sets[est as usize].binary_search(&(s * nq + qs)).is_err() {
                 out.estimate_misses += 1;
             }
+            out.runs += 1;
+            out.steps += steps;
             out.opaque += opaque as u64;
             out.task += task as u64;
             out.secret += secret as u64;
@@ -562,7 +698,7 @@ impl<'a> Simulator<'a> {
             out.task_mismatches += (task != dfa_task) as u64;
             visit(&Run { states: &states, word: &word, opaque, task, secret, dfa_opaque, dfa_task });
         }
-        Ok(out)
+        Ok(())
     }
 }
 
@@ -708,7 +844,7 @@ pub fn simulate_with(
 ) -> Result<Report, String> {
     let r = compiled.results.get(index).ok_or_else(|| format!("no result {index}"))?;
     let dist = r.policy.distributions(compiled.product.n_states());
-    let outcome = sim.run(&dist, runs, seed, |_| {})?;
+    let outcome = sim.run_parallel(&dist, runs, seed, 0)?;
     let value = match compiled.objective {
         Objective::Opacity => outcome.opaque,
         Objective::Transparency => runs - outcome.opaque,
