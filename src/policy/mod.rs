@@ -4,7 +4,7 @@
 
 pub mod evaluate;
 pub mod format;
-pub mod linsolve;
+
 pub mod visits;
 
 use crate::lp::Occupancy;

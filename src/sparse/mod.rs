@@ -1,4 +1,9 @@
-//! The one sparse-vector operation every stage that assembles matrices needs.
+//! Sparse linear algebra shared by the stages: the one sparse-vector operation every
+//! assembly needs, a sparse LU ([`lu`]) and the Markov-chain solves built on it
+//! ([`chain`]).
+
+pub mod chain;
+pub mod lu;
 
 /// Sorts `(index, value)` entries by index and adds up the values of equal indices, in
 /// place. Used for transition rows by class, LP columns and LU columns alike.

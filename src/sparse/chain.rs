@@ -1,0 +1,348 @@
+//! Markov chains that every run leaves (the mass missing from a row stops the run):
+//! expected total rewards `h = r + P h` and expected visits `x = b + Pᵀ x`.
+//!
+//! Both are solved one strongly connected component at a time, rewards from the sinks
+//! back and visits from the sources on, so each solve only sees its own component: a
+//! component of one state is a division, a larger one a sparse LU ([`super::lu`]). This
+//! is what the policy evaluator, the occupancy of a policy and every policy-iteration
+//! step run on, so the components come from an iterative Tarjan over the CSR arrays,
+//! with no graph built.
+
+use std::ops::Range;
+
+/// A sub-stochastic matrix in CSR form: row `u` is `target/prob[start[u]..start[u+1]]`.
+#[derive(Clone, Debug, Default)]
+pub struct Chain {
+    pub start: Vec<u32>,
+    pub target: Vec<u32>,
+    pub prob: Vec<f64>,
+}
+
+/// A row sum at least this close to 1 inside a component means the runs never leave.
+const CLOSED: f64 = 1e-12;
+
+impl Chain {
+    pub fn new() -> Self {
+        Chain { start: vec![0], target: Vec::new(), prob: Vec::new() }
+    }
+    /// Appends the next row (entries with probability 0 are left out).
+    pub fn push_row(&mut self, entries: impl IntoIterator<Item = (u32, f64)>) {
+        for (t, p) in entries {
+            if p != 0.0 {
+                self.target.push(t);
+                self.prob.push(p);
+            }
+        }
+        self.start.push(self.target.len() as u32);
+    }
+    pub fn n(&self) -> usize {
+        self.start.len() - 1
+    }
+    pub fn row(&self, u: usize) -> Range<usize> {
+        self.start[u] as usize..self.start[u + 1] as usize
+    }
+    fn transpose(&self) -> Chain {
+        let n = self.n();
+        let mut count = vec![0u32; n + 1];
+        for &t in &self.target {
+            count[t as usize + 1] += 1;
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let mut next = count.clone();
+        let mut target = vec![0u32; self.target.len()];
+        let mut prob = vec![0.0; self.prob.len()];
+        for u in 0..n {
+            for e in self.row(u) {
+                let t = self.target[e] as usize;
+                let k = next[t] as usize;
+                next[t] += 1;
+                target[k] = u as u32;
+                prob[k] = self.prob[e];
+            }
+        }
+        Chain { start: count, target, prob }
+    }
+}
+
+/// Strongly connected components, listed sinks first (every edge leaving a component
+/// goes to one listed before it): `members[first[k]..first[k+1]]` is component `k`.
+pub struct Components {
+    pub comp_of: Vec<u32>,
+    pub members: Vec<u32>,
+    pub first: Vec<u32>,
+}
+
+impl Components {
+    pub fn count(&self) -> usize {
+        self.first.len() - 1
+    }
+    pub fn of(&self, k: usize) -> &[u32] {
+        &self.members[self.first[k] as usize..self.first[k + 1] as usize]
+    }
+}
+
+/// Tarjan's algorithm without recursion.
+pub fn components(c: &Chain) -> Components {
+    const UNSEEN: u32 = u32::MAX;
+    let n = c.n();
+    let mut index = vec![UNSEEN; n];
+    let mut low = vec![0u32; n];
+    let mut on_stack = vec![false; n];
+    let mut stack: Vec<u32> = Vec::new();
+    let mut comp_of = vec![0u32; n];
+    let mut members = Vec::with_capacity(n);
+    let mut first = vec![0u32];
+    // The call stack: (state, next edge to look at).
+    let mut calls: Vec<(u32, usize)> = Vec::new();
+    let mut counter = 0u32;
+    for root in 0..n as u32 {
+        if index[root as usize] != UNSEEN {
+            continue;
+        }
+        calls.push((root, c.start[root as usize] as usize));
+        index[root as usize] = counter;
+        low[root as usize] = counter;
+        counter += 1;
+        stack.push(root);
+        on_stack[root as usize] = true;
+        while let Some(&mut (v, ref mut e)) = calls.last_mut() {
+            let vu = v as usize;
+            if *e < c.start[vu + 1] as usize {
+                let w = c.target[*e] as usize;
+                *e += 1;
+                if index[w] == UNSEEN {
+                    index[w] = counter;
+                    low[w] = counter;
+                    counter += 1;
+                    stack.push(w as u32);
+                    on_stack[w] = true;
+                    calls.push((w as u32, c.start[w] as usize));
+                } else if on_stack[w] {
+                    low[vu] = low[vu].min(index[w]);
+                }
+                continue;
+            }
+            calls.pop();
+            if let Some(&(parent, _)) = calls.last() {
+                low[parent as usize] = low[parent as usize].min(low[vu]);
+            }
+            if low[vu] == index[vu] {
+                let k = first.len() as u32 - 1;
+                loop {
+                    let w = stack.pop().expect("Tarjan: the component's root is on the stack");
+                    on_stack[w as usize] = false;
+                    comp_of[w as usize] = k;
+                    members.push(w);
+                    if w == v {
+                        break;
+                    }
+                }
+                first.push(members.len() as u32);
+            }
+        }
+    }
+    Components { comp_of, members, first }
+}
+
+/// Local numbering of one component's states, reset after each use.
+struct Local {
+    id: Vec<u32>,
+}
+
+impl Local {
+    fn enter(&mut self, members: &[u32]) {
+        for (a, &u) in members.iter().enumerate() {
+            self.id[u as usize] = a as u32;
+        }
+    }
+    fn leave(&mut self, members: &[u32]) {
+        for &u in members {
+            self.id[u as usize] = u32::MAX;
+        }
+    }
+    fn get(&self, u: u32) -> Option<usize> {
+        let a = self.id[u as usize];
+        (a != u32::MAX).then_some(a as usize)
+    }
+}
+
+fn never_stops() -> String {
+    "the policy does not stop with probability 1 (a closed cycle never takes the stop action)".into()
+}
+
+/// Expected total rewards `h = r + P h` for `K` reward vectors at once. Fails if some
+/// component is closed (its runs never stop).
+pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>, String> {
+    let comps = components(c);
+    let n = c.n();
+    let mut h = vec![[0.0f64; K]; n];
+    let mut local = Local { id: vec![u32::MAX; n] };
+    for k in 0..comps.count() {
+        let mem = comps.of(k);
+        if let [u] = *mem {
+            let u = u as usize;
+            let (mut acc, mut stay) = (r[u], 0.0);
+            for e in c.row(u) {
+                let t = c.target[e] as usize;
+                if t == u {
+                    stay += c.prob[e];
+                } else {
+                    (0..K).for_each(|j| acc[j] += c.prob[e] * h[t][j]);
+                }
+            }
+            if stay >= 1.0 - CLOSED {
+                return Err(never_stops());
+            }
+            h[u] = acc.map(|a| a / (1.0 - stay));
+            continue;
+        }
+        local.enter(mem);
+        let mut q: Vec<Vec<(usize, f64)>> = vec![Vec::new(); mem.len()];
+        let mut rhs: Vec<Vec<f64>> = vec![vec![0.0; mem.len()]; K];
+        let mut leaks = false;
+        for (a, &u) in mem.iter().enumerate() {
+            let mut inside = 0.0;
+            (0..K).for_each(|j| rhs[j][a] = r[u as usize][j]);
+            for e in c.row(u as usize) {
+                let t = c.target[e];
+                match local.get(t) {
+                    Some(b) => {
+                        q[a].push((b, c.prob[e]));
+                        inside += c.prob[e];
+                    }
+                    None => (0..K).for_each(|j| rhs[j][a] += c.prob[e] * h[t as usize][j]),
+                }
+            }
+            leaks |= inside < 1.0 - CLOSED;
+        }
+        local.leave(mem);
+        if !leaks {
+            return Err(never_stops());
+        }
+        super::lu::solve(&q, false, &mut rhs)?;
+        for (a, &u) in mem.iter().enumerate() {
+            (0..K).for_each(|j| h[u as usize][j] = rhs[j][a]);
+        }
+    }
+    Ok(h)
+}
+
+/// Expected visits `x = b + Pᵀ x` of every state, for the start distribution `b`.
+/// Fails if runs enter a closed component.
+pub fn visits(c: &Chain, b: &[f64]) -> Result<Vec<f64>, String> {
+    let comps = components(c);
+    let incoming = c.transpose();
+    let n = c.n();
+    let mut x = vec![0.0f64; n];
+    let mut local = Local { id: vec![u32::MAX; n] };
+    for k in (0..comps.count()).rev() {
+        let mem = comps.of(k);
+        if let [u] = *mem {
+            let u = u as usize;
+            let (mut acc, mut stay) = (b[u], 0.0);
+            for e in incoming.row(u) {
+                let v = incoming.target[e] as usize;
+                if v == u {
+                    stay += incoming.prob[e];
+                } else {
+                    acc += incoming.prob[e] * x[v];
+                }
+            }
+            if acc != 0.0 && stay >= 1.0 - CLOSED {
+                return Err(never_stops());
+            }
+            x[u] = if acc == 0.0 { 0.0 } else { acc / (1.0 - stay) };
+            continue;
+        }
+        local.enter(mem);
+        let mut q: Vec<Vec<(usize, f64)>> = vec![Vec::new(); mem.len()];
+        let mut base = vec![0.0; mem.len()];
+        let mut leaks = false;
+        for (a, &u) in mem.iter().enumerate() {
+            base[a] = b[u as usize];
+            for e in incoming.row(u as usize) {
+                let v = incoming.target[e];
+                if local.get(v).is_none() {
+                    base[a] += incoming.prob[e] * x[v as usize];
+                }
+            }
+            let inside: f64 = c.row(u as usize).filter(|&e| local.get(c.target[e]).is_some()).map(|e| c.prob[e]).sum();
+            for e in c.row(u as usize) {
+                if let Some(t) = local.get(c.target[e]) {
+                    q[a].push((t, c.prob[e]));
+                }
+            }
+            leaks |= inside < 1.0 - CLOSED;
+        }
+        local.leave(mem);
+        if base.iter().all(|&v| v == 0.0) {
+            continue; // never entered
+        }
+        if !leaks {
+            return Err(never_stops());
+        }
+        let mut rhs = vec![base];
+        super::lu::solve(&q, true, &mut rhs)?;
+        for (a, &u) in mem.iter().enumerate() {
+            x[u as usize] = rhs[0][a];
+        }
+    }
+    Ok(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 0 → 1 → 2 → 1 (a cycle that leaks), 3 alone.
+    fn sample() -> Chain {
+        let mut c = Chain::new();
+        c.push_row([(1, 1.0)]);
+        c.push_row([(2, 0.5), (1, 0.25)]);
+        c.push_row([(1, 0.5)]);
+        c.push_row([]);
+        c
+    }
+
+    #[test]
+    fn components_are_listed_sinks_first() {
+        let comps = components(&sample());
+        assert_eq!(comps.count(), 3);
+        assert_eq!(comps.comp_of[1], comps.comp_of[2]);
+        assert!(comps.comp_of[0] > comps.comp_of[1], "0 leads into {{1, 2}}, so it comes later");
+    }
+
+    #[test]
+    fn values_and_visits_solve_their_equations() {
+        let c = sample();
+        let r = [[0.0], [1.0], [0.0], [2.0]];
+        let h = values(&c, &r).unwrap();
+        // h1 = 1 + 0.25 h1 + 0.5 h2, h2 = 0.5 h1  =>  h1 = 2, h2 = 1, h0 = h1.
+        let want = [2.0, 2.0, 1.0, 2.0];
+        for (u, w) in want.iter().enumerate() {
+            assert!((h[u][0] - w).abs() < 1e-12, "h{u} = {}", h[u][0]);
+        }
+        let x = visits(&c, &[1.0, 0.0, 0.0, 0.0]).unwrap();
+        // x1 = 1 + 0.25 x1 + 0.5 x2, x2 = 0.5 x1  =>  x1 = 2, x2 = 1.
+        let want = [1.0, 2.0, 1.0, 0.0];
+        for (u, w) in want.iter().enumerate() {
+            assert!((x[u] - w).abs() < 1e-12, "x{u} = {}", x[u]);
+        }
+    }
+
+    #[test]
+    fn a_closed_cycle_is_an_error() {
+        let mut c = Chain::new();
+        c.push_row([(1, 1.0)]);
+        c.push_row([(0, 1.0)]);
+        assert!(values(&c, &[[1.0], [0.0]]).is_err());
+        assert!(visits(&c, &[1.0, 0.0]).is_err());
+        // Not entered, no harm.
+        let mut c = Chain::new();
+        c.push_row([]);
+        c.push_row([(1, 1.0)]);
+        assert_eq!(visits(&c, &[1.0, 0.0]).unwrap(), vec![1.0, 0.0]);
+    }
+}
