@@ -3,6 +3,7 @@
 //! 2 usage.
 
 use crate::diag::{self, Code, Diagnostic, Style};
+use crate::lp::Solver;
 use crate::pipeline::{self, Options};
 use crate::policy::format::{self as fmt, TableOptions};
 use crate::syntax::ast::Objective;
@@ -25,6 +26,24 @@ struct Cli {
 enum ObjectiveArg {
     Opacity,
     Transparency,
+}
+
+/// The occupancy LP's solver (see `opq::lp`).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+enum SolverArg {
+    /// Exact: policy iteration for the Lagrangian, certified by its dual bound.
+    PolicyIteration,
+    /// clarabel's interior-point method, an independent second route.
+    Clarabel,
+}
+
+impl From<SolverArg> for Solver {
+    fn from(s: SolverArg) -> Self {
+        match s {
+            SolverArg::PolicyIteration => Solver::PolicyIteration,
+            SolverArg::Clarabel => Solver::Clarabel,
+        }
+    }
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -76,6 +95,9 @@ enum Command {
         /// Compile the base scenario and every variant, and compare them.
         #[arg(long, conflicts_with = "variant")]
         all_variants: bool,
+        /// The occupancy LP's solver.
+        #[arg(long, value_enum, default_value = "policy-iteration")]
+        solver: SolverArg,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -111,6 +133,9 @@ enum Command {
         format: Option<ReportFormat>,
         #[arg(long)]
         variant: Option<String>,
+        /// The occupancy LP's solver.
+        #[arg(long, value_enum, default_value = "policy-iteration")]
+        solver: SolverArg,
     },
     /// Evaluate a policy file (from `opq compile --format json`) or the uniform policy exactly.
     Evaluate {
@@ -210,7 +235,18 @@ pub fn main() -> i32 {
 
 fn run(cmd: Command) -> i32 {
     match cmd {
-        Command::Compile { file, objective, threshold, format, output, variant, timings, no_timings, all_variants } => {
+        Command::Compile {
+            file,
+            objective,
+            threshold,
+            format,
+            output,
+            variant,
+            timings,
+            no_timings,
+            all_variants,
+            solver,
+        } => {
             let src = match read(&file) {
                 Ok(s) => s,
                 Err(code) => return code,
@@ -232,7 +268,7 @@ fn run(cmd: Command) -> i32 {
             };
             let mut compiled = Vec::new();
             for v in variants {
-                let opts = Options { objective, thresholds: threshold.clone(), variant: v };
+                let opts = Options { objective, thresholds: threshold.clone(), variant: v, solver: solver.into() };
                 match pipeline::compile(&src, &opts) {
                     Ok((c, warnings)) => {
                         report(&warnings, &name, &src);
@@ -321,8 +357,8 @@ fn run(cmd: Command) -> i32 {
             emit(None, &text)
         }
         Command::Lsp => crate::lsp::run(),
-        Command::Simulate { file, objective, threshold, runs, seed, format, variant } => {
-            simulate_command(&file, objective, threshold, runs, seed, format, variant)
+        Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver } => {
+            simulate_command(&file, objective, threshold, runs, seed, format, variant, solver)
         }
         Command::Evaluate { file, policy, uniform, threshold, format, variant } => {
             evaluate_command(&file, policy.as_deref(), uniform, threshold, format, variant)
@@ -351,6 +387,7 @@ fn report_format(format: Option<ReportFormat>) -> ReportFormat {
 }
 
 /// `opq simulate`: compile, simulate every threshold's policy, compare with the LP.
+#[allow(clippy::too_many_arguments)]
 fn simulate_command(
     file: &Path,
     objective: Option<ObjectiveArg>,
@@ -359,6 +396,7 @@ fn simulate_command(
     seed: u64,
     format: Option<ReportFormat>,
     variant: Option<String>,
+    solver: SolverArg,
 ) -> i32 {
     let src = match read(file) {
         Ok(s) => s,
@@ -372,6 +410,7 @@ fn simulate_command(
         }),
         thresholds: threshold,
         variant,
+        solver: solver.into(),
     };
     let (compiled, warnings) = match pipeline::compile(&src, &opts) {
         Ok(x) => x,

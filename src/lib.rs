@@ -14,6 +14,7 @@ pub mod lsp;
 pub mod ltlf;
 pub mod model;
 pub mod opacity;
+pub mod parallel;
 pub mod pipeline;
 pub mod policy;
 pub mod product;

@@ -4,7 +4,7 @@
 
 use crate::check::{self, Checked};
 use crate::diag::{Code, Diagnostic, Span};
-use crate::lp::{Goal, Lp, LpError, TOLERANCE};
+use crate::lp::{self, Goal, Lp, LpError, Solver, TOLERANCE};
 use crate::ltlf::{self, LtlfDfa};
 use crate::model::{self, Mdp};
 use crate::opacity::{self, OpaqueDfa};
@@ -19,6 +19,8 @@ pub struct Options {
     pub objective: Option<Objective>,
     pub thresholds: Option<Vec<f64>>,
     pub variant: Option<String>,
+    /// The algorithm for the occupancy LP.
+    pub solver: Solver,
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -275,8 +277,8 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     // The largest task probability does not depend on the observer: solve it on the much
     // smaller product with the task DFA alone.
     let task_only = product::build(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()));
-    let best = Lp::new(&task_only)
-        .solve(Goal::MaxTask, 0.0)
+    let best = Lp::new(&task_only, opts.solver)
+        .max_task()
         .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
     let max_task = best.task_probability.min(1.0);
     // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
@@ -284,7 +286,7 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     let t_q = Instant::now();
     let quotient = product::bisim::quotient(&product);
     timings.product += ms(t_q);
-    let lp = Lp::new(&quotient.mdp);
+    let lp = Lp::new(&quotient.mdp, opts.solver);
     let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
         let mut d = Diagnostic::error(
@@ -314,15 +316,21 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         Objective::Opacity => Goal::MaxOpacity,
         Objective::Transparency => Goal::MinOpacity,
     };
-    // One threshold: solve, lift, and check the policy on its own Markov chain.
-    let solve_one = |eps: f64, sp: Option<Span>| -> Result<ThresholdResult, Vec<Diagnostic>> {
+    // The LP for every threshold (the default solver shares work across them), then
+    // each policy lifted and checked on its own Markov chain, on all cores.
+    let capped: Vec<f64> = thresholds.iter().map(|&(eps, _)| eps.min(max_task)).collect();
+    let occupancies = lp.sweep(goal, &capped);
+    let jobs: Vec<(f64, Option<Span>, Result<lp::Occupancy, LpError>)> =
+        thresholds.iter().zip(occupancies).map(|(&(eps, sp), occ)| (eps, sp, occ)).collect();
+    let check_one = |(eps, sp, occ): &(f64, Option<Span>, Result<lp::Occupancy, LpError>)| {
+        let (eps, sp) = (*eps, *sp);
         // A threshold equal to the maximum up to rounding is solved at the maximum.
-        let occ = match lp.solve(goal, eps.min(max_task)) {
+        let occ = match occ {
             Ok(o) => o,
             Err(LpError::Infeasible) => return Err(vec![infeasible(eps, sp)]),
             Err(LpError::Solver(m)) => return Err(vec![solver_error(format!("threshold {eps}: {m}"))]),
         };
-        let pol = policy::extract(&quotient.mdp, &occ)
+        let pol = policy::extract(&quotient.mdp, occ)
             .and_then(|qp| policy::lift(&product, &quotient, &qp))
             .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
         // Numbers are checked, not trusted: evaluate the lifted policy on the full product.
@@ -348,38 +356,9 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         };
         Ok(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol })
     };
-    // Thresholds are independent: solve them on all cores, collect in order.
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(thresholds.len()).max(1);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut slots: Vec<Option<Result<ThresholdResult, Vec<Diagnostic>>>> =
-        (0..thresholds.len()).map(|_| None).collect();
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = (0..workers)
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(&(eps, sp)) = thresholds.get(i) else { break };
-                        done.push((i, solve_one(eps, sp)));
-                    }
-                    done
-                })
-            })
-            .collect();
-        for h in handles {
-            for (i, r) in h.join().unwrap_or_default() {
-                slots[i] = Some(r);
-            }
-        }
-    });
     let mut results = Vec::new();
-    for slot in slots {
-        match slot {
-            Some(Ok(r)) => results.push(r),
-            Some(Err(d)) => return Err(d),
-            None => return Err(vec![solver_error("a worker thread failed")]),
-        }
+    for r in crate::parallel::map(&jobs, check_one) {
+        results.push(r?);
     }
     timings.lp = ms(t);
     timings.total += ms(t0) - timings.total.min(ms(t0));

@@ -146,3 +146,25 @@ fn a_coarser_observer_never_lowers_the_maximal_opacity() {
         }
     }
 }
+
+/// The two LP solvers are independent routes to the same optimum: policy iteration with
+/// the multiplier search, and clarabel's interior-point method on the same quotient LP.
+#[test]
+fn power_plant_sweep_is_the_same_with_either_solver() {
+    let ts = [0.4, 0.6, 0.7, 0.8, 0.95];
+    let run = |solver| {
+        let opts = Options { thresholds: Some(ts.to_vec()), solver, ..Options::default() };
+        let (c, _) = compile(PLANT, &opts).unwrap_or_else(|d| panic!("{d:?}"));
+        c.results.iter().map(|r| r.value).collect::<Vec<_>>()
+    };
+    let exact = run(opq::lp::Solver::PolicyIteration);
+    let ipm = run(opq::lp::Solver::Clarabel);
+    for i in 0..ts.len() {
+        assert!((exact[i] - ipm[i]).abs() < 1e-6, "at {}: {} vs {}", ts[i], exact[i], ipm[i]);
+    }
+    // With the sensor coverages chosen in the example (the paper's figure is missing),
+    // these are the values both solvers and the simulation agree on.
+    for (got, want) in exact.iter().zip([1.0, 0.915885, 0.741260, 0.5, 0.125]) {
+        assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+    }
+}

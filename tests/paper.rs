@@ -1,15 +1,26 @@
 //! The paper's running example (Example 1, Fig. 1): Tables I and II, and the properties
 //! that must hold around them.
 
+use opq::lp::Solver;
 use opq::pipeline::{Options, compile};
 use opq::syntax::ast::Objective;
 
 const RUNNING: &str = include_str!("../examples/running_example.opq");
 
-fn run(objective: Objective, thresholds: &[f64]) -> Vec<(f64, f64)> {
-    let opts = Options { objective: Some(objective), thresholds: Some(thresholds.to_vec()), variant: None };
+fn run_with(solver: Solver, objective: Objective, thresholds: &[f64]) -> Vec<(f64, f64)> {
+    let opts = Options { objective: Some(objective), thresholds: Some(thresholds.to_vec()), solver, variant: None };
     let (c, _) = compile(RUNNING, &opts).unwrap_or_else(|d| panic!("{d:?}"));
     c.results.iter().map(|r| (r.value, r.task_probability)).collect()
+}
+
+/// The default solver's values, checked against clarabel's on the same thresholds.
+fn run(objective: Objective, thresholds: &[f64]) -> Vec<(f64, f64)> {
+    let exact = run_with(Solver::PolicyIteration, objective, thresholds);
+    let ipm = run_with(Solver::Clarabel, objective, thresholds);
+    for (i, (a, b)) in exact.iter().zip(&ipm).enumerate() {
+        assert!((a.0 - b.0).abs() < 1e-6, "threshold {}: policy iteration {} vs clarabel {}", thresholds[i], a.0, b.0);
+    }
+    exact
 }
 
 #[test]
@@ -61,15 +72,14 @@ fn unconstrained_opacity_is_the_best_and_full_task_is_feasible() {
 
 #[test]
 fn infeasible_threshold_names_the_largest_achievable_probability() {
-    let src = RUNNING.replace("transitions {", "transitions {\n  s9 a -> s9\n").replace("states  s1", "states s9 s1");
-    // s9 is unreachable; make the task impossible instead: reaching s4 only from s2/s3 is
-    // always possible, so use a task that needs s1 twice, which never happens.
-    let _ = src;
-    let opts = Options { objective: None, thresholds: Some(vec![0.5]), variant: None };
+    // A task that needs s1 twice in a row, which never happens.
     let src = RUNNING.replace("task   F s4", "task   F (s1 & X s1)");
-    let err = compile(&src, &opts).err().expect("infeasible");
-    assert_eq!(err[0].code, opq::diag::Code::Infeasible);
-    assert!(err[0].message.contains("largest achievable task probability is 0.000000"), "{}", err[0].message);
+    for solver in [Solver::PolicyIteration, Solver::Clarabel] {
+        let opts = Options { thresholds: Some(vec![0.5]), solver, ..Options::default() };
+        let err = compile(&src, &opts).err().expect("infeasible");
+        assert_eq!(err[0].code, opq::diag::Code::Infeasible);
+        assert!(err[0].message.contains("largest achievable task probability is 0.000000"), "{}", err[0].message);
+    }
 }
 
 #[test]

@@ -16,7 +16,7 @@ const RUNNING: &str = include_str!("../examples/running_example.opq");
 const EXAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples");
 
 fn compiled(src: &str, objective: Option<Objective>) -> Compiled {
-    let opts = Options { objective, thresholds: None, variant: None };
+    let opts = Options { objective, ..Options::default() };
     compile(src, &opts).unwrap_or_else(|d| panic!("{d:?}")).0
 }
 

@@ -1,29 +1,41 @@
-//! Stage 7: the occupancy LP (Eq. (1) of the paper, with semantics.md §5), solved with
-//! clarabel, and verified before it is reported.
+//! Stage 7: the occupancy LP (Eq. (1) of the paper, with semantics.md §5), solved
+//! exactly, and verified before it is reported.
 //!
 //! # Keeping the LP well posed
 //! Reward-free cycles (state `s4` looping forever) make the feasible set unbounded: the
 //! occupancy of a choice inside an end component can grow without changing the
-//! objective, and an interior-point solver then drifts along the unbounded optimal face.
-//! The remedy is exact, not a perturbation:
+//! objective. The remedy is exact, not a perturbation:
 //! 1. Collapse every maximal end component (MEC, see [`mec`]) into one node whose
-//!    choices are the MEC's exits (including `stop` at each of its states). The
-//!    quotient has no end components, so every policy stops surely, its occupancy
-//!    polytope is bounded, and its optimum equals the original one (moving inside a MEC
-//!    costs and earns nothing, and any mix of its exits can be realised from inside).
+//!    choices are the MEC's exits (including `stop` at each of its states), giving the
+//!    [`quotient`]. It has no end components, so every policy stops surely, its
+//!    occupancy polytope is bounded, and its optimum equals the original one (moving
+//!    inside a MEC costs and earns nothing, and any mix of its exits can be realised
+//!    from inside).
 //! 2. Solve the quotient LP for the exits' occupancies.
-//! 3. Recover the moves inside each MEC with a second, bounded LP: find internal
-//!    occupancies that carry the inflow of each MEC state to its chosen exits, with the
-//!    least total occupancy (no needless looping).
+//! 3. Recover the moves inside each MEC ([`recover`]): carry the flow that enters it to
+//!    the states where it leaves, by the fewest expected moves.
+//!
+//! # Solving
+//! The default solver ([`frontier`]) uses the LP's structure, one constraint on top of
+//! an MDP's flow polytope: policy iteration for the Lagrangian, a search for the
+//! multiplier, and a mix of two optimal policies that differ at one node. It is exact up
+//! to rounding, returns a dual bound as a certificate, randomizes at one node at most,
+//! and shares its work across the thresholds of a sweep. clarabel's interior-point
+//! method ([`interior`]) solves the same quotient LP as an independent second route
+//! (`--solver clarabel`).
 //!
 //! The combined occupancy is then checked against the original LP: flow residuals,
-//! task bound and objective, each within 1e-6.
+//! task bound, and (for the default solver) the objective against the dual bound, each
+//! within 1e-6.
 
+pub mod frontier;
+pub mod interior;
+pub mod iterate;
 pub mod mec;
+pub mod quotient;
+pub mod recover;
 
 use crate::product::ProductMdp;
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
 /// The tolerance of every check on a solution.
 pub const TOLERANCE: f64 = 1e-6;
@@ -34,8 +46,26 @@ pub enum Goal {
     MaxOpacity,
     /// Minimize `PH`, i.e. maximize `PT` (objective `transparency`).
     MinOpacity,
-    /// Maximize the task probability (for feasibility).
-    MaxTask,
+}
+
+impl Goal {
+    /// The objective is `sign · PH`, maximized.
+    fn sign(self) -> f64 {
+        match self {
+            Goal::MaxOpacity => 1.0,
+            Goal::MinOpacity => -1.0,
+        }
+    }
+}
+
+/// Which algorithm solves the quotient LP.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Solver {
+    /// Policy iteration for the Lagrangian with an exact multiplier search ([`frontier`]).
+    #[default]
+    PolicyIteration,
+    /// clarabel's interior-point method on the quotient LP ([`interior`]).
+    Clarabel,
 }
 
 /// An optimal occupancy measure `m(v, a)` over all product choices, checked.
@@ -57,202 +87,131 @@ pub enum LpError {
     Solver(String),
 }
 
+impl From<String> for LpError {
+    fn from(m: String) -> Self {
+        LpError::Solver(m)
+    }
+}
+
+impl From<frontier::Error> for LpError {
+    fn from(e: frontier::Error) -> Self {
+        match e {
+            frontier::Error::Infeasible => LpError::Infeasible,
+            frontier::Error::Solver(m) => LpError::Solver(m),
+        }
+    }
+}
+
+impl From<interior::Error> for LpError {
+    fn from(e: interior::Error) -> Self {
+        match e {
+            interior::Error::Infeasible => LpError::Infeasible,
+            interior::Error::Solver(m) => LpError::Solver(m),
+        }
+    }
+}
+
+/// Whether `OPQ_LP_TRACE` asks for the solvers' statistics on stderr.
+fn trace() -> bool {
+    std::env::var_os("OPQ_LP_TRACE").is_some()
+}
+
 /// The quotient LP of a product MDP, assembled once and solved per goal and threshold.
 pub struct Lp<'a> {
     p: &'a ProductMdp,
-    mecs: mec::Mecs,
-    /// Quotient node of each product state.
-    node_of: Vec<u32>,
-    n_nodes: usize,
-    /// The choices that are quotient variables (all but MEC-internal ones).
-    vars: Vec<u32>,
-    /// Flow rows, the task row, then `-x ≤ 0` rows, in CSC.
-    a: CscMatrix<f64>,
+    q: quotient::MecQuotient,
+    solver: Solver,
 }
 
 impl<'a> Lp<'a> {
-    pub fn new(p: &'a ProductMdp) -> Self {
-        let mecs = mec::decompose(p);
-        let mut node_of = vec![0u32; p.n_states()];
-        let mut mec_node = vec![u32::MAX; mecs.count as usize];
-        let mut n_nodes = 0u32;
-        for v in 0..p.n_states() {
-            let m = mecs.mec_of[v];
-            node_of[v] = if m == mec::NONE {
-                n_nodes += 1;
-                n_nodes - 1
-            } else {
-                if mec_node[m as usize] == u32::MAX {
-                    mec_node[m as usize] = n_nodes;
-                    n_nodes += 1;
-                }
-                mec_node[m as usize]
-            };
-        }
-        let vars: Vec<u32> = (0..p.n_choices() as u32).filter(|&c| !mecs.internal[c as usize]).collect();
-        let n_nodes = n_nodes as usize;
-        let mut colptr = Vec::with_capacity(vars.len() + 1);
-        let mut rowval = Vec::new();
-        let mut nzval = Vec::new();
-        let mut owner = vec![0u32; p.n_choices()];
-        for v in 0..p.n_states() as u32 {
-            for c in p.choices(v) {
-                owner[c] = v;
-            }
-        }
-        let mut col: Vec<(usize, f64)> = Vec::new();
-        colptr.push(0);
-        for (j, &c) in vars.iter().enumerate() {
-            let c = c as usize;
-            col.clear();
-            col.push((node_of[owner[c] as usize] as usize, 1.0));
-            for e in p.succs(c) {
-                col.push((node_of[p.succ_target[e] as usize] as usize, -p.succ_prob[e]));
-            }
-            crate::sparse::sum_duplicates(&mut col);
-            for &(row, s) in col.iter().filter(|e| e.1 != 0.0) {
-                rowval.push(row);
-                nzval.push(s);
-            }
-            if p.task_reward[c] {
-                rowval.push(n_nodes);
-                nzval.push(-1.0);
-            }
-            rowval.push(n_nodes + 1 + j);
-            nzval.push(-1.0);
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(n_nodes + 1 + vars.len(), vars.len(), colptr, rowval, nzval);
-        Lp { p, mecs, node_of, n_nodes, vars, a }
+    pub fn new(p: &'a ProductMdp, solver: Solver) -> Self {
+        Lp { p, q: quotient::build(p), solver }
     }
 
     /// Variables and constraints of the LP that is actually solved (the quotient).
     pub fn size(&self) -> (usize, usize) {
-        (self.vars.len(), self.n_nodes + 1)
+        (self.q.mdp.n_choices(), self.q.mdp.n_nodes() + 1)
     }
 
-    /// Solves for `goal` subject to `Pr(task) ≥ eps`, and verifies the answer.
-    pub fn solve(&self, goal: Goal, eps: f64) -> Result<Occupancy, LpError> {
-        let p = self.p;
-        let q: Vec<f64> = self
-            .vars
-            .iter()
-            .map(|&c| {
-                let c = c as usize;
-                match goal {
-                    Goal::MaxOpacity => -(p.opaque_reward[c] as u8 as f64),
-                    Goal::MinOpacity => p.opaque_reward[c] as u8 as f64,
-                    Goal::MaxTask => -(p.task_reward[c] as u8 as f64),
-                }
-            })
-            .collect();
-        let mut b = vec![0.0; self.n_nodes + 1 + self.vars.len()];
-        b[self.node_of[ProductMdp::INITIAL as usize] as usize] = 1.0;
-        b[self.n_nodes] = if goal == Goal::MaxTask { 0.0 } else { -eps };
-        let cones = [SupportedConeT::ZeroConeT(self.n_nodes), SupportedConeT::NonnegativeConeT(1 + self.vars.len())];
-        let x = run(&self.a, &q, &b, &cones)?;
-
-        let mut m = vec![0.0; p.n_choices()];
-        for (j, &c) in self.vars.iter().enumerate() {
-            m[c as usize] = x[j].max(0.0);
+    /// The largest achievable task probability and an occupancy that achieves it.
+    pub fn max_task(&self) -> Result<Occupancy, LpError> {
+        let t = &self.q.mdp;
+        let (x, bound) = match self.solver {
+            Solver::PolicyIteration => {
+                let s = frontier::Frontier::new(t, 1.0)?.max_task()?;
+                (s.x, Some(s.bound))
+            }
+            Solver::Clarabel => (interior::InteriorLp::new(t).solve(t, [0.0, 1.0], 0.0)?, None),
+        };
+        let occ = self.finish(&x)?;
+        if let Some(b) = bound {
+            certify(occ.task_probability, b, "task probability")?;
         }
-        self.recover_internal(&mut m)?;
-        let occ = self.verify(m)?;
-        if goal != Goal::MaxTask && occ.task_probability < eps - TOLERANCE {
+        Ok(occ)
+    }
+
+    /// Solves for `goal` subject to `Pr(task) ≥ eps` for each `eps`, and verifies each
+    /// answer. The default solver shares its work across the thresholds.
+    pub fn sweep(&self, goal: Goal, eps: &[f64]) -> Vec<Result<Occupancy, LpError>> {
+        let t = &self.q.mdp;
+        let sign = goal.sign();
+        match self.solver {
+            Solver::PolicyIteration => {
+                let mut f = match frontier::Frontier::new(t, sign) {
+                    Ok(f) => f,
+                    Err(m) => return eps.iter().map(|_| Err(LpError::Solver(m.clone()))).collect(),
+                };
+                eps.iter()
+                    .map(|&e| {
+                        let before = f.evaluations;
+                        let s = f.solve(e)?;
+                        if trace() {
+                            eprintln!(
+                                "lp (policy iteration): {} nodes, {} choices: threshold {e}: multiplier {:.6}, {} policy evaluations",
+                                t.n_nodes(),
+                                t.n_choices(),
+                                s.lambda,
+                                f.evaluations - before
+                            );
+                        }
+                        let occ = self.finish(&s.x)?;
+                        certify(sign * occ.opacity, s.bound, "objective")?;
+                        self.task_bound(&occ, e)?;
+                        Ok(occ)
+                    })
+                    .collect()
+            }
+            Solver::Clarabel => {
+                let lp = interior::InteriorLp::new(t);
+                crate::parallel::map(eps, |&e| {
+                    let x = lp.solve(t, [sign, 0.0], e)?;
+                    let occ = self.finish(&x)?;
+                    self.task_bound(&occ, e)?;
+                    Ok(occ)
+                })
+            }
+        }
+    }
+
+    fn task_bound(&self, occ: &Occupancy, eps: f64) -> Result<(), LpError> {
+        if occ.task_probability < eps - TOLERANCE {
             return Err(LpError::Solver(format!(
                 "the solution misses the task bound: task probability {} < {eps}",
                 occ.task_probability
             )));
         }
-        Ok(occ)
+        Ok(())
     }
 
-    /// Step 3 of the remedy: internal occupancies of each MEC, by a min-total-occupancy LP.
-    fn recover_internal(&self, m: &mut [f64]) -> Result<(), LpError> {
-        let p = self.p;
-        let internal: Vec<u32> = (0..p.n_choices() as u32).filter(|&c| self.mecs.internal[c as usize]).collect();
-        if internal.is_empty() {
-            return Ok(());
-        }
-        // rhs(u) = [u = v0] + inflow from non-internal choices − exits taken at u.
-        let mut rhs = vec![0.0; p.n_states()];
-        rhs[ProductMdp::INITIAL as usize] += 1.0;
-        for v in 0..p.n_states() as u32 {
-            for c in p.choices(v) {
-                if self.mecs.internal[c] || m[c] == 0.0 {
-                    continue;
-                }
-                rhs[v as usize] -= m[c];
-                for e in p.succs(c) {
-                    rhs[p.succ_target[e] as usize] += p.succ_prob[e] * m[c];
-                }
-            }
-        }
-        // One row per MEC state, except the last state of each MEC: the rows of a MEC sum
-        // to zero, so one is redundant, and dropping it keeps the system consistent when
-        // the first LP's solution carries rounding noise.
-        let mut last_of_mec = vec![u32::MAX; self.mecs.count as usize];
-        for v in 0..p.n_states() {
-            let mid = self.mecs.mec_of[v];
-            if mid != mec::NONE {
-                last_of_mec[mid as usize] = v as u32;
-            }
-        }
-        let mut row_of = vec![usize::MAX; p.n_states()];
-        let mut n_rows = 0;
-        for v in 0..p.n_states() {
-            let mid = self.mecs.mec_of[v];
-            if mid != mec::NONE && last_of_mec[mid as usize] != v as u32 {
-                row_of[v] = n_rows;
-                n_rows += 1;
-            }
-        }
-        if (0..p.n_states()).all(|v| row_of[v] == usize::MAX || rhs[v].abs() < 1e-12) {
-            return Ok(()); // no flow enters any MEC: nothing moves inside
-        }
-        let mut owner = vec![0u32; p.n_choices()];
-        for v in 0..p.n_states() as u32 {
-            for c in p.choices(v) {
-                owner[c] = v;
-            }
-        }
-        let nv = internal.len();
-        let (mut colptr, mut rowval, mut nzval) = (vec![0usize], Vec::new(), Vec::new());
-        let mut col: Vec<(usize, f64)> = Vec::new();
-        for (j, &c) in internal.iter().enumerate() {
-            let c = c as usize;
-            col.clear();
-            col.push((row_of[owner[c] as usize], 1.0));
-            for e in p.succs(c) {
-                col.push((row_of[p.succ_target[e] as usize], -p.succ_prob[e]));
-            }
-            col.retain(|x| x.0 != usize::MAX);
-            crate::sparse::sum_duplicates(&mut col);
-            for &(row, s) in col.iter().filter(|e| e.1 != 0.0) {
-                rowval.push(row);
-                nzval.push(s);
-            }
-            rowval.push(n_rows + j);
-            nzval.push(-1.0);
-            colptr.push(rowval.len());
-        }
-        let a = CscMatrix::new(n_rows + nv, nv, colptr, rowval, nzval);
-        let mut b = vec![0.0; n_rows + nv];
-        for v in 0..p.n_states() {
-            if row_of[v] != usize::MAX {
-                b[row_of[v]] = rhs[v];
-            }
-        }
-        let q = vec![1.0; nv];
-        let cones = [SupportedConeT::ZeroConeT(n_rows), SupportedConeT::NonnegativeConeT(nv)];
-        let x = run(&a, &q, &b, &cones).map_err(|e| match e {
-            LpError::Infeasible => LpError::Solver("the moves inside an end component could not be recovered".into()),
-            e => e,
-        })?;
-        for (j, &c) in internal.iter().enumerate() {
+    /// The quotient occupancy `x` on the product: exits from `x`, moves inside MECs
+    /// recovered, then checked against the original flow equations.
+    fn finish(&self, x: &[f64]) -> Result<Occupancy, LpError> {
+        let mut m = vec![0.0; self.p.n_choices()];
+        for (j, &c) in self.q.choice.iter().enumerate() {
             m[c as usize] = x[j].max(0.0);
         }
-        Ok(())
+        recover::recover(self.p, &self.q.mecs, &mut m).map_err(LpError::Solver)?;
+        self.verify(m)
     }
 
     /// Checks an occupancy against the original LP's flow constraints.
@@ -283,35 +242,10 @@ impl<'a> Lp<'a> {
     }
 }
 
-fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) -> Result<Vec<f64>, LpError> {
-    let n = q.len();
-    let pm = CscMatrix::zeros((n, n));
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_iter(500)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .build()
-        .map_err(|e| LpError::Solver(format!("bad solver settings: {e:?}")))?;
-    let mut solver =
-        DefaultSolver::new(&pm, q, a, b, cones, settings).map_err(|e| LpError::Solver(format!("solver setup: {e}")))?;
-    solver.solve();
-    if std::env::var_os("OPQ_LP_TRACE").is_some() {
-        let sol = &solver.solution;
-        eprintln!(
-            "lp: {} variables, {} rows, {} nonzeros: {:?} after {} iterations in {:.1} ms",
-            n,
-            b.len(),
-            a.nzval.len(),
-            sol.status,
-            sol.iterations,
-            sol.solve_time * 1e3
-        );
+/// The value of a solution must equal the solver's dual bound (its proof of optimality).
+fn certify(value: f64, bound: f64, what: &str) -> Result<(), LpError> {
+    if (value - bound).abs() > TOLERANCE {
+        return Err(LpError::Solver(format!("the {what} {value} differs from its dual bound {bound}")));
     }
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Err(LpError::Infeasible),
-        s => Err(LpError::Solver(format!("clarabel stopped with status {s:?}"))),
-    }
+    Ok(())
 }

@@ -1,0 +1,80 @@
+//! Howard's policy iteration on a [`Transient`] MDP, for the scalar reward `w · r`
+//! (`r = [opacity, task]` per choice): evaluate the current deterministic policy exactly
+//! (a sparse solve of its chain, [`crate::sparse::chain`]), switch every node to a
+//! choice that gains more than a tolerance, repeat until none does. On an MDP whose every
+//! policy stops surely this ends at an optimal policy, optimal from every node.
+
+use super::quotient::Transient;
+use crate::sparse::chain::{self, Chain};
+
+/// A switch must gain more than this (times the size of the weights) to be taken, so
+/// rounding noise in the values can never make the iteration cycle. The loss this can
+/// leave is at most the tolerance times the expected length of a play.
+pub const GAIN: f64 = 1e-11;
+
+/// More rounds than this means something is wrong (policy iteration takes a few dozen).
+const MAX_ROUNDS: usize = 10_000;
+
+/// The chain of the deterministic policy `policy[u]` (a choice of node `u`).
+fn chain_of(t: &Transient, policy: &[u32]) -> Chain {
+    let mut c = Chain::new();
+    for &ch in policy {
+        let r = t.succs(ch as usize);
+        c.push_row(r.map(|e| (t.succ_node[e], t.succ_prob[e])));
+    }
+    c
+}
+
+/// The values `[opacity, task]` of a deterministic policy at every node.
+pub fn evaluate(t: &Transient, policy: &[u32]) -> Result<Vec<[f64; 2]>, String> {
+    let r: Vec<[f64; 2]> = policy.iter().map(|&c| t.reward[c as usize]).collect();
+    chain::values(&chain_of(t, policy), &r)
+}
+
+/// Expected visits of every node under a deterministic policy, from the initial node.
+pub fn visits(t: &Transient, policy: &[u32]) -> Result<Vec<f64>, String> {
+    let mut b = vec![0.0; t.n_nodes()];
+    b[t.initial as usize] = 1.0;
+    chain::visits(&chain_of(t, policy), &b)
+}
+
+/// `w · r(c) + Σ_e P(e) · w · h(target e)`: the value of taking `c`, then following `h`.
+pub fn q_value(t: &Transient, w: [f64; 2], h: &[[f64; 2]], c: usize) -> f64 {
+    let r = t.reward[c];
+    let mut q = w[0] * r[0] + w[1] * r[1];
+    for e in t.succs(c) {
+        let v = h[t.succ_node[e] as usize];
+        q += t.succ_prob[e] * (w[0] * v[0] + w[1] * v[1]);
+    }
+    q
+}
+
+/// Improves `policy` in place until it is optimal for `w · r`; returns its values and
+/// the number of evaluations.
+pub fn optimize(t: &Transient, w: [f64; 2], policy: &mut [u32]) -> Result<(Vec<[f64; 2]>, usize), String> {
+    let tol = GAIN * (w[0].abs() + w[1].abs()).max(1.0);
+    for round in 1..=MAX_ROUNDS {
+        let h = evaluate(t, policy)?;
+        let mut changed = false;
+        for (u, pol) in policy.iter_mut().enumerate() {
+            let cur = *pol as usize;
+            let mut best = (cur, q_value(t, w, &h, cur) + tol);
+            for c in t.choices(u) {
+                if c != cur {
+                    let q = q_value(t, w, &h, c);
+                    if q > best.1 {
+                        best = (c, q);
+                    }
+                }
+            }
+            if best.0 != cur {
+                *pol = best.0 as u32;
+                changed = true;
+            }
+        }
+        if !changed {
+            return Ok((h, round));
+        }
+    }
+    Err(format!("policy iteration did not settle within {MAX_ROUNDS} rounds"))
+}
