@@ -106,19 +106,13 @@ fn check_sweep(file: &str) {
     check_agreement(&c, 10_000, 1, None);
 }
 
-/// Compiling the power plant solves LPs of 60,000 variables: minutes in a debug build
-/// (where the solver's AMD ordering also trips an overflow check), so this runs in
-/// release only: `cargo test --release --test simulate`.
 #[test]
-#[cfg_attr(debug_assertions, ignore = "slow in debug builds; run with --release")]
 fn power_plant_simulation_agrees_for_every_threshold_of_the_sweep() {
     check_sweep("power_plant.opq");
 }
 
-/// Its LP did not finish within 15 minutes in release at the time of writing (the
-/// opacity variant takes 5 s): run it with `cargo test --release -- --ignored`.
+/// The largest example (216,737 product states): about 10 s even in a debug build.
 #[test]
-#[ignore = "the transparency power plant takes over 15 minutes to compile; run with --release --ignored"]
 fn power_plant_transparency_simulation_agrees_for_every_threshold_of_the_sweep() {
     check_sweep("power_plant_transparency.opq");
 }

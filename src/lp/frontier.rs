@@ -39,6 +39,7 @@ pub struct Solution {
     pub lambda: f64,
 }
 
+#[derive(Debug)]
 pub enum Error {
     Infeasible,
     Solver(String),

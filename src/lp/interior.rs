@@ -6,6 +6,7 @@ use super::quotient::Transient;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
+#[derive(Debug)]
 pub enum Error {
     Infeasible,
     Solver(String),

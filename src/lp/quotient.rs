@@ -63,7 +63,7 @@ pub fn build(p: &ProductMdp) -> MecQuotient {
     let mut node_of = vec![0u32; p.n_states()];
     let mut mec_node = vec![u32::MAX; mecs.count as usize];
     let mut members: Vec<Vec<u32>> = Vec::new();
-    for v in 0..p.n_states() {
+    for (v, node_of_v) in node_of.iter_mut().enumerate() {
         let m = mecs.mec_of[v];
         let node = if m == mec::NONE {
             members.push(Vec::new());
@@ -75,7 +75,7 @@ pub fn build(p: &ProductMdp) -> MecQuotient {
             }
             mec_node[m as usize] as usize
         };
-        node_of[v] = node as u32;
+        *node_of_v = node as u32;
         members[node].push(v as u32);
     }
     let mut mdp = Transient::empty(node_of[ProductMdp::INITIAL as usize]);

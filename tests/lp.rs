@@ -1,0 +1,118 @@
+//! The exact solver against clarabel on random MDPs where every policy stops: the same
+//! optimum at every threshold, a feasible occupancy, the dual bound met, and
+//! randomization at one node at most (what a vertex of the LP does).
+
+use opq::lp::frontier::{self, Frontier};
+use opq::lp::interior::{self, InteriorLp};
+use opq::lp::quotient::Transient;
+
+/// A small seeded generator (SplitMix64), enough for test cases.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Every move leaks at least 5% to the stop, so every policy stops surely; cycles and
+/// self-loops are allowed. Rewards are 0/1 as in the product (paid on stopping) or,
+/// rarely, on moves.
+fn random_mdp(rng: &mut Rng) -> Transient {
+    let n = 2 + rng.below(10) as u32;
+    let mut t = Transient::empty(0);
+    for _ in 0..n {
+        let k = 1 + rng.below(4);
+        for i in 0..k {
+            let r = [rng.below(2) as f64, rng.below(2) as f64];
+            if i == 0 || rng.below(4) == 0 {
+                t.push_choice(&[], r);
+                continue;
+            }
+            let m = 1 + rng.below(3);
+            let mut succ: Vec<(u32, f64)> = (0..m).map(|_| (rng.below(n as u64) as u32, 0.1 + rng.unit())).collect();
+            let total: f64 = succ.iter().map(|e| e.1).sum::<f64>() / (0.95 - 0.5 * rng.unit());
+            succ.iter_mut().for_each(|e| e.1 /= total);
+            opq::sparse::sum_duplicates(&mut succ);
+            let r = if rng.below(5) == 0 { r } else { [0.0, 0.0] };
+            t.push_choice(&succ, r);
+        }
+        t.end_node();
+    }
+    t
+}
+
+/// `Σ x · r[j]`.
+fn total(t: &Transient, x: &[f64], j: usize) -> f64 {
+    x.iter().zip(&t.reward).map(|(x, r)| x * r[j]).sum()
+}
+
+fn check_flow(t: &Transient, x: &[f64]) {
+    let mut balance = vec![0.0; t.n_nodes()];
+    balance[t.initial as usize] = -1.0;
+    for u in 0..t.n_nodes() {
+        for c in t.choices(u) {
+            assert!(x[c] >= 0.0);
+            balance[u] += x[c];
+            for e in t.succs(c) {
+                balance[t.succ_node[e] as usize] -= t.succ_prob[e] * x[c];
+            }
+        }
+    }
+    assert!(balance.iter().all(|b| b.abs() < 1e-9), "flow residuals {balance:?}");
+}
+
+#[test]
+fn the_exact_solver_matches_clarabel_on_random_mdps() {
+    let mut rng = Rng(7);
+    let (mut compared, mut mixed) = (0, 0);
+    for case in 0..300 {
+        let t = random_mdp(&mut rng);
+        let ipm = InteriorLp::new(&t);
+        for sign in [1.0, -1.0] {
+            let mut f = Frontier::new(&t, sign).unwrap();
+            let tmax = total(&t, &f.max_task().unwrap().x, 1);
+            for k in 0..=10 {
+                let eps = k as f64 / 10.0;
+                if (eps - tmax).abs() < 1e-6 {
+                    continue; // on the edge of feasibility, either answer is fair
+                }
+                let exact = f.solve(eps);
+                let other = ipm.solve(&t, [sign, 0.0], eps);
+                match (exact, other) {
+                    (Err(frontier::Error::Infeasible), Err(interior::Error::Infeasible)) => {
+                        assert!(eps > tmax, "case {case}: infeasible at {eps} below the maximum {tmax}");
+                    }
+                    (Ok(s), Ok(x)) => {
+                        check_flow(&t, &s.x);
+                        let (a, b) = (sign * total(&t, &s.x, 0), sign * total(&t, &x, 0));
+                        assert!((a - b).abs() < 1e-6, "case {case}, sign {sign}, eps {eps}: exact {a}, clarabel {b}");
+                        assert!((a - s.bound).abs() < 1e-9, "case {case}: value {a}, dual bound {}", s.bound);
+                        assert!(total(&t, &s.x, 1) >= eps - 1e-9, "case {case}: misses the task bound");
+                        let randomized =
+                            (0..t.n_nodes()).filter(|&u| t.choices(u).filter(|&c| s.x[c] > 1e-12).count() > 1).count();
+                        assert!(randomized <= 1, "case {case}: randomizes at {randomized} nodes");
+                        mixed += randomized;
+                        compared += 1;
+                    }
+                    (e, o) => {
+                        panic!("case {case}, sign {sign}, eps {eps}: exact {:?} vs clarabel {:?}", e.err(), o.err())
+                    }
+                }
+            }
+        }
+    }
+    eprintln!("{compared} optima compared, {mixed} of them randomized at one node");
+    // The cases must exercise both outcomes: deterministic optima and mixes.
+    assert!(compared > 3000 && mixed > 300, "{compared} optima compared, {mixed} randomized");
+}
