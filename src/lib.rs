@@ -9,6 +9,7 @@ pub mod automata;
 pub mod check;
 pub mod cli;
 pub mod diag;
+pub mod hash;
 pub mod lp;
 pub mod lsp;
 pub mod ltlf;

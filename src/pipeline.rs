@@ -227,7 +227,6 @@ fn solver_error(msg: impl Into<String>) -> Diagnostic {
 
 /// Compiles a scenario to verified policies, one per threshold.
 pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let t0 = Instant::now();
     let (built, warnings) = build(source, opts.variant.as_deref())?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
@@ -281,11 +280,13 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         .max_task()
         .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
     let max_task = best.task_probability.min(1.0);
+    let max_task_ms = ms(t);
     // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
     // its policy is lifted back and evaluated on the full product.
     let t_q = Instant::now();
     let quotient = product::bisim::quotient(&product);
     timings.product += ms(t_q);
+    let t = Instant::now();
     let lp = Lp::new(&quotient.mdp, opts.solver);
     let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
@@ -360,8 +361,7 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     for r in crate::parallel::map(&jobs, check_one) {
         results.push(r?);
     }
-    timings.lp = ms(t);
-    timings.total += ms(t0) - timings.total.min(ms(t0));
+    timings.lp = max_task_ms + ms(t);
     timings.total = timings.parse + timings.automata + timings.opaque + timings.product + timings.lp;
 
     let stats = Stats {

@@ -4,7 +4,7 @@
 //! in increasing order, so equal languages give identical [`Dfa`] values.
 
 use super::Dfa;
-use std::collections::HashMap;
+use crate::hash::FxMap;
 
 pub fn minimize(dfa: &Dfa) -> Dfa {
     let k = dfa.n_letters as usize;
@@ -24,7 +24,7 @@ pub fn minimize(dfa: &Dfa) -> Dfa {
         block.iter().for_each(|&b| seen[b as usize] = true);
         seen.iter().filter(|&&x| x).count()
     };
-    let mut sig: HashMap<Vec<u32>, u32> = HashMap::new();
+    let mut sig: FxMap<Vec<u32>, u32> = FxMap::default();
     let mut key: Vec<u32> = Vec::with_capacity(k + 1);
     loop {
         sig.clear();

@@ -4,13 +4,13 @@
 //! "both outcomes present" acceptance of the opaque-observation DFA (semantics.md §3).
 
 use super::{Dfa, Nfa};
-use std::collections::HashMap;
+use crate::hash::FxMap;
 
 /// Determinizes `nfa`; `accept(subset)` decides which subsets accept. The empty subset,
 /// if reachable, becomes the rejecting sink (it must not accept).
 pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
     let k = nfa.n_letters as usize;
-    let mut index: HashMap<Box<[u32]>, u32> = HashMap::new();
+    let mut index: FxMap<Box<[u32]>, u32> = FxMap::default();
     let mut subsets: Vec<Box<[u32]>> = Vec::new();
     let mut init = nfa.initial.clone();
     init.sort_unstable();

@@ -2,11 +2,11 @@
 //! only. Accepts the intersection of the two languages.
 
 use super::Nfa;
-use std::collections::HashMap;
+use crate::hash::FxMap;
 
 pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
     assert_eq!(a.n_letters, b.n_letters, "intersect: alphabets differ");
-    let mut index: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut index: FxMap<(u32, u32), u32> = FxMap::default();
     let mut pairs: Vec<(u32, u32)> = Vec::new();
     let mut id = |p: (u32, u32), pairs: &mut Vec<(u32, u32)>| -> u32 {
         *index.entry(p).or_insert_with(|| {

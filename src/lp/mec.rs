@@ -57,7 +57,7 @@ pub fn decompose(p: &ProductMdp) -> Mecs {
     }
     // Number the MECs in order of their first state, for determinism.
     let mut mec_of = vec![NONE; n];
-    let mut id_of_scc: std::collections::HashMap<u32, u32> = Default::default();
+    let mut id_of_scc: crate::hash::FxMap<u32, u32> = Default::default();
     for v in 0..n as u32 {
         if p.choices(v).any(|c| allowed[c]) {
             let next = id_of_scc.len() as u32;

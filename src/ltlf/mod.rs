@@ -27,8 +27,6 @@ use crate::automata::{Dfa, minimize::minimize};
 use crate::diag::{Code, Diagnostic};
 use crate::model::Mdp;
 use crate::syntax::ast::{Formula, FormulaKind};
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 
 /// The most atoms a formula may mention: its alphabet has `2^atoms` letters.
 pub const MAX_ATOMS: usize = 16;
@@ -79,34 +77,7 @@ pub fn compile(f: &Formula) -> Result<LtlfDfa, Diagnostic> {
     Ok(LtlfDfa { aps, dfa: minimize(&dfa) })
 }
 
-// ------------------------------------------------------------------ hashing
-
-/// A small multiplicative hasher for the integer keys of the tables below (std's SipHash
-/// is several times slower on them, and nothing here is exposed to untrusted keys).
-#[derive(Default)]
-struct IntHasher(u64);
-
-impl Hasher for IntHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
-        }
-    }
-    fn write_u32(&mut self, n: u32) {
-        self.write_u64(u64::from(n));
-    }
-    fn write_u64(&mut self, n: u64) {
-        self.0 = (self.0.rotate_left(5) ^ n).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-    fn write_usize(&mut self, n: usize) {
-        self.write_u64(n as u64);
-    }
-}
-
-type Map<K, V> = HashMap<K, V, BuildHasherDefault<IntHasher>>;
+type Map<K, V> = crate::hash::FxMap<K, V>;
 
 // ------------------------------------------------------------------ BDDs
 

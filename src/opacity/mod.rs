@@ -15,9 +15,9 @@
 //! check this against the explicit intersection.
 
 use crate::automata::{Dfa, Nfa, minimize::minimize, powerset::determinize};
+use crate::hash::FxMap;
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
-use std::collections::HashMap;
 
 /// A state of the product transducer `A_H`: an MDP state (or `⊤`/`⊥`) and a secret DFA
 /// state.
@@ -93,7 +93,7 @@ impl ProductTransducer {
 pub fn product_transducer(mdp: &Mdp, secret: &LtlfDfa) -> ProductTransducer {
     let fst = ObservationTransducer { mdp };
     let letters = secret.letters(mdp);
-    let mut index: HashMap<HState, u32> = HashMap::new();
+    let mut index: FxMap<HState, u32> = FxMap::default();
     let start = HState { mdp: TOP, secret: secret.dfa.initial };
     let mut states = vec![start];
     index.insert(start, 0);

@@ -7,13 +7,14 @@
 //! the opaque DFA distinguishes observer beliefs that, given where the robot is, often
 //! no longer matter: the quotient is typically several times smaller.
 //!
-//! Partition refinement in rounds: a state's signature is its class and, per choice,
-//! the action, the rewards and the sorted (class, probability) pairs of its successors;
-//! states are split by signature until no class splits. Probabilities are compared
+//! Partition refinement: a state's signature is its class and, per choice, the action,
+//! the rewards and the sorted (class, probability) pairs of its successors; a class is
+//! split by signature, and only the classes of the predecessors of states that changed
+//! class are looked at again, until nothing changes. Probabilities are compared
 //! after rounding to 2^-40, far below the 1e-6 at which results are checked.
 
 use super::ProductMdp;
-use std::collections::HashMap;
+use crate::hash::FxMap;
 
 /// The quotient and the class of each product state. Class 0 holds the initial state.
 pub struct Quotient {
@@ -39,29 +40,82 @@ fn signature(p: &ProductMdp, class: &[u32], v: u32, key: &mut Vec<i64>, acc: &mu
 
 pub fn quotient(p: &ProductMdp) -> Quotient {
     let n = p.n_states();
-    let mut class = vec![0u32; n];
-    let mut count = 1usize;
-    let (mut key, mut acc) = (Vec::new(), Vec::new());
-    let mut index: HashMap<Vec<i64>, u32> = HashMap::new();
-    loop {
-        index.clear();
-        let mut next = vec![0u32; n];
-        for v in 0..n as u32 {
-            signature(p, &class, v, &mut key, &mut acc);
-            let fresh = index.len() as u32;
-            next[v as usize] = match index.get(&key) {
-                Some(&b) => b,
-                None => {
-                    index.insert(key.clone(), fresh);
-                    fresh
+    // Predecessors of each state (any choice), to know whose signature a split changes.
+    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for v in 0..n as u32 {
+        for c in p.choices(v) {
+            for e in p.succs(c) {
+                let t = p.succ_target[e] as usize;
+                if preds[t].last() != Some(&v) {
+                    preds[t].push(v);
                 }
-            };
+            }
         }
-        class = next;
-        if index.len() == count {
-            break;
+    }
+    let mut class = vec![0u32; n];
+    let mut members: Vec<Vec<u32>> = vec![(0..n as u32).collect()];
+    let (mut key, mut acc) = (Vec::new(), Vec::new());
+    let mut groups: FxMap<Vec<i64>, usize> = FxMap::default();
+    let mut parts: Vec<Vec<u32>> = Vec::new();
+    // Only classes with a member whose successors changed class can split.
+    let mut touched: Vec<u32> = vec![0];
+    let mut is_touched = vec![false; 1];
+    while !touched.is_empty() {
+        let mut changed: Vec<u32> = Vec::new();
+        for &b in &touched {
+            groups.clear();
+            parts.clear();
+            for &v in &members[b as usize] {
+                signature(p, &class, v, &mut key, &mut acc);
+                let g = match groups.get(&key) {
+                    Some(&g) => g,
+                    None => {
+                        groups.insert(key.clone(), parts.len());
+                        parts.push(Vec::new());
+                        parts.len() - 1
+                    }
+                };
+                parts[g].push(v);
+            }
+            if parts.len() == 1 {
+                continue;
+            }
+            // The part holding the first member keeps the class; the others are new.
+            members[b as usize] = std::mem::take(&mut parts[0]);
+            for part in parts.drain(1..) {
+                let id = members.len() as u32;
+                for &v in &part {
+                    class[v as usize] = id;
+                }
+                changed.extend_from_slice(&part);
+                members.push(part);
+            }
         }
-        count = index.len();
+        is_touched.resize(members.len(), false);
+        touched.clear();
+        for &w in &changed {
+            for &v in &preds[w as usize] {
+                let b = class[v as usize];
+                if !is_touched[b as usize] {
+                    is_touched[b as usize] = true;
+                    touched.push(b);
+                }
+            }
+        }
+        touched.sort_unstable();
+        for &b in &touched {
+            is_touched[b as usize] = false;
+        }
+    }
+    // Number the classes in order of their first member (the initial state's is 0).
+    let mut renumber = vec![u32::MAX; members.len()];
+    let mut count = 0usize;
+    for c in class.iter_mut() {
+        if renumber[*c as usize] == u32::MAX {
+            renumber[*c as usize] = count as u32;
+            count += 1;
+        }
+        *c = renumber[*c as usize];
     }
     // Build the quotient from each class's first member.
     let mut rep = vec![u32::MAX; count];

@@ -7,10 +7,10 @@
 
 pub mod bisim;
 
+use crate::hash::FxMap;
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
 use crate::opacity::OpaqueDfa;
-use std::collections::HashMap;
 
 /// `mdp` value of the start state `⊤`.
 pub const TOP: u32 = u32::MAX;
@@ -61,7 +61,7 @@ impl ProductMdp {
 pub fn build(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa) -> ProductMdp {
     let letters = task.letters(mdp);
     let (tdfa, odfa) = (&task.dfa, &opaque.dfa);
-    let mut index: HashMap<ProductState, u32> = HashMap::new();
+    let mut index: FxMap<ProductState, u32> = FxMap::default();
     let v0 = ProductState { mdp: TOP, task: tdfa.initial, opaque: odfa.initial };
     let mut p = ProductMdp {
         states: vec![v0],

@@ -35,14 +35,13 @@ pub mod output;
 
 use crate::check::Checked;
 use crate::diag::{Code, Diagnostic};
+use crate::hash::FxMap;
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
 use crate::opacity::OpaqueDfa;
 use crate::pipeline::{Built, Compiled};
 use crate::product::{ProductMdp, ProductState, STOP, TOP};
 use crate::syntax::ast::Objective;
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
 
 // ------------------------------------------------------------------------- random numbers
 
@@ -121,51 +120,6 @@ fn cumulative(w: impl IntoIterator<Item = f64>) -> Vec<f64> {
         })
         .collect()
 }
-
-// ------------------------------------------------------------------------- a fast hasher
-
-/// A multiplicative hasher for the small integer keys of the simulation's caches (the
-/// standard SipHash is several times slower on them). Only lookups use it, never
-/// iteration order, so results do not depend on it.
-#[derive(Default, Clone, Copy)]
-struct FxHasher(u64);
-
-const FX_K: u64 = 0x51_7c_c1_b7_27_22_0a_95;
-
-impl FxHasher {
-    #[inline]
-    fn add(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(FX_K);
-    }
-}
-
-impl Hasher for FxHasher {
-    fn write(&mut self, bytes: &[u8]) {
-        let mut chunks = bytes.chunks_exact(8);
-        for c in &mut chunks {
-            self.add(u64::from_le_bytes(c.try_into().expect("8 bytes")));
-        }
-        for &b in chunks.remainder() {
-            self.add(b as u64);
-        }
-    }
-    fn write_u32(&mut self, i: u32) {
-        self.add(i as u64);
-    }
-    fn write_u64(&mut self, i: u64) {
-        self.add(i);
-    }
-    fn write_usize(&mut self, i: usize) {
-        self.add(i as u64);
-    }
-    fn finish(&self) -> u64 {
-        // The multiplications carry low bits up only; hashbrown picks buckets by the low
-        // bits, so bring the well-mixed high bits down.
-        self.0.rotate_left(26)
-    }
-}
-
-type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 // ------------------------------------------------------------------------- the model
 
