@@ -9,6 +9,9 @@ use rsparse::data::Sprs;
 /// expected visits). Each vector in `rhs` is overwritten with its solution.
 pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> Result<(), String> {
     let k = q.len();
+    if k <= DENSE {
+        return dense(q, transpose, rhs);
+    }
     // Columns of A = I − Q (or its transpose), as (row, value) lists.
     let mut cols: Vec<Vec<(usize, f64)>> = (0..k).map(|j| vec![(j, 1.0)]).collect();
     for (a, row) in q.iter().enumerate() {
@@ -44,6 +47,64 @@ pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> 
     Ok(())
 }
 
+/// Up to this size a dense elimination beats the sparse ordering and factorization
+/// (most components of a policy's chain are this small).
+const DENSE: usize = 64;
+
+/// Gaussian elimination with partial pivoting on the dense `I − Q` (or its transpose).
+fn dense(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> Result<(), String> {
+    let k = q.len();
+    let mut a = vec![0.0f64; k * k];
+    for i in 0..k {
+        a[i * k + i] = 1.0;
+    }
+    for (i, row) in q.iter().enumerate() {
+        for &(j, pr) in row {
+            let (r, c) = if transpose { (j, i) } else { (i, j) };
+            a[r * k + c] -= pr;
+        }
+    }
+    let mut perm: Vec<usize> = (0..k).collect();
+    for col in 0..k {
+        let piv = (col..k).max_by(|&x, &y| a[x * k + col].abs().total_cmp(&a[y * k + col].abs())).unwrap_or(col);
+        if !(a[piv * k + col].abs() > 1e-300) {
+            return Err("singular chain (the policy does not stop surely?)".into());
+        }
+        if piv != col {
+            for j in 0..k {
+                a.swap(piv * k + j, col * k + j);
+            }
+            perm.swap(piv, col);
+        }
+        let d = a[col * k + col];
+        for r in col + 1..k {
+            let f = a[r * k + col] / d;
+            if f != 0.0 {
+                a[r * k + col] = f;
+                for j in col + 1..k {
+                    a[r * k + j] -= f * a[col * k + j];
+                }
+            }
+        }
+    }
+    for b in rhs.iter_mut() {
+        let mut x: Vec<f64> = perm.iter().map(|&p| b[p]).collect();
+        for r in 0..k {
+            let s: f64 = (0..r).map(|j| a[r * k + j] * x[j]).sum();
+            x[r] -= s;
+        }
+        for r in (0..k).rev() {
+            let s: f64 = (r + 1..k).map(|j| a[r * k + j] * x[j]).sum();
+            x[r] = (x[r] - s) / a[r * k + r];
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err("singular chain: the policy does not stop with probability 1".into());
+        }
+        b.copy_from_slice(&x);
+    }
+    Ok(())
+}
+
 /// `x[p[k]] = b[k]` (the identity when there is no permutation).
 fn permute(p: &Option<Vec<isize>>, b: &[f64], x: &mut [f64]) {
     match p {
@@ -55,6 +116,29 @@ fn permute(p: &Option<Vec<isize>>, b: &[f64], x: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The dense and the sparse path agree on a chain just above the dense size.
+    #[test]
+    fn dense_and_sparse_agree() {
+        let k = DENSE + 6;
+        let q: Vec<Vec<(usize, f64)>> =
+            (0..k).map(|a| vec![((a + 1) % k, 0.6), ((a * 7 + 3) % k, 0.3 * (a % 3) as f64 / 2.0)]).collect();
+        for transpose in [false, true] {
+            let b: Vec<f64> = (0..k).map(|i| (i % 5) as f64).collect();
+            let mut sparse = vec![b.clone()];
+            solve(&q, transpose, &mut sparse).unwrap();
+            let mut small = vec![b.clone()];
+            dense(&q, transpose, &mut small).unwrap();
+            for i in 0..k {
+                assert!((sparse[0][i] - small[0][i]).abs() < 1e-10, "{i}: {} vs {}", sparse[0][i], small[0][i]);
+            }
+            // And the solution solves the system.
+            for (a, row) in q.iter().enumerate().filter(|_| !transpose) {
+                let lhs = small[0][a] - row.iter().map(|&(j, p)| p * small[0][j]).sum::<f64>();
+                assert!((lhs - b[a]).abs() < 1e-10);
+            }
+        }
+    }
 
     #[test]
     fn two_state_cycle() {
