@@ -82,6 +82,18 @@ fn the_exact_solver_matches_clarabel_on_random_mdps() {
         for sign in [1.0, -1.0] {
             let mut f = Frontier::new(&t, sign).unwrap();
             let tmax = total(&t, &f.max_task().unwrap().x, 1);
+            // At the maximum, and a rounding error above it, the threshold is feasible
+            // (the pipeline's maximum comes from another product), and no better than
+            // any lower threshold.
+            let mut last = f64::INFINITY;
+            for eps in [0.5 * tmax, tmax, tmax + 5e-10] {
+                let s = f.solve(eps).unwrap_or_else(|e| panic!("case {case}: {e:?} at {eps}, maximum {tmax}"));
+                check_flow(&t, &s.x);
+                let a = sign * total(&t, &s.x, 0);
+                assert!((a - s.bound).abs() < 1e-9 && a <= last + 1e-9, "case {case}: {a} (bound {})", s.bound);
+                assert!(total(&t, &s.x, 1) >= eps.min(tmax) - 1e-9, "case {case}: misses {eps}");
+                last = a;
+            }
             for k in 0..=10 {
                 let eps = k as f64 / 10.0;
                 if (eps - tmax).abs() < 1e-6 {

@@ -54,6 +54,9 @@ impl From<String> for Error {
 /// How close to `ε` a task probability counts as meeting it exactly.
 const ON_THRESHOLD: f64 = 1e-12;
 
+/// How far above the largest task probability found a threshold still counts as it.
+const FEASIBLE: f64 = 1e-9;
+
 pub struct Frontier<'a> {
     t: &'a Transient,
     sign: f64,
@@ -84,10 +87,24 @@ impl<'a> Frontier<'a> {
         };
         let free = solve([sign, 0.0], &mut policy)?;
         let top = solve([0.0, 1.0], &mut policy)?;
+        // Among the policies of greatest `T`, the best `A`: the right end of the hull.
+        let h = iterate::evaluate(t, &top.policy)?;
+        let tol = 1e3 * GAIN;
+        let allowed: Vec<bool> = (0..t.n_nodes())
+            .flat_map(|u| t.choices(u).map(move |c| (u, c)))
+            .map(|(u, c)| iterate::q_value(t, [0.0, 1.0], &h, c) >= h[u][1] - tol)
+            .collect();
+        let mut policy = top.policy.clone();
+        let (h, n) = iterate::optimize_among(t, [sign, 0.0], &mut policy, Some(&allowed))?;
+        evaluations += n + 1;
+        let h0 = h[t.initial as usize];
+        let top = Vertex { policy, a: sign * h0[0], t: h0[1] };
         Ok(Frontier { t, sign, found: vec![free.clone()], free, top, evaluations })
     }
 
-    /// The largest achievable task probability, with its policy's occupancy.
+    /// The largest achievable task probability, with its policy's occupancy. The bound
+    /// is that policy's own value: its optimality rests on policy iteration's stopping
+    /// rule (no choice gains more than [`GAIN`]), not on a separate dual solution.
     pub fn max_task(&mut self) -> Result<Solution, String> {
         let x = self.occupancy(&self.top.policy.clone(), None, 0.0)?;
         Ok(Solution { x, bound: self.top.t, lambda: f64::INFINITY })
@@ -96,12 +113,16 @@ impl<'a> Frontier<'a> {
     /// The optimum subject to `T ≥ eps`.
     pub fn solve(&mut self, eps: f64) -> Result<Solution, Error> {
         let (t, sign) = (self.t, self.sign);
+        // The pipeline's largest task probability comes from another product (the task
+        // DFA alone) and policy iteration stops within a tolerance: a threshold that far
+        // above `top` is the maximum, solved as such.
+        if self.top.t < eps - FEASIBLE {
+            return Err(Error::Infeasible);
+        }
+        let eps = eps.min(self.top.t);
         if self.free.t >= eps - ON_THRESHOLD {
             let x = self.occupancy(&self.free.policy.clone(), None, 0.0)?;
             return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
-        }
-        if self.top.t < eps - ON_THRESHOLD {
-            return Err(Error::Infeasible);
         }
         // The closest vertices on either side of `eps`.
         let below = self.found.iter().filter(|v| v.t < eps).max_by(|x, y| x.t.total_cmp(&y.t));
@@ -117,8 +138,12 @@ impl<'a> Frontier<'a> {
         let (mut lo, mut hi) = (lo.clone(), hi.clone());
         for _ in 0..1000 {
             if hi.t - lo.t <= ON_THRESHOLD {
-                let x = self.occupancy(&hi.policy, None, 0.0)?;
-                return Ok(Solution { x, bound: hi.a, lambda: f64::NAN });
+                // Too close for a multiplier: mix the two. `lo` is optimal for some
+                // `λ ≥ 0`, so no policy with `T ≥ eps > T_lo` beats `A_lo`: a valid bound
+                // (met unless the hull is almost vertical here; then the check fails loudly).
+                let p = ((eps - lo.t) / (hi.t - lo.t)).clamp(0.0, 1.0);
+                let x = self.occupancy(&lo.policy, Some(&hi.policy), p)?;
+                return Ok(Solution { x, bound: lo.a, lambda: f64::NAN });
             }
             let lambda = ((lo.a - hi.a) / (hi.t - lo.t)).max(0.0);
             let w = [sign, lambda];
@@ -187,7 +212,8 @@ impl<'a> Frontier<'a> {
         let (mut t0, mut t1) = (task_of(&a, &mut self.evaluations)?, task_of(&b, &mut self.evaluations)?);
         if !(t0 < eps && eps <= t1) {
             // Rounding put a cleaned policy on the other side: mix `lo` and `hi` as they
-            // are (both optimal at `λ*`; the result is checked all the same).
+            // are (both optimal at `λ*`, so the mix is too, but it may randomize at more
+            // than one node; the result is checked all the same).
             let p = (eps - lo.t) / (hi.t - lo.t);
             let x = self.occupancy(&lo.policy, Some(&hi.policy), p.clamp(0.0, 1.0))?;
             return Ok(Solution { x, bound, lambda });

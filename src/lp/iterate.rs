@@ -9,11 +9,12 @@ use crate::sparse::chain::{self, Chain};
 
 /// A switch must gain more than this (times the size of the weights) to be taken, so
 /// rounding noise in the values can never make the iteration cycle. The loss this can
-/// leave is at most the tolerance times the expected length of a play.
+/// leave is at most the tolerance times the expected length of a play. The stopping
+/// rule is the certificate of a plain optimization: no choice gains more than this.
 pub const GAIN: f64 = 1e-11;
 
 /// More rounds than this means something is wrong (policy iteration takes a few dozen).
-const MAX_ROUNDS: usize = 10_000;
+const MAX_ROUNDS: usize = 1_000;
 
 /// The chain of the deterministic policy `policy[u]` (a choice of node `u`).
 fn chain_of(t: &Transient, policy: &[u32]) -> Chain {
@@ -52,6 +53,17 @@ pub fn q_value(t: &Transient, w: [f64; 2], h: &[[f64; 2]], c: usize) -> f64 {
 /// Improves `policy` in place until it is optimal for `w · r`; returns its values and
 /// the number of evaluations.
 pub fn optimize(t: &Transient, w: [f64; 2], policy: &mut [u32]) -> Result<(Vec<[f64; 2]>, usize), String> {
+    optimize_among(t, w, policy, None)
+}
+
+/// [`optimize`] over the choices `allowed` marks (all when `None`); `policy` must start
+/// on allowed choices.
+pub fn optimize_among(
+    t: &Transient,
+    w: [f64; 2],
+    policy: &mut [u32],
+    allowed: Option<&[bool]>,
+) -> Result<(Vec<[f64; 2]>, usize), String> {
     let tol = GAIN * (w[0].abs() + w[1].abs()).max(1.0);
     for round in 1..=MAX_ROUNDS {
         let h = evaluate(t, policy)?;
@@ -60,7 +72,7 @@ pub fn optimize(t: &Transient, w: [f64; 2], policy: &mut [u32]) -> Result<(Vec<[
             let cur = *pol as usize;
             let mut best = (cur, q_value(t, w, &h, cur) + tol);
             for c in t.choices(u) {
-                if c != cur {
+                if c != cur && allowed.is_none_or(|a| a[c]) {
                     let q = q_value(t, w, &h, c);
                     if q > best.1 {
                         best = (c, q);

@@ -47,11 +47,13 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
             local[v as usize] = a as u32;
         }
         let b: Vec<f64> = mem.iter().map(|&v| inflow[v as usize]).collect();
+        // The inflow is split among the exit states that carry more than noise.
+        let routed: f64 = mem.iter().map(|&v| out[v as usize]).filter(|&o| o > NOISE * total).sum();
         for (si, &s) in mem.iter().enumerate() {
-            let share = out[s as usize] / total;
-            if share <= NOISE {
+            if out[s as usize] <= NOISE * total {
                 continue;
             }
+            let share = out[s as usize] / routed;
             let (t, choice) = reach(p, mecs, mem, &local, si);
             let mut policy = attractor(&t, si)?;
             iterate::optimize(&t, [1.0, 0.0], &mut policy)?;
