@@ -172,6 +172,11 @@ impl Cx {
                     );
                     return None;
                 }
+                // Within rounding of 1 (three times 0.3333333333): scale to 1, so no
+                // row leaks or gains mass that a long play would accumulate.
+                if given != 1.0 {
+                    out.iter_mut().for_each(|e| e.1 /= given);
+                }
             }
         }
         Some(out)
