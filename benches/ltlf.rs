@@ -9,25 +9,10 @@
 
 use opq::diag::Span;
 use opq::ltlf::compile;
+use opq::sim::Rng;
 use opq::syntax::ast::{Formula, FormulaKind};
 use opq::syntax::parse_formula;
 use std::time::{Duration, Instant};
-
-/// SplitMix64, seeded: every run measures the same formulas.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
 
 fn node(kind: FormulaKind) -> Formula {
     Formula { kind, span: Span::default() }
@@ -70,7 +55,7 @@ fn ms(d: Duration) -> f64 {
 
 fn main() {
     // (a) 1,000 random formulas.
-    let mut rng = Rng(0x5EED);
+    let mut rng = Rng::new(0x5EED);
     let formulas: Vec<Formula> = (0..1_000).map(|_| random_formula(&mut rng, 5)).collect();
     let (mut total_states, mut largest) = (0usize, 0usize);
     let mut times = Vec::new();

@@ -5,25 +5,7 @@
 use opq::lp::frontier::{self, Frontier};
 use opq::lp::interior::{self, InteriorLp};
 use opq::lp::quotient::Transient;
-
-/// A small seeded generator (SplitMix64), enough for test cases.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: u64) -> u64 {
-        self.next() % n
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use opq::sim::Rng;
 
 /// Every move leaks at least 5% to the stop, so every policy stops surely; cycles and
 /// self-loops are allowed. Rewards are 0/1 as in the product (paid on stopping) or,
@@ -40,8 +22,9 @@ fn random_mdp(rng: &mut Rng) -> Transient {
                 continue;
             }
             let m = 1 + rng.below(3);
-            let mut succ: Vec<(u32, f64)> = (0..m).map(|_| (rng.below(n as u64) as u32, 0.1 + rng.unit())).collect();
-            let total: f64 = succ.iter().map(|e| e.1).sum::<f64>() / (0.95 - 0.5 * rng.unit());
+            let mut succ: Vec<(u32, f64)> =
+                (0..m).map(|_| (rng.below(n as usize) as u32, 0.1 + rng.next_f64())).collect();
+            let total: f64 = succ.iter().map(|e| e.1).sum::<f64>() / (0.95 - 0.5 * rng.next_f64());
             succ.iter_mut().for_each(|e| e.1 /= total);
             opq::sparse::sum_duplicates(&mut succ);
             let r = if rng.below(5) == 0 { r } else { [0.0, 0.0] };
@@ -74,7 +57,7 @@ fn check_flow(t: &Transient, x: &[f64]) {
 
 #[test]
 fn the_exact_solver_matches_clarabel_on_random_mdps() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let (mut compared, mut mixed) = (0, 0);
     for case in 0..300 {
         let t = random_mdp(&mut rng);

@@ -7,27 +7,10 @@
 use opq::automata::Dfa;
 use opq::diag::{Code, Diagnostic, Span};
 use opq::ltlf::{self, LtlfDfa, eval};
+use opq::sim::Rng; // seeded, portable: every run tests the same cases
 use opq::syntax::ast::{Formula, FormulaKind};
 use opq::syntax::{parse, parse_formula};
 use std::collections::{HashMap, VecDeque};
-
-// ------------------------------------------------------------------ a seeded generator
-
-/// SplitMix64: small, fast, and good enough to drive property tests reproducibly.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
-    }
-}
 
 const ATOMS: [&str; 3] = ["a", "b", "c"];
 
@@ -105,7 +88,7 @@ fn assert_well_formed(d: &LtlfDfa, f: &dyn std::fmt::Display) {
 
 #[test]
 fn dfa_agrees_with_the_direct_evaluator_on_random_formulas_and_traces() {
-    let mut rng = Rng(0x0B5E_55ED_u64);
+    let mut rng = Rng::new(0x0B5E_55ED_u64);
     let (formulas, traces_each) = (4_000, 32);
     let mut pairs = 0usize;
     let mut max_states = 0;
@@ -129,7 +112,7 @@ fn dfa_agrees_with_the_direct_evaluator_on_random_formulas_and_traces() {
 #[test]
 fn dfa_agrees_with_the_evaluator_on_every_short_trace() {
     // Exhaustive up to length 4 over the formula's own atoms: 8 + 64 + 512 + 4096 traces.
-    let mut rng = Rng(42);
+    let mut rng = Rng::new(42);
     for _ in 0..60 {
         let f = random_formula(&mut rng, 4);
         let d = compile(&f);
@@ -146,7 +129,7 @@ fn dfa_agrees_with_the_evaluator_on_every_short_trace() {
 
 #[test]
 fn display_round_trips_through_the_parser() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     for _ in 0..2_000 {
         let f = random_formula(&mut rng, 5);
         let s = f.to_string();
@@ -222,7 +205,7 @@ fn dfas_are_minimal_by_an_independent_check() {
     // Every state is reachable, and every two states have a distinguishing suffix. The
     // witnesses are replayed on the direct evaluator, so the state count is a lower bound
     // on the number of Myhill–Nerode classes of the formula's language itself.
-    let mut rng = Rng(2024);
+    let mut rng = Rng::new(2024);
     let mut checked = 0;
     let mut tries = 0;
     while checked < 2_000 {
@@ -376,7 +359,7 @@ fn assert_span_inside(d: &Diagnostic, input: &str) {
 
 #[test]
 fn the_parser_never_panics_on_random_input() {
-    let mut rng = Rng(99);
+    let mut rng = Rng::new(99);
     let chars = [
         'a', 'b', 'F', 'G', 'X', 'W', 'U', 'R', '!', '&', '|', '-', '>', '<', '(', ')', ' ', '\n', '/', ':', '0', '.',
         '1', 'é', '∧', '\u{0}', '\u{FEFF}', '{', '}', '=', ',', 't', 'e', '_',
@@ -451,7 +434,7 @@ fn the_parser_never_panics_on_random_input() {
             // Random bytes, made valid UTF-8.
             0 => {
                 let n = rng.below(24);
-                let bytes: Vec<u8> = (0..n).map(|_| rng.next() as u8).collect();
+                let bytes: Vec<u8> = (0..n).map(|_| rng.next_u64() as u8).collect();
                 String::from_utf8_lossy(&bytes).into_owned()
             }
             // Random characters from a set the grammar cares about.
@@ -583,7 +566,7 @@ fn opq_ltlf_prints_the_json_contract() {
 
 #[test]
 fn opq_ltlf_json_matches_the_library_for_random_formulas() {
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     for _ in 0..20 {
         let f = random_formula(&mut rng, 3);
         let s = f.to_string();
@@ -647,7 +630,7 @@ fn opq_ltlf_prints_valid_dot_and_text() {
     assert_eq!(code, 0);
     assert!(out.starts_with("aps: a b\nstates: 4  initial: 0  accepting: [3]\n"), "{out}");
 
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     for _ in 0..10 {
         let f = random_formula(&mut rng, 3);
         let (code, out, err) = opq(&["ltlf", &f.to_string(), "--format", "dot"]);

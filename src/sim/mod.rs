@@ -83,6 +83,12 @@ impl Rng {
         result
     }
 
+    /// A number in `0..n` (`n > 0`), by the remainder: the bias is below `n / 2^64`,
+    /// enough for generating test cases.
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+
     /// A uniform number in `[0, 1)` with 53 random bits (the conversion is exact).
     pub fn next_f64(&mut self) -> f64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
