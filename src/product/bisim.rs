@@ -124,16 +124,7 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
             rep[class[v] as usize] = v as u32;
         }
     }
-    let mut q = ProductMdp {
-        states: rep.iter().map(|&r| p.states[r as usize]).collect(),
-        choice_start: vec![0],
-        choice_action: Vec::new(),
-        succ_start: vec![0],
-        succ_target: Vec::new(),
-        succ_prob: Vec::new(),
-        task_reward: Vec::new(),
-        opaque_reward: Vec::new(),
-    };
+    let mut q = ProductMdp::with_states(rep.iter().map(|&r| p.states[r as usize]).collect());
     for &r in &rep {
         for c in p.choices(r) {
             acc.clear();

@@ -54,6 +54,20 @@ impl ProductMdp {
     }
     /// The initial state `v0 = (⊤, init, init)` is always state 0.
     pub const INITIAL: u32 = 0;
+
+    /// The given states with no choices yet (choices are appended state by state).
+    pub fn with_states(states: Vec<ProductState>) -> Self {
+        ProductMdp {
+            states,
+            choice_start: vec![0],
+            choice_action: Vec::new(),
+            succ_start: vec![0],
+            succ_target: Vec::new(),
+            succ_prob: Vec::new(),
+            task_reward: Vec::new(),
+            opaque_reward: Vec::new(),
+        }
+    }
 }
 
 /// Def. 7 with semantics.md §5: the task DFA reads `L(s')` on every move but stop; the
@@ -63,16 +77,7 @@ pub fn build(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa) -> ProductMdp {
     let (tdfa, odfa) = (&task.dfa, &opaque.dfa);
     let mut index: FxMap<ProductState, u32> = FxMap::default();
     let v0 = ProductState { mdp: TOP, task: tdfa.initial, opaque: odfa.initial };
-    let mut p = ProductMdp {
-        states: vec![v0],
-        choice_start: vec![0],
-        choice_action: Vec::new(),
-        succ_start: vec![0],
-        succ_target: Vec::new(),
-        succ_prob: Vec::new(),
-        task_reward: Vec::new(),
-        opaque_reward: Vec::new(),
-    };
+    let mut p = ProductMdp::with_states(vec![v0]);
     index.insert(v0, 0);
     let mut id = |v: ProductState, states: &mut Vec<ProductState>| -> u32 {
         *index.entry(v).or_insert_with(|| {
