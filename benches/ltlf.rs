@@ -7,42 +7,13 @@
 //!
 //! Each figure is the best of several runs (the machine is shared), with the median.
 
-use opq::diag::Span;
-use opq::ltlf::compile;
+use opq::ltlf::{compile, random};
 use opq::sim::Rng;
-use opq::syntax::ast::{Formula, FormulaKind};
+use opq::syntax::ast::Formula;
 use opq::syntax::parse_formula;
 use std::time::{Duration, Instant};
 
-fn node(kind: FormulaKind) -> Formula {
-    Formula { kind, span: Span::default() }
-}
-
-fn random_formula(rng: &mut Rng, depth: u32) -> Formula {
-    use FormulaKind::*;
-    if depth == 0 || rng.below(5) == 0 {
-        return node(match rng.below(9) {
-            0 => True,
-            1 => False,
-            2 => Last,
-            i => Atom(["a", "b", "c"][i % 3].to_string()),
-        });
-    }
-    let sub = |rng: &mut Rng| Box::new(random_formula(rng, depth - 1));
-    node(match rng.below(11) {
-        0 => Not(sub(rng)),
-        1 => Next(sub(rng)),
-        2 => WeakNext(sub(rng)),
-        3 => Eventually(sub(rng)),
-        4 => Always(sub(rng)),
-        5 => And(sub(rng), sub(rng)),
-        6 => Or(sub(rng), sub(rng)),
-        7 => Implies(sub(rng), sub(rng)),
-        8 => Iff(sub(rng), sub(rng)),
-        9 => Until(sub(rng), sub(rng)),
-        _ => Release(sub(rng), sub(rng)),
-    })
-}
+const ATOMS: [&str; 3] = ["a", "b", "c"];
 
 fn best_and_median(mut times: Vec<Duration>) -> (Duration, Duration) {
     times.sort();
@@ -56,7 +27,7 @@ fn ms(d: Duration) -> f64 {
 fn main() {
     // (a) 1,000 random formulas.
     let mut rng = Rng::new(0x5EED);
-    let formulas: Vec<Formula> = (0..1_000).map(|_| random_formula(&mut rng, 5)).collect();
+    let formulas: Vec<Formula> = (0..1_000).map(|_| random::formula(&mut rng, 5, &ATOMS)).collect();
     let (mut total_states, mut largest) = (0usize, 0usize);
     let mut times = Vec::new();
     for run in 0..7 {

@@ -9,33 +9,10 @@
 //! after compiling.
 
 use opq::pipeline::{Options, build, compile};
-use opq::policy::evaluate::uniform;
-use opq::product::{ProductMdp, STOP};
+use opq::policy::evaluate::{stopping_with, uniform};
+
 use opq::sim::{Model, Outcome, Simulator, simulate_all};
 use std::time::Instant;
-
-/// Stops with probability `stop`, else picks one of the other enabled actions uniformly.
-fn rarely_stopping(p: &ProductMdp, stop: f64) -> Vec<Vec<(u32, f64)>> {
-    (0..p.n_states() as u32)
-        .map(|v| {
-            let cs: Vec<usize> = p.choices(v).collect();
-            let moves = cs.iter().filter(|&&c| p.choice_action[c] != STOP).count();
-            let has_stop = moves < cs.len();
-            cs.iter()
-                .map(|&c| {
-                    let pr = if !has_stop || moves == 0 {
-                        1.0 / cs.len() as f64
-                    } else if p.choice_action[c] == STOP {
-                        stop
-                    } else {
-                        (1.0 - stop) / moves as f64
-                    };
-                    (c as u32, pr)
-                })
-                .collect()
-        })
-        .collect()
-}
 
 fn line(label: &str, secs: f64, out: &Outcome, sets: usize) {
     let n = out.runs as f64;
@@ -89,7 +66,7 @@ fn main() {
             Err(d) => println!("  (compile failed, LP policies not timed: {})", d[0].message),
         }
         let (b, _) = build(&src, None).expect("build");
-        for (label, dist) in [("uniform", uniform(&b.product)), ("stop 0.02", rarely_stopping(&b.product, 0.02))] {
+        for (label, dist) in [("uniform", uniform(&b.product)), ("stop 0.02", stopping_with(&b.product, 0.02))] {
             time(Model::of_built(&b), label, &dist, runs);
         }
     }

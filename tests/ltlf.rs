@@ -6,45 +6,13 @@
 
 use opq::automata::Dfa;
 use opq::diag::{Code, Diagnostic, Span};
-use opq::ltlf::{self, LtlfDfa, eval};
+use opq::ltlf::{self, LtlfDfa, eval, random};
 use opq::sim::Rng; // seeded, portable: every run tests the same cases
-use opq::syntax::ast::{Formula, FormulaKind};
+use opq::syntax::ast::Formula;
 use opq::syntax::{parse, parse_formula};
 use std::collections::{HashMap, VecDeque};
 
 const ATOMS: [&str; 3] = ["a", "b", "c"];
-
-fn node(kind: FormulaKind) -> Formula {
-    Formula { kind, span: Span::default() }
-}
-
-/// A random formula of depth at most `depth` over `a b c`, using every operator.
-fn random_formula(rng: &mut Rng, depth: u32) -> Formula {
-    use FormulaKind::*;
-    // Leaves: mostly atoms, sometimes a constant or `last`.
-    if depth == 0 || rng.below(5) == 0 {
-        return node(match rng.below(9) {
-            0 => True,
-            1 => False,
-            2 => Last,
-            i => Atom(ATOMS[i % 3].to_string()),
-        });
-    }
-    let sub = |rng: &mut Rng| Box::new(random_formula(rng, depth - 1));
-    node(match rng.below(11) {
-        0 => Not(sub(rng)),
-        1 => Next(sub(rng)),
-        2 => WeakNext(sub(rng)),
-        3 => Eventually(sub(rng)),
-        4 => Always(sub(rng)),
-        5 => And(sub(rng), sub(rng)),
-        6 => Or(sub(rng), sub(rng)),
-        7 => Implies(sub(rng), sub(rng)),
-        8 => Iff(sub(rng), sub(rng)),
-        9 => Until(sub(rng), sub(rng)),
-        _ => Release(sub(rng), sub(rng)),
-    })
-}
 
 /// A trace as valuations of `a b c`: bit `i` of a position is `ATOMS[i]`.
 fn random_trace(rng: &mut Rng, max_len: usize) -> Vec<u8> {
@@ -93,7 +61,7 @@ fn dfa_agrees_with_the_direct_evaluator_on_random_formulas_and_traces() {
     let mut pairs = 0usize;
     let mut max_states = 0;
     for _ in 0..formulas {
-        let f = random_formula(&mut rng, 5);
+        let f = random::formula(&mut rng, 5, &ATOMS);
         let d = compile(&f);
         assert_well_formed(&d, &f);
         max_states = max_states.max(d.dfa.n_states());
@@ -114,7 +82,7 @@ fn dfa_agrees_with_the_evaluator_on_every_short_trace() {
     // Exhaustive up to length 4 over the formula's own atoms: 8 + 64 + 512 + 4096 traces.
     let mut rng = Rng::new(42);
     for _ in 0..60 {
-        let f = random_formula(&mut rng, 4);
+        let f = random::formula(&mut rng, 4, &ATOMS);
         let d = compile(&f);
         for len in 1..=4u32 {
             for code in 0..8u32.pow(len) {
@@ -131,7 +99,7 @@ fn dfa_agrees_with_the_evaluator_on_every_short_trace() {
 fn display_round_trips_through_the_parser() {
     let mut rng = Rng::new(7);
     for _ in 0..2_000 {
-        let f = random_formula(&mut rng, 5);
+        let f = random::formula(&mut rng, 5, &ATOMS);
         let s = f.to_string();
         let g = parse_formula(&s).unwrap_or_else(|d| panic!("{s}: {}", d.message));
         assert_eq!(g.to_string(), s, "printing the re-parsed formula");
@@ -211,7 +179,7 @@ fn dfas_are_minimal_by_an_independent_check() {
     while checked < 2_000 {
         tries += 1;
         assert!(tries < 40_000, "too few small DFAs generated");
-        let f = random_formula(&mut rng, 5);
+        let f = random::formula(&mut rng, 5, &ATOMS);
         let d = compile(&f);
         let n = d.dfa.n_states();
         if n > 32 {
@@ -568,7 +536,7 @@ fn opq_ltlf_prints_the_json_contract() {
 fn opq_ltlf_json_matches_the_library_for_random_formulas() {
     let mut rng = Rng::new(5);
     for _ in 0..20 {
-        let f = random_formula(&mut rng, 3);
+        let f = random::formula(&mut rng, 3, &ATOMS);
         let s = f.to_string();
         let (code, out, err) = opq(&["ltlf", &s, "--format", "json"]);
         assert_eq!(code, 0, "{s}: {err}");
@@ -632,7 +600,7 @@ fn opq_ltlf_prints_valid_dot_and_text() {
 
     let mut rng = Rng::new(11);
     for _ in 0..10 {
-        let f = random_formula(&mut rng, 3);
+        let f = random::formula(&mut rng, 3, &ATOMS);
         let (code, out, err) = opq(&["ltlf", &f.to_string(), "--format", "dot"]);
         assert_eq!(code, 0, "{err}");
         check_dot(&out, compile(&f).dfa.n_states());

@@ -6,7 +6,7 @@
 //! `opq::policy` diagnostics, never a panic.
 
 use opq::pipeline::{Compiled, Options, build, compile};
-use opq::policy::evaluate::{evaluate, uniform};
+use opq::policy::evaluate::{evaluate, stopping_with, uniform};
 use opq::sim::{Model, Simulator, simulate_all};
 use opq::syntax::ast::Objective;
 use std::path::PathBuf;
@@ -117,30 +117,6 @@ fn power_plant_transparency_simulation_agrees_for_every_threshold_of_the_sweep()
     check_sweep("power_plant_transparency.opq");
 }
 
-/// A random policy that stops with probability `stop` and otherwise picks one of the
-/// other enabled actions uniformly (longer runs than the uniform policy).
-fn rarely_stopping(p: &opq::product::ProductMdp, stop: f64) -> Vec<Vec<(u32, f64)>> {
-    (0..p.n_states() as u32)
-        .map(|v| {
-            let cs: Vec<usize> = p.choices(v).collect();
-            let moves = cs.iter().filter(|&&c| p.choice_action[c] != opq::product::STOP).count();
-            let has_stop = moves < cs.len();
-            cs.iter()
-                .map(|&c| {
-                    let pr = if !has_stop || moves == 0 {
-                        1.0 / cs.len() as f64 // the start state; a state where only stop is enabled
-                    } else if p.choice_action[c] == opq::product::STOP {
-                        stop
-                    } else {
-                        (1.0 - stop) / moves as f64
-                    };
-                    (c as u32, pr)
-                })
-                .collect()
-        })
-        .collect()
-}
-
 #[test]
 fn random_policies_simulate_to_their_exact_values() {
     // Policies the LP did not produce, on the running example and the power plant: the
@@ -151,7 +127,7 @@ fn random_policies_simulate_to_their_exact_values() {
     }
     for (name, src) in cases {
         let (b, _) = build(&src, None).unwrap_or_else(|d| panic!("{d:?}"));
-        for dist in [uniform(&b.product), rarely_stopping(&b.product, 0.05), rarely_stopping(&b.product, 0.01)] {
+        for dist in [uniform(&b.product), stopping_with(&b.product, 0.05), stopping_with(&b.product, 0.01)] {
             let e = evaluate(&b.product, &dist).unwrap();
             let mut sim = Simulator::new(Model::of_built(&b)).unwrap();
             let out = sim.run(&dist, 20_000, 11, |_| {}).unwrap();

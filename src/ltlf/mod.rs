@@ -21,6 +21,7 @@
 //! scenario beyond those the formula mentions.
 
 pub mod eval;
+pub mod random;
 pub mod render;
 
 use crate::automata::{Dfa, minimize::minimize};

@@ -67,6 +67,29 @@ pub(crate) fn induced(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Induce
     Ok(Induced { order, chain })
 }
 
+/// Stops with probability `stop` at every state where it can also move, else picks one
+/// of the moves uniformly (uniform over everything where stop or the moves are alone).
+/// Long plays for tests and benchmarks, where [`uniform`] stops after a few moves.
+pub fn stopping_with(p: &ProductMdp, stop: f64) -> Vec<Vec<(u32, f64)>> {
+    (0..p.n_states() as u32)
+        .map(|v| {
+            let cs = p.choices(v);
+            let moves = cs.clone().filter(|&c| p.choice_action[c] != crate::product::STOP).count();
+            let mixed = moves > 0 && moves < cs.len();
+            let k = cs.len() as f64;
+            cs.map(|c| {
+                let pr = match (mixed, p.choice_action[c] == crate::product::STOP) {
+                    (false, _) => 1.0 / k,
+                    (true, true) => stop,
+                    (true, false) => (1.0 - stop) / moves as f64,
+                };
+                (c as u32, pr)
+            })
+            .collect()
+        })
+        .collect()
+}
+
 /// Evaluates the policy `dist[v] = [(choice, probability)]`. Fails if the policy is
 /// undefined at a state it reaches, or does not stop with probability 1.
 pub fn evaluate(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Evaluation, String> {
