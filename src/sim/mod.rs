@@ -544,7 +544,7 @@ impl<'a> Simulator<'a> {
                     })
                 })
                 .collect();
-            handles.into_iter().map(|h| h.join().expect("a simulation thread panicked")).collect()
+            handles.into_iter().map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
         });
         if let Some((_, e)) = results.iter().filter_map(|r| r.1.as_ref()).min_by_key(|e| e.0) {
             return Err(e.clone());

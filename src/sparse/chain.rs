@@ -130,8 +130,8 @@ pub fn components(c: &Chain) -> Components {
             }
             if low[vu] == index[vu] {
                 let k = first.len() as u32 - 1;
-                loop {
-                    let w = stack.pop().expect("Tarjan: the component's root is on the stack");
+                // Pop down to `v`, which is on the stack.
+                while let Some(w) = stack.pop() {
                     on_stack[w as usize] = false;
                     comp_of[w as usize] = k;
                     members.push(w);

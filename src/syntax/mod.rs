@@ -18,20 +18,34 @@ struct OpqParser;
 /// Parses a whole scenario file.
 pub fn parse(source: &str) -> Result<Scenario, Diagnostic> {
     let mut pairs = parse_rule(Rule::file, source)?;
-    let file = pairs.next().ok_or_else(|| Diagnostic::error(Code::Syntax, "empty parse"))?;
+    let whole = Span::new(0, source.len());
+    let file = need(pairs.next(), "file", whole)?;
     let mut inner = file.into_inner();
-    let header = inner.next().ok_or_else(|| Diagnostic::error(Code::Syntax, "missing header"))?;
-    let name = ident(header.into_inner().nth(1).expect("grammar: scenario has a name"));
-    let decls = inner.filter(|p| p.as_rule() != Rule::EOI).map(decl).collect();
+    let header = need(inner.next(), "scenario header", whole)?;
+    let at = span(&header);
+    let name = ident(need(header.into_inner().nth(1), "scenario name", at)?);
+    let decls = inner.filter(|p| p.as_rule() != Rule::EOI).map(decl).collect::<Result<_, _>>()?;
     Ok(Scenario { name, decls })
 }
 
 /// Parses a standalone LTLf formula (the argument of `opq ltlf`).
 pub fn parse_formula(source: &str) -> Result<Formula, Diagnostic> {
     let mut pairs = parse_rule(Rule::formula_only, source).map_err(formula_diagnostic)?;
-    let top = pairs.next().expect("grammar: formula_only");
-    let f = top.into_inner().next().expect("grammar: formula_only holds a formula");
-    Ok(formula(f))
+    let whole = Span::new(0, source.len());
+    let top = need(pairs.next(), "formula", whole)?;
+    formula(need(top.into_inner().next(), "formula", whole)?)
+}
+
+/// A child the grammar guarantees. Its absence would be a bug in opq's tree walk, so it
+/// is reported as a diagnostic rather than a panic.
+fn need<'i>(p: Option<Pair<'i, Rule>>, what: &str, at: Span) -> Result<Pair<'i, Rule>, Diagnostic> {
+    p.ok_or_else(|| tree_error(what, at))
+}
+
+fn tree_error(what: &str, at: Span) -> Diagnostic {
+    Diagnostic::error(Code::Syntax, format!("internal error: the parse tree has no {what} here"))
+        .at(at, "while reading this")
+        .help("this is a bug in opq, not in the file: please report it with the file")
 }
 
 /// Parses with pest. A failure is parsed again with pest's parse attempts tracked (three
@@ -101,19 +115,20 @@ fn integer(p: Pair<Rule>) -> u64 {
     p.as_str().parse::<u64>().unwrap_or(u64::MAX)
 }
 
-fn weighted_states(p: Pair<Rule>) -> Vec<Weighted<Ident>> {
+fn weighted_states(p: Pair<Rule>) -> Result<Vec<Weighted<Ident>>, Diagnostic> {
     p.into_inner()
         .map(|w| {
+            let at = span(&w);
             let mut it = w.into_inner();
-            let item = ident(it.next().expect("grammar: weighted_state has a name"));
-            Weighted { item, prob: it.next().map(prob) }
+            let item = ident(need(it.next(), "state name", at)?);
+            Ok(Weighted { item, prob: it.next().map(prob) })
         })
         .collect()
 }
 
-fn cell(p: Pair<Rule>) -> Cell {
+fn cell(p: Pair<Rule>) -> Result<Cell, Diagnostic> {
     let sp = span(&p);
-    let inner = p.into_inner().next().expect("grammar: cell");
+    let inner = need(p.into_inner().next(), "cell", sp)?;
     let at = match inner.as_rule() {
         Rule::integer => CellRef::Index(integer(inner)),
         _ => {
@@ -123,90 +138,94 @@ fn cell(p: Pair<Rule>) -> Cell {
             CellRef::RowCol(r, c)
         }
     };
-    Cell { at, span: sp }
+    Ok(Cell { at, span: sp })
 }
 
-fn cell_set(p: Pair<Rule>) -> Vec<CellItem> {
+fn cell_set(p: Pair<Rule>) -> Result<Vec<CellItem>, Diagnostic> {
     p.into_inner()
         .map(|item| match item.as_rule() {
             Rule::cell_range => {
                 let sp = span(&item);
-                let mut it = item.into_inner().map(cell);
-                let a = it.next().expect("grammar: range start");
-                let b = it.next().expect("grammar: range end");
-                CellItem::Range(a, b, sp)
+                let mut it = item.into_inner();
+                let a = cell(need(it.next(), "range start", sp)?)?;
+                let b = cell(need(it.next(), "range end", sp)?)?;
+                Ok(CellItem::Range(a, b, sp))
             }
-            _ => CellItem::One(cell(item)),
+            _ => Ok(CellItem::One(cell(item)?)),
         })
         .collect()
 }
 
-fn decl(p: Pair<Rule>) -> Decl {
+fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
     let sp = tight_span(&p);
     let rule = p.as_rule();
     let mut it = p.into_inner();
-    let kw = it.next().expect("grammar: declarations start with a keyword");
+    let kw = need(it.next(), "keyword", sp)?;
     let keyword = span(&kw);
+    // The next child the grammar guarantees for this declaration.
+    let mut next = |what: &str| need(it.next(), what, sp);
     let kind = match rule {
         Rule::states_decl => DeclKind::States(idents(it)),
         Rule::actions_decl => DeclKind::Actions(idents(it)),
-        Rule::initial_decl => DeclKind::Initial(weighted_states(it.next().expect("grammar"))),
+        Rule::initial_decl => DeclKind::Initial(weighted_states(next("initial states")?)?),
         Rule::transitions_decl => DeclKind::Transitions(
             it.map(|row| {
                 let rsp = tight_span(&row);
                 let mut parts: Vec<Pair<Rule>> = row.into_inner().collect();
-                let succ = parts.pop().expect("grammar: row has successors");
+                let succ = need(parts.pop(), "successors", rsp)?;
                 let mut names = parts.into_iter().map(ident);
-                let state = names.next().expect("grammar: row has a state");
-                TransitionRow { state, actions: names.collect(), successors: weighted_states(succ), span: rsp }
+                let state = names.next().ok_or_else(|| tree_error("state", rsp))?;
+                Ok(TransitionRow { state, actions: names.collect(), successors: weighted_states(succ)?, span: rsp })
             })
-            .collect(),
+            .collect::<Result<_, Diagnostic>>()?,
         ),
         Rule::label_decl => {
-            let name = ident(it.next().expect("grammar"));
+            let name = ident(next("label name")?);
             DeclKind::Label { name, states: idents(it) }
         }
         Rule::observe_decl => DeclKind::Observe(it.map(|c| idents(c.into_inner())).collect()),
-        Rule::start_state_decl => DeclKind::StartState(ident(it.next().expect("grammar"))),
-        Rule::stop_action_decl => DeclKind::StopAction(ident(it.next().expect("grammar"))),
+        Rule::start_state_decl => DeclKind::StartState(ident(next("state")?)),
+        Rule::stop_action_decl => DeclKind::StopAction(ident(next("action")?)),
         Rule::grid_decl => {
-            let width = integer(it.next().expect("grammar"));
-            let height = integer(it.next().expect("grammar"));
+            let width = integer(next("width")?);
+            let height = integer(next("height")?);
             DeclKind::Grid { width, height }
         }
-        Rule::walls_decl => DeclKind::Walls(cell_set(it.next().expect("grammar"))),
-        Rule::alarms_decl => DeclKind::Alarms(cell_set(it.next().expect("grammar"))),
-        Rule::slip_decl => DeclKind::Slip(prob(it.next().expect("grammar"))),
+        Rule::walls_decl => DeclKind::Walls(cell_set(next("cells")?)?),
+        Rule::alarms_decl => DeclKind::Alarms(cell_set(next("cells")?)?),
+        Rule::slip_decl => DeclKind::Slip(prob(next("probability")?)),
         Rule::start_decl => DeclKind::Start(
-            it.next()
-                .expect("grammar")
+            next("start cells")?
                 .into_inner()
                 .map(|w| {
+                    let at = span(&w);
                     let mut wi = w.into_inner();
-                    let item = cell(wi.next().expect("grammar"));
-                    Weighted { item, prob: wi.next().map(prob) }
+                    let item = cell(need(wi.next(), "cell", at)?)?;
+                    Ok(Weighted { item, prob: wi.next().map(prob) })
                 })
-                .collect(),
+                .collect::<Result<_, Diagnostic>>()?,
         ),
         Rule::region_decl => {
-            let name = ident(it.next().expect("grammar"));
-            DeclKind::Region { name, cells: cell_set(it.next().expect("grammar")) }
+            let name = ident(next("region name")?);
+            DeclKind::Region { name, cells: cell_set(next("cells")?)? }
         }
         Rule::sensor_decl => {
-            let name = ident(it.next().expect("grammar"));
-            let kind_pair = it.next().expect("grammar").into_inner().next().expect("grammar");
+            let name = ident(next("sensor name")?);
+            let kind_pair = next("sensor kind")?;
+            let at = span(&kind_pair);
+            let kind_pair = need(kind_pair.into_inner().next(), "sensor kind", at)?;
             let kind = if kind_pair.as_rule() == Rule::kw_binary { SensorKind::Binary } else { SensorKind::Precise };
-            let _covers = it.next();
-            DeclKind::Sensor { name, kind, cells: cell_set(it.next().expect("grammar")) }
+            let _covers = next("`covers`")?;
+            DeclKind::Sensor { name, kind, cells: cell_set(next("cells")?)? }
         }
         Rule::drone_decl => {
-            let name = ident(it.next().expect("grammar"));
+            let name = ident(next("drone name")?);
             let mut route = Vec::new();
             let mut move_prob = None;
             let mut camera = Vec::new();
             for q in it {
                 match q.as_rule() {
-                    Rule::cell => route.push(cell(q)),
+                    Rule::cell => route.push(cell(q)?),
                     Rule::prob => move_prob = Some(prob(q)),
                     Rule::direction => {
                         let dsp = span(&q);
@@ -221,26 +240,28 @@ fn decl(p: Pair<Rule>) -> Decl {
                     _ => {}
                 }
             }
-            let move_prob = move_prob.expect("grammar: drone has a move probability");
+            let move_prob = move_prob.ok_or_else(|| tree_error("move probability", sp))?;
             DeclKind::Drone { name, route, move_prob, camera }
         }
         Rule::variant_decl => {
-            let name = ident(it.next().expect("grammar"));
+            let name = ident(next("variant name")?);
             let items = it
                 .map(|q| {
-                    if q.as_rule() == Rule::without {
+                    Ok(if q.as_rule() == Rule::without {
                         VariantItem::Without(idents(q.into_inner()))
                     } else {
-                        VariantItem::Decl(decl(q))
-                    }
+                        VariantItem::Decl(decl(q)?)
+                    })
                 })
-                .collect();
+                .collect::<Result<_, Diagnostic>>()?;
             DeclKind::Variant { name, items }
         }
-        Rule::task_decl => DeclKind::Task(formula(it.next().expect("grammar"))),
-        Rule::secret_decl => DeclKind::Secret(formula(it.next().expect("grammar"))),
+        Rule::task_decl => DeclKind::Task(formula(next("formula")?)?),
+        Rule::secret_decl => DeclKind::Secret(formula(next("formula")?)?),
         Rule::objective_decl => {
-            let o = it.next().expect("grammar").into_inner().next().expect("grammar");
+            let o = next("objective")?;
+            let at = span(&o);
+            let o = need(o.into_inner().next(), "objective", at)?;
             DeclKind::Objective(if o.as_rule() == Rule::kw_opacity {
                 Objective::Opacity
             } else {
@@ -248,9 +269,9 @@ fn decl(p: Pair<Rule>) -> Decl {
             })
         }
         Rule::threshold_decl => DeclKind::Thresholds(it.map(prob).collect()),
-        other => unreachable!("grammar: {other:?} is not a declaration"),
+        _ => return Err(tree_error("declaration", sp)),
     };
-    Decl { kind, span: sp, keyword }
+    Ok(Decl { kind, span: sp, keyword })
 }
 
 fn pratt() -> &'static PrattParser<Rule> {
@@ -271,24 +292,25 @@ fn pratt() -> &'static PrattParser<Rule> {
     })
 }
 
-fn formula(p: Pair<Rule>) -> Formula {
+fn formula(p: Pair<Rule>) -> Result<Formula, Diagnostic> {
     pratt()
         .map_primary(|q| {
             let sp = span(&q);
             let kind = match q.as_rule() {
                 Rule::paren => {
-                    let inner = q.into_inner().next().expect("grammar: parenthesised formula");
-                    return Formula { span: sp, ..formula(inner) };
+                    let inner = need(q.into_inner().next(), "parenthesised formula", sp)?;
+                    return Ok(Formula { span: sp, ..formula(inner)? });
                 }
                 Rule::lit_true => FormulaKind::True,
                 Rule::lit_false => FormulaKind::False,
                 Rule::lit_last => FormulaKind::Last,
                 Rule::atom => FormulaKind::Atom(q.as_str().to_string()),
-                other => unreachable!("grammar: {other:?} is not a primary"),
+                _ => return Err(tree_error("formula", sp)),
             };
-            Formula { kind, span: sp }
+            Ok(Formula { kind, span: sp })
         })
         .map_prefix(|op, x| {
+            let x = x?;
             let sp = span(&op).join(x.span);
             let x = Box::new(x);
             let kind = match op.as_rule() {
@@ -298,9 +320,10 @@ fn formula(p: Pair<Rule>) -> Formula {
                 Rule::op_eventually => FormulaKind::Eventually(x),
                 _ => FormulaKind::Always(x),
             };
-            Formula { kind, span: sp }
+            Ok(Formula { kind, span: sp })
         })
         .map_infix(|a, op, b| {
+            let (a, b) = (a?, b?);
             let sp = a.span.join(b.span);
             let (a, b) = (Box::new(a), Box::new(b));
             let kind = match op.as_rule() {
@@ -311,7 +334,7 @@ fn formula(p: Pair<Rule>) -> Formula {
                 Rule::op_until => FormulaKind::Until(a, b),
                 _ => FormulaKind::Release(a, b),
             };
-            Formula { kind, span: sp }
+            Ok(Formula { kind, span: sp })
         })
         .parse(p.into_inner())
 }
@@ -576,13 +599,10 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
             wanted.push(close);
         }
     }
-    let expected = match wanted.len() {
-        0 => "something else".to_string(),
-        1 => wanted[0].clone(),
-        _ => {
-            let (last, init) = wanted.split_last().expect("non-empty");
-            format!("{} or {}", init.join(", "), last)
-        }
+    let expected = match wanted.split_last() {
+        None => "something else".to_string(),
+        Some((last, [])) => last.clone(),
+        Some((last, init)) => format!("{} or {}", init.join(", "), last),
     };
     let at_end = pos >= source.trim_end().len();
     let found = if at_end {
