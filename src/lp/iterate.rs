@@ -5,7 +5,7 @@
 //! policy stops surely this ends at an optimal policy, optimal from every node.
 
 use super::quotient::Transient;
-use crate::sparse::chain::{self, Chain};
+use crate::sparse::chain::{self, Chain, Earlier};
 
 /// A switch must gain more than this (times the size of the weights) to be taken, so
 /// rounding noise in the values can never make the iteration cycle. The loss this can
@@ -28,8 +28,12 @@ fn chain_of(t: &Transient, policy: &[u32]) -> Chain {
 
 /// The values `[opacity, task]` of a deterministic policy at every node.
 pub fn evaluate(t: &Transient, policy: &[u32]) -> Result<Vec<[f64; 2]>, String> {
+    evaluate_after(t, policy, None)
+}
+
+fn evaluate_after(t: &Transient, policy: &[u32], earlier: Option<Earlier<'_, 2>>) -> Result<Vec<[f64; 2]>, String> {
     let r: Vec<[f64; 2]> = policy.iter().map(|&c| t.reward[c as usize]).collect();
-    chain::values(&chain_of(t, policy), &r)
+    chain::values_after(&chain_of(t, policy), &r, earlier)
 }
 
 /// Expected visits of every node under a deterministic policy, from the initial node.
@@ -65,8 +69,15 @@ pub fn optimize_among(
     allowed: Option<&[bool]>,
 ) -> Result<(Vec<[f64; 2]>, usize), String> {
     let tol = GAIN * (w[0].abs() + w[1].abs()).max(1.0);
+    // After the first round only the part of the chain that the switches reach is solved
+    // again.
+    let mut h = evaluate(t, policy)?;
+    let mut switched = vec![false; t.n_nodes()];
     for round in 1..=MAX_ROUNDS {
-        let h = evaluate(t, policy)?;
+        if round > 1 {
+            h = evaluate_after(t, policy, Some(Earlier { values: &h, changed: &switched }))?;
+        }
+        switched.fill(false);
         let mut changed = false;
         for (u, pol) in policy.iter_mut().enumerate() {
             let cur = *pol as usize;
@@ -81,6 +92,7 @@ pub fn optimize_among(
             }
             if best.0 != cur {
                 *pol = best.0 as u32;
+                switched[u] = true;
                 changed = true;
             }
         }

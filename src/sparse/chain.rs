@@ -175,12 +175,53 @@ fn never_stops() -> String {
 /// Expected total rewards `h = r + P h` for `K` reward vectors at once. Fails if some
 /// component is closed (its runs never stop).
 pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>, String> {
+    values_after(c, r, None)
+}
+
+/// What [`values_after`] may reuse: the values of an earlier solve and which rows
+/// (with their rewards) have changed since.
+pub struct Earlier<'a, const K: usize> {
+    pub values: &'a [[f64; K]],
+    pub changed: &'a [bool],
+}
+
+/// [`values`], reusing an earlier solve: a component whose rows are unchanged and whose
+/// successors' values did not move keeps its values (they solve the same equations),
+/// so a policy-iteration round only pays for the part of the chain its switches reach.
+pub fn values_after<const K: usize>(
+    c: &Chain,
+    r: &[[f64; K]],
+    earlier: Option<Earlier<'_, K>>,
+) -> Result<Vec<[f64; K]>, String> {
     let comps = components(c);
     let n = c.n();
     let mut h = vec![[0.0f64; K]; n];
     let mut local = Local { id: vec![u32::MAX; n] };
+    // Whether each solved state's value differs from the earlier one.
+    let mut moved = vec![true; n];
     for k in 0..comps.count() {
         let mem = comps.of(k);
+        if let Some(e) = &earlier {
+            let clean = mem.iter().all(|&u| {
+                !e.changed[u as usize]
+                    && c.row(u as usize)
+                        .all(|x| comps.comp_of[c.target[x] as usize] == k as u32 || !moved[c.target[x] as usize])
+            });
+            if clean {
+                for &u in mem {
+                    h[u as usize] = e.values[u as usize];
+                    moved[u as usize] = false;
+                }
+                continue;
+            }
+        }
+        let mark = |h: &[[f64; K]], moved: &mut [bool]| {
+            if let Some(e) = &earlier {
+                for &u in mem {
+                    moved[u as usize] = h[u as usize] != e.values[u as usize];
+                }
+            }
+        };
         if let [u] = *mem {
             let u = u as usize;
             let (mut acc, mut stay) = (r[u], 0.0);
@@ -196,6 +237,7 @@ pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>
                 return Err(never_stops());
             }
             h[u] = acc.map(|a| a / (1.0 - stay));
+            mark(&h, &mut moved);
             continue;
         }
         local.enter(mem);
@@ -225,6 +267,7 @@ pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>
         for (a, &u) in mem.iter().enumerate() {
             (0..K).for_each(|j| h[u as usize][j] = rhs[j][a]);
         }
+        mark(&h, &mut moved);
     }
     Ok(h)
 }
