@@ -375,6 +375,29 @@ mod tests {
         }
     }
 
+    /// Reusing an earlier solve after changing one row gives what a fresh solve gives.
+    #[test]
+    fn values_after_a_change_equal_a_fresh_solve() {
+        let before = sample();
+        let r = [[0.0], [1.0], [0.0], [2.0]];
+        let h = values(&before, &r).unwrap();
+        // Row 2 now leaks more and pays a reward; rows 0, 1, 3 are as they were.
+        let mut after = Chain::new();
+        after.push_row([(1, 1.0)]);
+        after.push_row([(2, 0.5), (1, 0.25)]);
+        after.push_row([(1, 0.25)]);
+        after.push_row([]);
+        let r2 = [[0.0], [1.0], [0.4], [2.0]];
+        let changed = [false, false, true, false];
+        let reused = values_after(&after, &r2, Some(Earlier { values: &h, changed: &changed })).unwrap();
+        let fresh = values(&after, &r2).unwrap();
+        for u in 0..4 {
+            assert!((reused[u][0] - fresh[u][0]).abs() < 1e-12, "{u}: {} vs {}", reused[u][0], fresh[u][0]);
+        }
+        assert_ne!(reused[0][0], h[0][0], "the change reaches state 0 through the cycle");
+        assert_eq!(reused[3], h[3], "state 3 is not downstream of the change");
+    }
+
     #[test]
     fn a_closed_cycle_is_an_error() {
         let mut c = Chain::new();
