@@ -64,6 +64,22 @@ fn main() {
                     for r in &c.results {
                         println!("    eps {:<5} value {:.6} task {:.6}", r.threshold, r.value, r.task_probability);
                     }
+                    if label == "power_plant" {
+                        // Issue 4's target: the whole sweep, best and median of 5 more runs.
+                        let mut walls: Vec<f64> = (0..5)
+                            .map(|_| {
+                                let t = Instant::now();
+                                let _ = std::hint::black_box(compile(&src, &opts));
+                                t.elapsed().as_secs_f64()
+                            })
+                            .collect();
+                        walls.sort_by(f64::total_cmp);
+                        let verdict = if walls[0] < 2.0 { "met" } else { "MISSED" };
+                        println!(
+                            "  whole sweep: best {:.3} s, median {:.3} s  [target < 2 s: {verdict}]",
+                            walls[0], walls[2]
+                        );
+                    }
                 }
                 Err(d) => println!("  compile failed: {}", d[0].message),
             }
