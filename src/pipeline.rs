@@ -317,18 +317,23 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         Objective::Opacity => Goal::MaxOpacity,
         Objective::Transparency => Goal::MinOpacity,
     };
-    // The LP for every threshold (the default solver shares work across them), then
-    // each policy lifted and checked on its own Markov chain, on all cores.
+    // The LP for every threshold, then each policy lifted and checked on its own Markov
+    // chain, on all cores. A threshold equal to the maximum up to rounding (the check
+    // above allows 1e-9) is solved at the maximum.
     let capped: Vec<f64> = thresholds.iter().map(|&(eps, _)| eps.min(max_task)).collect();
     let occupancies = lp.sweep(goal, &capped);
-    let jobs: Vec<(f64, Option<Span>, Result<lp::Occupancy, LpError>)> =
-        thresholds.iter().zip(occupancies).map(|(&(eps, sp), occ)| (eps, sp, occ)).collect();
-    let check_one = |(eps, sp, occ): &(f64, Option<Span>, Result<lp::Occupancy, LpError>)| {
-        let (eps, sp) = (*eps, *sp);
-        // A threshold equal to the maximum up to rounding is solved at the maximum.
+    let jobs: Vec<(f64, Result<lp::Occupancy, LpError>)> = thresholds.iter().map(|t| t.0).zip(occupancies).collect();
+    let check_one = |(eps, occ): &(f64, Result<lp::Occupancy, LpError>)| {
+        let eps = *eps;
         let occ = match occ {
             Ok(o) => o,
-            Err(LpError::Infeasible) => return Err(vec![infeasible(eps, sp)]),
+            // Feasible by the task-only product, infeasible on the full one: the two
+            // computations disagree, which is opq's fault, not the threshold's.
+            Err(LpError::Infeasible) => {
+                return Err(vec![solver_error(format!(
+                    "threshold {eps}: the LP finds no policy, though the task alone allows probability {max_task}"
+                ))]);
+            }
             Err(LpError::Solver(m)) => return Err(vec![solver_error(format!("threshold {eps}: {m}"))]),
         };
         let pol = policy::extract(&quotient.mdp, occ)

@@ -168,3 +168,16 @@ fn power_plant_sweep_is_the_same_with_either_solver() {
         assert!((got - want).abs() < 1e-6, "{got} vs {want}");
     }
 }
+
+/// A threshold's policy is the same whether it is compiled alone or in a sweep (each
+/// threshold's multiplier search starts from the same two vertices).
+#[test]
+fn a_thresholds_policy_does_not_depend_on_the_rest_of_the_sweep() {
+    let policy_at = |ts: &[f64], i: usize| {
+        let opts = Options { thresholds: Some(ts.to_vec()), ..Options::default() };
+        let (c, _) = compile(PLANT, &opts).unwrap_or_else(|d| panic!("{d:?}"));
+        c.results[i].policy.clone()
+    };
+    assert_eq!(policy_at(&[0.7], 0), policy_at(&[0.4, 0.6, 0.7, 0.8], 2));
+    assert_eq!(policy_at(&[0.95], 0), policy_at(&[0.8, 0.95], 1));
+}

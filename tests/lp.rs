@@ -2,8 +2,9 @@
 //! optimum at every threshold, a feasible occupancy, the dual bound met, and
 //! randomization at one node at most (what a vertex of the LP does).
 
+use opq::lp::LpError;
 use opq::lp::frontier::{self, Frontier};
-use opq::lp::interior::{self, InteriorLp};
+use opq::lp::interior::InteriorLp;
 use opq::lp::quotient::Transient;
 use opq::sim::Rng;
 
@@ -64,7 +65,7 @@ fn the_exact_solver_matches_clarabel_on_random_mdps() {
         let ipm = InteriorLp::new(&t);
         for sign in [1.0, -1.0] {
             let mut f = Frontier::new(&t, sign).unwrap();
-            let tmax = total(&t, &f.max_task().unwrap().x, 1);
+            let tmax = total(&t, &frontier::max_task(&t).unwrap().x, 1);
             // At the maximum, and a rounding error above it, the threshold is feasible
             // (the pipeline's maximum comes from another product), and no better than
             // any lower threshold.
@@ -85,7 +86,7 @@ fn the_exact_solver_matches_clarabel_on_random_mdps() {
                 let exact = f.solve(eps);
                 let other = ipm.solve(&t, [sign, 0.0], eps);
                 match (exact, other) {
-                    (Err(frontier::Error::Infeasible), Err(interior::Error::Infeasible)) => {
+                    (Err(LpError::Infeasible), Err(LpError::Infeasible)) => {
                         assert!(eps > tmax, "case {case}: infeasible at {eps} below the maximum {tmax}");
                     }
                     (Ok(s), Ok(x)) => {

@@ -8,8 +8,9 @@
 //! optimal for some multiplier, `λ` is where `A_lo + λ T_lo = A_hi + λ T_hi`; either no
 //! policy beats that line at `λ` (then `λ* = λ`), or the new policy replaces `lo` or `hi`.
 //! Each step finds a new vertex of the upper hull of the achievable `(T, A)` points, so
-//! this ends after a handful of solves, and vertices are kept for the next threshold of
-//! a sweep.
+//! this ends after a handful of solves. Every threshold starts from the same two
+//! vertices (the objective alone, the task alone), so its policy does not depend on
+//! which other thresholds are solved with it.
 //!
 //! At `λ*` both `lo` and `hi` are optimal. Their choices that are not optimal at `λ*`
 //! (at nodes they never reach) are replaced by an optimal policy's, so every policy that
@@ -17,9 +18,12 @@
 //! the nodes where they differ one at a time from `lo` to `hi` must cross `ε` between
 //! two neighbours, found by bisection. Mixing the occupancies of those two, which differ
 //! at one node, meets the task bound with equality, so the answer randomizes at one node
-//! only (as a vertex of the LP does) and is deterministic elsewhere. Its value equals the
-//! dual bound `g(λ*) − λ* ε`, which is returned as the certificate of optimality.
+//! only (as a vertex of the LP does) and is deterministic elsewhere. (Two fallbacks for
+//! rounding trouble mix `lo` and `hi` as they are: still optimal, but randomized at more
+//! nodes.) Its value equals the dual bound `g(λ*) − λ* ε`, which is returned as the
+//! certificate of optimality.
 
+use super::LpError;
 use super::iterate::{self, GAIN};
 use super::quotient::Transient;
 
@@ -39,137 +43,157 @@ pub struct Solution {
     pub lambda: f64,
 }
 
-#[derive(Debug)]
-pub enum Error {
-    Infeasible,
-    Solver(String),
-}
-
-impl From<String> for Error {
-    fn from(s: String) -> Self {
-        Error::Solver(s)
-    }
-}
-
 /// How close to `ε` a task probability counts as meeting it exactly.
 const ON_THRESHOLD: f64 = 1e-12;
 
 /// How far above the largest task probability found a threshold still counts as it.
 const FEASIBLE: f64 = 1e-9;
 
+/// How much a choice may lose at `λ` and still count as optimal there.
+fn slack(lambda: f64) -> f64 {
+    1e3 * GAIN * (1.0 + lambda)
+}
+
+/// Stopping at once, a policy that surely stops: where policy iteration starts.
+fn stop_at_once(t: &Transient) -> Vec<u32> {
+    (0..t.n_nodes())
+        .map(|u| {
+            let cs = t.choices(u);
+            cs.clone().find(|&c| t.succs(c).is_empty()).unwrap_or(cs.start) as u32
+        })
+        .collect()
+}
+
+/// The largest task probability and a policy's occupancy that achieves it. The bound
+/// is that policy's own value: its optimality rests on policy iteration's stopping rule
+/// (no choice gains more than [`GAIN`]), not on a separate dual solution.
+pub fn max_task(t: &Transient) -> Result<Solution, LpError> {
+    let mut policy = stop_at_once(t);
+    let (h, _) = iterate::optimize(t, [0.0, 1.0], &mut policy)?;
+    Ok(Solution { x: occupancy(t, &policy, None, 0.0)?, bound: h[t.initial as usize][1], lambda: f64::INFINITY })
+}
+
+/// The occupancy of each quotient choice under `first`, or under the mix
+/// `(1 − p) · first + p · second` of two deterministic policies' occupancies.
+fn occupancy(t: &Transient, first: &[u32], second: Option<&[u32]>, p: f64) -> Result<Vec<f64>, String> {
+    let mut x = vec![0.0; t.n_choices()];
+    let mut add = |policy: &[u32], weight: f64| -> Result<(), String> {
+        if weight > 0.0 {
+            let visits = iterate::visits(t, policy)?;
+            for (u, &c) in policy.iter().enumerate() {
+                x[c as usize] += weight * visits[u];
+            }
+        }
+        Ok(())
+    };
+    match second {
+        None => add(first, 1.0)?,
+        Some(second) => {
+            add(first, 1.0 - p)?;
+            add(second, p)?;
+        }
+    }
+    Ok(x)
+}
+
 pub struct Frontier<'a> {
     t: &'a Transient,
     sign: f64,
-    /// The optimum at `λ = 0` (the objective alone) and a policy of greatest `T`.
+    /// The optimum at `λ = 0` (the objective alone) and, among the policies of greatest
+    /// `T`, one of greatest `A` (the two ends of the hull).
     free: Vertex,
     top: Vertex,
-    /// Every vertex found so far (each optimal for some `λ ≥ 0`).
-    found: Vec<Vertex>,
     /// Policy evaluations so far, for the trace.
     pub evaluations: usize,
 }
 
 impl<'a> Frontier<'a> {
-    pub fn new(t: &'a Transient, sign: f64) -> Result<Self, String> {
-        // Start from stopping at once: a policy that surely stops.
-        let mut policy: Vec<u32> = (0..t.n_nodes())
-            .map(|u| {
-                let cs = t.choices(u);
-                cs.clone().find(|&c| t.succs(c).is_empty()).unwrap_or(cs.start) as u32
-            })
-            .collect();
-        let mut evaluations = 0;
-        let mut solve = |w: [f64; 2], policy: &mut Vec<u32>| -> Result<Vertex, String> {
-            let (h, n) = iterate::optimize(t, w, policy)?;
-            evaluations += n;
-            let h0 = h[t.initial as usize];
-            Ok(Vertex { policy: policy.clone(), a: sign * h0[0], t: h0[1] })
+    pub fn new(t: &'a Transient, sign: f64) -> Result<Self, LpError> {
+        let mut f = Frontier {
+            t,
+            sign,
+            free: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
+            top: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
+            evaluations: 0,
         };
-        let free = solve([sign, 0.0], &mut policy)?;
-        let top = solve([0.0, 1.0], &mut policy)?;
-        // Among the policies of greatest `T`, the best `A`: the right end of the hull.
-        let h = iterate::evaluate(t, &top.policy)?;
-        let tol = 1e3 * GAIN;
+        let mut policy = stop_at_once(t);
+        f.free = f.optimize([sign, 0.0], &mut policy, None)?.0;
+        let (top, h) = f.optimize([0.0, 1.0], &mut policy, None)?;
+        let tol = slack(0.0);
         let allowed: Vec<bool> = (0..t.n_nodes())
             .flat_map(|u| t.choices(u).map(move |c| (u, c)))
             .map(|(u, c)| iterate::q_value(t, [0.0, 1.0], &h, c) >= h[u][1] - tol)
             .collect();
-        let mut policy = top.policy.clone();
-        let (h, n) = iterate::optimize_among(t, [sign, 0.0], &mut policy, Some(&allowed))?;
-        evaluations += n + 1;
-        let h0 = h[t.initial as usize];
-        let top = Vertex { policy, a: sign * h0[0], t: h0[1] };
-        Ok(Frontier { t, sign, found: vec![free.clone()], free, top, evaluations })
+        let mut policy = top.policy;
+        f.top = f.optimize([sign, 0.0], &mut policy, Some(&allowed))?.0;
+        Ok(f)
     }
 
-    /// The largest achievable task probability, with its policy's occupancy. The bound
-    /// is that policy's own value: its optimality rests on policy iteration's stopping
-    /// rule (no choice gains more than [`GAIN`]), not on a separate dual solution.
-    pub fn max_task(&mut self) -> Result<Solution, String> {
-        let x = self.occupancy(&self.top.policy.clone(), None, 0.0)?;
-        Ok(Solution { x, bound: self.top.t, lambda: f64::INFINITY })
+    /// Policy iteration from `policy` for `w`, as a vertex, with the values it ends on.
+    fn optimize(
+        &mut self,
+        w: [f64; 2],
+        policy: &mut [u32],
+        allowed: Option<&[bool]>,
+    ) -> Result<(Vertex, Vec<[f64; 2]>), String> {
+        let (h, n) = iterate::optimize_among(self.t, w, policy, allowed)?;
+        self.evaluations += n;
+        let h0 = h[self.t.initial as usize];
+        Ok((Vertex { policy: policy.to_vec(), a: self.sign * h0[0], t: h0[1] }, h))
+    }
+
+    fn occupancy(&mut self, first: &[u32], second: Option<&[u32]>, p: f64) -> Result<Vec<f64>, String> {
+        self.evaluations += 1 + second.is_some() as usize;
+        occupancy(self.t, first, second, p)
+    }
+
+    /// `lo` and `hi` mixed to meet `eps` (when their tasks straddle it).
+    fn straddle(&mut self, lo: &Vertex, hi: &Vertex, eps: f64) -> Result<Vec<f64>, String> {
+        let p = ((eps - lo.t) / (hi.t - lo.t)).clamp(0.0, 1.0);
+        self.occupancy(&lo.policy, Some(&hi.policy), p)
     }
 
     /// The optimum subject to `T ≥ eps`.
-    pub fn solve(&mut self, eps: f64) -> Result<Solution, Error> {
-        let (t, sign) = (self.t, self.sign);
-        // The pipeline's largest task probability comes from another product (the task
-        // DFA alone) and policy iteration stops within a tolerance: a threshold that far
-        // above `top` is the maximum, solved as such.
+    pub fn solve(&mut self, eps: f64) -> Result<Solution, LpError> {
+        // Policy iteration stops within a tolerance: a threshold that close above `top`
+        // is the maximum, solved as such.
         if self.top.t < eps - FEASIBLE {
-            return Err(Error::Infeasible);
+            return Err(LpError::Infeasible);
         }
         let eps = eps.min(self.top.t);
         if self.free.t >= eps - ON_THRESHOLD {
             let x = self.occupancy(&self.free.policy.clone(), None, 0.0)?;
             return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
         }
-        // The closest vertices on either side of `eps`.
-        let below = self.found.iter().filter(|v| v.t < eps).max_by(|x, y| x.t.total_cmp(&y.t));
-        let above = self
-            .found
-            .iter()
-            .chain([&self.top])
-            .filter(|v| v.t >= eps)
-            .min_by(|x, y| x.t.total_cmp(&y.t).then(y.a.total_cmp(&x.a)));
-        let (Some(lo), Some(hi)) = (below, above) else {
-            return Err(Error::Solver("no vertex on one side of the threshold".into()));
-        };
-        let (mut lo, mut hi) = (lo.clone(), hi.clone());
+        let (mut lo, mut hi) = (self.free.clone(), self.top.clone());
         for _ in 0..1000 {
             if hi.t - lo.t <= ON_THRESHOLD {
                 // Too close for a multiplier: mix the two. `lo` is optimal for some
                 // `λ ≥ 0`, so no policy with `T ≥ eps > T_lo` beats `A_lo`: a valid bound
                 // (met unless the hull is almost vertical here; then the check fails loudly).
-                let p = ((eps - lo.t) / (hi.t - lo.t)).clamp(0.0, 1.0);
-                let x = self.occupancy(&lo.policy, Some(&hi.policy), p)?;
+                let x = self.straddle(&lo, &hi, eps)?;
                 return Ok(Solution { x, bound: lo.a, lambda: f64::NAN });
             }
             let lambda = ((lo.a - hi.a) / (hi.t - lo.t)).max(0.0);
-            let w = [sign, lambda];
             let mut policy = lo.policy.clone();
-            let (h, n) = iterate::optimize(t, w, &mut policy)?;
-            self.evaluations += n;
-            let h0 = h[t.initial as usize];
-            let v = Vertex { policy, a: sign * h0[0], t: h0[1] };
+            let (v, h) = self.optimize([self.sign, lambda], &mut policy, None)?;
             let g = v.a + lambda * v.t;
             let line = lo.a + lambda * lo.t;
             let bound = g - lambda * eps;
-            if g <= line + 1e3 * GAIN * (1.0 + lambda) {
+            if g <= line + slack(lambda) {
                 return self.mix(lambda, &h, &v.policy, &lo, &hi, eps, bound);
             }
             if (v.t - eps).abs() <= ON_THRESHOLD {
                 let x = self.occupancy(&v.policy, None, 0.0)?;
                 return Ok(Solution { x, bound, lambda });
             }
-            self.found.push(v.clone());
             if v.t >= eps {
                 hi = v;
             } else {
                 lo = v;
             }
         }
-        Err(Error::Solver("the multiplier search did not converge".into()))
+        Err(LpError::Solver("the multiplier search did not converge".into()))
     }
 
     /// The final step at `λ*`: one optimal policy on each side of `eps` that differ at a
@@ -184,10 +208,10 @@ impl<'a> Frontier<'a> {
         hi: &Vertex,
         eps: f64,
         bound: f64,
-    ) -> Result<Solution, Error> {
+    ) -> Result<Solution, LpError> {
         let t = self.t;
         let w = [self.sign, lambda];
-        let tol = 1e3 * GAIN * (1.0 + lambda);
+        let tol = slack(lambda);
         let optimal = |u: usize, c: u32| {
             let hu = h[u];
             iterate::q_value(t, w, h, c as usize) >= w[0] * hu[0] + w[1] * hu[1] - tol
@@ -212,10 +236,8 @@ impl<'a> Frontier<'a> {
         let (mut t0, mut t1) = (task_of(&a, &mut self.evaluations)?, task_of(&b, &mut self.evaluations)?);
         if !(t0 < eps && eps <= t1) {
             // Rounding put a cleaned policy on the other side: mix `lo` and `hi` as they
-            // are (both optimal at `λ*`, so the mix is too, but it may randomize at more
-            // than one node; the result is checked all the same).
-            let p = (eps - lo.t) / (hi.t - lo.t);
-            let x = self.occupancy(&lo.policy, Some(&hi.policy), p.clamp(0.0, 1.0))?;
+            // are (both optimal at `λ*`, so the mix is too).
+            let x = self.straddle(lo, hi, eps)?;
             return Ok(Solution { x, bound, lambda });
         }
         while k1 - k0 > 1 {
@@ -230,30 +252,5 @@ impl<'a> Frontier<'a> {
         let p = ((eps - t0) / (t1 - t0)).clamp(0.0, 1.0);
         let x = self.occupancy(&between(k0), Some(&between(k1)), p)?;
         Ok(Solution { x, bound, lambda })
-    }
-
-    /// The occupancy of each quotient choice under `first`, or under the mix
-    /// `(1 − p) · first + p · second` of two deterministic policies' occupancies.
-    fn occupancy(&mut self, first: &[u32], second: Option<&[u32]>, p: f64) -> Result<Vec<f64>, String> {
-        let t = self.t;
-        let mut x = vec![0.0; t.n_choices()];
-        let mut add = |policy: &[u32], weight: f64| -> Result<(), String> {
-            if weight > 0.0 {
-                let visits = iterate::visits(t, policy)?;
-                for (u, &c) in policy.iter().enumerate() {
-                    x[c as usize] += weight * visits[u];
-                }
-            }
-            Ok(())
-        };
-        match second {
-            None => add(first, 1.0)?,
-            Some(second) => {
-                add(first, 1.0 - p)?;
-                add(second, p)?;
-            }
-        }
-        self.evaluations += 1 + second.is_some() as usize;
-        Ok(x)
     }
 }

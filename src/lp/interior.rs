@@ -2,15 +2,10 @@
 //! second solver (`--solver clarabel`): the matrix is assembled once in CSC, one
 //! column per quotient choice.
 
+use super::LpError;
 use super::quotient::Transient;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-
-#[derive(Debug)]
-pub enum Error {
-    Infeasible,
-    Solver(String),
-}
 
 /// Rows: the flow of each node, the task row, then `−x ≤ 0` per variable.
 pub struct InteriorLp {
@@ -52,7 +47,7 @@ impl InteriorLp {
     }
 
     /// Maximizes `w · r` subject to `Pr(task) ≥ eps`: the occupancy of each choice.
-    pub fn solve(&self, t: &Transient, w: [f64; 2], eps: f64) -> Result<Vec<f64>, Error> {
+    pub fn solve(&self, t: &Transient, w: [f64; 2], eps: f64) -> Result<Vec<f64>, LpError> {
         let q: Vec<f64> = t.reward.iter().map(|r| -(w[0] * r[0] + w[1] * r[1])).collect();
         let nv = q.len();
         let mut b = vec![0.0; self.n_nodes + 1 + nv];
@@ -64,7 +59,7 @@ impl InteriorLp {
     }
 }
 
-fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) -> Result<Vec<f64>, Error> {
+fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) -> Result<Vec<f64>, LpError> {
     let n = q.len();
     let pm = CscMatrix::zeros((n, n));
     let settings = DefaultSettingsBuilder::default()
@@ -74,9 +69,9 @@ fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) 
         .tol_gap_rel(1e-10)
         .tol_feas(1e-10)
         .build()
-        .map_err(|e| Error::Solver(format!("bad solver settings: {e:?}")))?;
+        .map_err(|e| LpError::Solver(format!("bad solver settings: {e:?}")))?;
     let mut solver =
-        DefaultSolver::new(&pm, q, a, b, cones, settings).map_err(|e| Error::Solver(format!("solver setup: {e}")))?;
+        DefaultSolver::new(&pm, q, a, b, cones, settings).map_err(|e| LpError::Solver(format!("solver setup: {e}")))?;
     solver.solve();
     let sol = &solver.solution;
     if super::trace() {
@@ -91,7 +86,7 @@ fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) 
     }
     match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(sol.x.clone()),
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Err(Error::Infeasible),
-        s => Err(Error::Solver(format!("clarabel stopped with status {s:?}"))),
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Err(LpError::Infeasible),
+        s => Err(LpError::Solver(format!("clarabel stopped with status {s:?}"))),
     }
 }

@@ -40,7 +40,13 @@ fn evaluate_after(t: &Transient, policy: &[u32], earlier: Option<Earlier<'_, 2>>
 pub fn visits(t: &Transient, policy: &[u32]) -> Result<Vec<f64>, String> {
     let mut b = vec![0.0; t.n_nodes()];
     b[t.initial as usize] = 1.0;
-    chain::visits(&chain_of(t, policy), &b)
+    visits_from(t, policy, &b)
+}
+
+/// Expected visits of every node under a deterministic policy, from the start
+/// distribution (or inflow) `b`.
+pub fn visits_from(t: &Transient, policy: &[u32], b: &[f64]) -> Result<Vec<f64>, String> {
+    chain::visits(&chain_of(t, policy), b)
 }
 
 /// `w · r(c) + Σ_e P(e) · w · h(target e)`: the value of taking `c`, then following `h`.

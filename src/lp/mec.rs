@@ -57,12 +57,17 @@ pub fn decompose(p: &ProductMdp) -> Mecs {
     }
     // Number the MECs in order of their first state, for determinism.
     let mut mec_of = vec![NONE; n];
-    let mut id_of_scc: crate::hash::FxMap<u32, u32> = Default::default();
+    let mut id_of_scc = vec![NONE; n];
+    let mut count = 0;
     for v in 0..n as u32 {
         if p.choices(v).any(|c| allowed[c]) {
-            let next = id_of_scc.len() as u32;
-            mec_of[v as usize] = *id_of_scc.entry(scc[v as usize]).or_insert(next);
+            let id = &mut id_of_scc[scc[v as usize] as usize];
+            if *id == NONE {
+                *id = count;
+                count += 1;
+            }
+            mec_of[v as usize] = *id;
         }
     }
-    Mecs { mec_of, internal: allowed, count: id_of_scc.len() as u32 }
+    Mecs { mec_of, internal: allowed, count }
 }

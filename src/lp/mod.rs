@@ -93,24 +93,6 @@ impl From<String> for LpError {
     }
 }
 
-impl From<frontier::Error> for LpError {
-    fn from(e: frontier::Error) -> Self {
-        match e {
-            frontier::Error::Infeasible => LpError::Infeasible,
-            frontier::Error::Solver(m) => LpError::Solver(m),
-        }
-    }
-}
-
-impl From<interior::Error> for LpError {
-    fn from(e: interior::Error) -> Self {
-        match e {
-            interior::Error::Infeasible => LpError::Infeasible,
-            interior::Error::Solver(m) => LpError::Solver(m),
-        }
-    }
-}
-
 /// Whether `OPQ_LP_TRACE` asks for the solvers' statistics on stderr.
 fn trace() -> bool {
     std::env::var_os("OPQ_LP_TRACE").is_some()
@@ -136,16 +118,22 @@ impl<'a> Lp<'a> {
     /// The largest achievable task probability and an occupancy that achieves it.
     pub fn max_task(&self) -> Result<Occupancy, LpError> {
         let t = &self.q.mdp;
-        let (x, bound) = match self.solver {
+        let (x, value) = match self.solver {
             Solver::PolicyIteration => {
-                let s = frontier::Frontier::new(t, 1.0)?.max_task()?;
+                let s = frontier::max_task(t)?;
                 (s.x, Some(s.bound))
             }
             Solver::Clarabel => (interior::InteriorLp::new(t).solve(t, [0.0, 1.0], 0.0)?, None),
         };
         let occ = self.finish(&x)?;
-        if let Some(b) = bound {
-            certify(occ.task_probability, b, "task probability")?;
+        // Policy iteration's own value of its policy against the occupancy's.
+        if let Some(v) = value
+            && (occ.task_probability - v).abs() > TOLERANCE
+        {
+            return Err(LpError::Solver(format!(
+                "the largest task probability {v} differs from its occupancy's {}",
+                occ.task_probability
+            )));
         }
         Ok(occ)
     }
@@ -159,7 +147,7 @@ impl<'a> Lp<'a> {
             Solver::PolicyIteration => {
                 let mut f = match frontier::Frontier::new(t, sign) {
                     Ok(f) => f,
-                    Err(m) => return eps.iter().map(|_| Err(LpError::Solver(m.clone()))).collect(),
+                    Err(e) => return eps.iter().map(|_| Err(e.clone())).collect(),
                 };
                 eps.iter()
                     .map(|&e| {
@@ -175,7 +163,7 @@ impl<'a> Lp<'a> {
                             );
                         }
                         let occ = self.finish(&s.x)?;
-                        certify(sign * occ.opacity, s.bound, "objective")?;
+                        certify(sign * occ.opacity, s.bound)?;
                         self.task_bound(&occ, e)?;
                         Ok(occ)
                     })
@@ -243,9 +231,9 @@ impl<'a> Lp<'a> {
 }
 
 /// The value of a solution must equal the solver's dual bound (its proof of optimality).
-fn certify(value: f64, bound: f64, what: &str) -> Result<(), LpError> {
+fn certify(value: f64, bound: f64) -> Result<(), LpError> {
     if (value - bound).abs() > TOLERANCE {
-        return Err(LpError::Solver(format!("the {what} {value} differs from its dual bound {bound}")));
+        return Err(LpError::Solver(format!("the objective {value} differs from its dual bound {bound}")));
     }
     Ok(())
 }

@@ -13,8 +13,9 @@ use super::mec::{Mecs, NONE};
 use super::quotient::Transient;
 use crate::product::ProductMdp;
 
-/// Exits carrying less than this fraction of a MEC's flow are rounding noise of an
-/// interior-point answer; the flow check afterwards bounds what ignoring them costs.
+/// Exits carrying less than this fraction of a MEC's flow are rounding noise (an
+/// interior-point answer has plenty); the flow check afterwards bounds what ignoring
+/// them costs.
 const NOISE: f64 = 1e-12;
 
 pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String> {
@@ -57,11 +58,7 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
             let (t, choice) = reach(p, mecs, mem, &local, si);
             let mut policy = attractor(&t, si)?;
             iterate::optimize(&t, [1.0, 0.0], &mut policy)?;
-            let mut chain = crate::sparse::chain::Chain::new();
-            for &c in &policy {
-                chain.push_row(t.succs(c as usize).map(|e| (t.succ_node[e], t.succ_prob[e])));
-            }
-            let x = crate::sparse::chain::visits(&chain, &b)?;
+            let x = iterate::visits_from(&t, &policy, &b)?;
             for (a, &c) in policy.iter().enumerate() {
                 if a != si {
                     m[choice[c as usize] as usize] += share * x[a];

@@ -4,14 +4,14 @@
 
 pub mod evaluate;
 pub mod format;
-
 pub mod visits;
 
 use crate::lp::Occupancy;
 use crate::product::ProductMdp;
 
-/// Action probabilities below this fraction of a state's occupancy are the solver's
-/// interior-point residue, not decisions: they are dropped and the rest renormalized.
+/// Action probabilities below this fraction of a state's occupancy are solver residue
+/// (rounding, or clarabel's interior point), not decisions: they are dropped and the
+/// rest renormalized.
 /// The evaluation of the cleaned policy must still match the LP within 1e-6.
 pub const NEGLIGIBLE: f64 = 1e-7;
 
@@ -43,7 +43,7 @@ impl Policy {
 
 /// Extracts the policy of an occupancy measure, keeping the states it reaches.
 ///
-/// Interior-point residue can leave a choice with a little mass that leads to a state
+/// Solver residue can leave a choice with a little mass that leads to a state
 /// whose own occupancy is zero: such a choice is dropped too (and its state's
 /// distribution renormalized), so the policy is defined wherever it goes. The value of
 /// the result is checked by evaluation afterwards, so nothing here can hide an error.

@@ -344,7 +344,7 @@ fn block_seed(seed: u64, b: u64) -> u64 {
 }
 
 /// The precomputed tables of a model, shared by all simulations on it (the estimate
-/// cache keeps growing across them).
+/// cache keeps growing across serial runs; parallel runs work on copies of it).
 pub struct Simulator<'a> {
     pub model: Model<'a>,
     task_letters: Vec<u32>,
