@@ -9,8 +9,10 @@
 //! policy beats that line at `λ` (then `λ* = λ`), or the new policy replaces `lo` or `hi`.
 //! Each step finds a new vertex of the upper hull of the achievable `(T, A)` points, so
 //! this ends after a handful of solves. Every threshold starts from the same two
-//! vertices (the objective alone, the task alone), so its policy does not depend on
-//! which other thresholds are solved with it.
+//! vertices (the objective alone, the task alone), and the vertex found between two
+//! vertices depends on those two only: so it is remembered for the next threshold of a
+//! sweep, and still a threshold's policy does not depend on which other thresholds are
+//! solved with it.
 //!
 //! At `λ*` both `lo` and `hi` are optimal. Their choices that are not optimal at `λ*`
 //! (at nodes they never reach) are replaced by an optimal policy's, so every policy that
@@ -103,6 +105,10 @@ pub struct Frontier<'a> {
     /// `T`, one of greatest `A` (the two ends of the hull).
     free: Vertex,
     top: Vertex,
+    /// Vertices found between two others, by the ids of those two (`free` is 0, `top`
+    /// is 1, `found[i]` is `i + 2`): the optimum at their multiplier and its values.
+    between: crate::hash::FxMap<(usize, usize), usize>,
+    found: Vec<(Vertex, Vec<[f64; 2]>)>,
     /// Policy evaluations so far, for the trace.
     pub evaluations: usize,
 }
@@ -114,6 +120,8 @@ impl<'a> Frontier<'a> {
             sign,
             free: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
             top: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
+            between: Default::default(),
+            found: Vec::new(),
             evaluations: 0,
         };
         let mut policy = stop_at_once(t);
@@ -165,35 +173,60 @@ impl<'a> Frontier<'a> {
             let x = self.occupancy(&self.free.policy.clone(), None, 0.0)?;
             return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
         }
-        let (mut lo, mut hi) = (self.free.clone(), self.top.clone());
+        let (mut lo, mut hi) = (0, 1);
         for _ in 0..1000 {
-            if hi.t - lo.t <= ON_THRESHOLD {
+            let (l, h) = (self.vertex(lo).clone(), self.vertex(hi).clone());
+            if h.t - l.t <= ON_THRESHOLD {
                 // Too close for a multiplier: mix the two. `lo` is optimal for some
                 // `λ ≥ 0`, so no policy with `T ≥ eps > T_lo` beats `A_lo`: a valid bound
                 // (met unless the hull is almost vertical here; then the check fails loudly).
-                let x = self.straddle(&lo, &hi, eps)?;
-                return Ok(Solution { x, bound: lo.a, lambda: f64::NAN });
+                let x = self.straddle(&l, &h, eps)?;
+                return Ok(Solution { x, bound: l.a, lambda: f64::NAN });
             }
-            let lambda = ((lo.a - hi.a) / (hi.t - lo.t)).max(0.0);
-            let mut policy = lo.policy.clone();
-            let (v, h) = self.optimize([self.sign, lambda], &mut policy, None)?;
+            let lambda = ((l.a - h.a) / (h.t - l.t)).max(0.0);
+            let id = self.split(lo, hi, lambda)?;
+            let (v, values) = &self.found[id - 2];
             let g = v.a + lambda * v.t;
-            let line = lo.a + lambda * lo.t;
+            let line = l.a + lambda * l.t;
             let bound = g - lambda * eps;
             if g <= line + slack(lambda) {
-                return self.mix(lambda, &h, &v.policy, &lo, &hi, eps, bound);
+                let (values, best) = (values.clone(), v.policy.clone());
+                return self.mix(lambda, &values, &best, &l, &h, eps, bound);
             }
             if (v.t - eps).abs() <= ON_THRESHOLD {
-                let x = self.occupancy(&v.policy, None, 0.0)?;
+                let policy = v.policy.clone();
+                let x = self.occupancy(&policy, None, 0.0)?;
                 return Ok(Solution { x, bound, lambda });
             }
             if v.t >= eps {
-                hi = v;
+                hi = id;
             } else {
-                lo = v;
+                lo = id;
             }
         }
         Err(LpError::Solver("the multiplier search did not converge".into()))
+    }
+
+    fn vertex(&self, id: usize) -> &Vertex {
+        match id {
+            0 => &self.free,
+            1 => &self.top,
+            i => &self.found[i - 2].0,
+        }
+    }
+
+    /// The optimum at the multiplier where the lines of vertices `lo` and `hi` meet, by
+    /// policy iteration from `lo`'s policy (found once per pair).
+    fn split(&mut self, lo: usize, hi: usize, lambda: f64) -> Result<usize, String> {
+        if let Some(&id) = self.between.get(&(lo, hi)) {
+            return Ok(id);
+        }
+        let mut policy = self.vertex(lo).policy.clone();
+        let found = self.optimize([self.sign, lambda], &mut policy, None)?;
+        self.found.push(found);
+        let id = self.found.len() + 1;
+        self.between.insert((lo, hi), id);
+        Ok(id)
     }
 
     /// The final step at `λ*`: one optimal policy on each side of `eps` that differ at a
