@@ -28,6 +28,7 @@
 use super::LpError;
 use super::iterate::{self, GAIN};
 use super::quotient::Transient;
+use crate::sparse::chain::Factors;
 
 /// A deterministic policy and its `(A, T)` at the initial node.
 #[derive(Clone)]
@@ -109,6 +110,8 @@ pub struct Frontier<'a> {
     /// is 1, `found[i]` is `i + 2`): the optimum at their multiplier and its values.
     between: crate::hash::FxMap<(usize, usize), usize>,
     found: Vec<(Vertex, Vec<[f64; 2]>)>,
+    /// Factorizations shared by all the policy iterations.
+    factors: Factors,
     /// Policy evaluations so far, for the trace.
     pub evaluations: usize,
 }
@@ -122,6 +125,7 @@ impl<'a> Frontier<'a> {
             top: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
             between: Default::default(),
             found: Vec::new(),
+            factors: Factors::default(),
             evaluations: 0,
         };
         let mut policy = stop_at_once(t);
@@ -144,7 +148,7 @@ impl<'a> Frontier<'a> {
         policy: &mut [u32],
         allowed: Option<&[bool]>,
     ) -> Result<(Vertex, Vec<[f64; 2]>), String> {
-        let (h, n) = iterate::optimize_among(self.t, w, policy, allowed)?;
+        let (h, n) = iterate::optimize_among(self.t, w, policy, allowed, Some(&mut self.factors))?;
         self.evaluations += n;
         let h0 = h[self.t.initial as usize];
         Ok((Vertex { policy: policy.to_vec(), a: self.sign * h0[0], t: h0[1] }, h))

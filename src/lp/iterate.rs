@@ -5,7 +5,7 @@
 //! policy stops surely this ends at an optimal policy, optimal from every node.
 
 use super::quotient::Transient;
-use crate::sparse::chain::{self, Chain, Earlier};
+use crate::sparse::chain::{self, Chain, Earlier, Factors};
 
 /// A switch must gain more than this (times the size of the weights) to be taken, so
 /// rounding noise in the values can never make the iteration cycle. The loss this can
@@ -28,12 +28,18 @@ fn chain_of(t: &Transient, policy: &[u32]) -> Chain {
 
 /// The values `[opacity, task]` of a deterministic policy at every node.
 pub fn evaluate(t: &Transient, policy: &[u32]) -> Result<Vec<[f64; 2]>, String> {
-    evaluate_after(t, policy, None)
+    evaluate_after(t, policy, None, None)
 }
 
-fn evaluate_after(t: &Transient, policy: &[u32], earlier: Option<Earlier<'_, 2>>) -> Result<Vec<[f64; 2]>, String> {
+fn evaluate_after(
+    t: &Transient,
+    policy: &[u32],
+    earlier: Option<Earlier<'_, 2>>,
+    factors: Option<&mut Factors>,
+) -> Result<Vec<[f64; 2]>, String> {
     let r: Vec<[f64; 2]> = policy.iter().map(|&c| t.reward[c as usize]).collect();
-    chain::values_after(&chain_of(t, policy), &r, earlier)
+    // A node's row is its choice's: the choice names it for the factorization cache.
+    chain::values_after(&chain_of(t, policy), &r, earlier, factors.map(|f| (f, policy)))
 }
 
 /// Expected visits of every node under a deterministic policy, from the initial node.
@@ -63,25 +69,27 @@ pub fn q_value(t: &Transient, w: [f64; 2], h: &[[f64; 2]], c: usize) -> f64 {
 /// Improves `policy` in place until it is optimal for `w · r`; returns its values and
 /// the number of evaluations.
 pub fn optimize(t: &Transient, w: [f64; 2], policy: &mut [u32]) -> Result<(Vec<[f64; 2]>, usize), String> {
-    optimize_among(t, w, policy, None)
+    optimize_among(t, w, policy, None, None)
 }
 
 /// [`optimize`] over the choices `allowed` marks (all when `None`); `policy` must start
-/// on allowed choices.
+/// on allowed choices. `factors` keeps factorizations across rounds and calls.
 pub fn optimize_among(
     t: &Transient,
     w: [f64; 2],
     policy: &mut [u32],
     allowed: Option<&[bool]>,
+    mut factors: Option<&mut Factors>,
 ) -> Result<(Vec<[f64; 2]>, usize), String> {
     let tol = GAIN * (w[0].abs() + w[1].abs()).max(1.0);
     // After the first round only the part of the chain that the switches reach is solved
     // again.
-    let mut h = evaluate(t, policy)?;
+    let mut h = evaluate_after(t, policy, None, factors.as_deref_mut())?;
     let mut switched = vec![false; t.n_nodes()];
     for round in 1..=MAX_ROUNDS {
         if round > 1 {
-            h = evaluate_after(t, policy, Some(Earlier { values: &h, changed: &switched }))?;
+            let earlier = Some(Earlier { values: &h, changed: &switched });
+            h = evaluate_after(t, policy, earlier, factors.as_deref_mut())?;
         }
         switched.fill(false);
         let mut changed = false;

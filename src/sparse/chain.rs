@@ -8,6 +8,7 @@
 //! step run on, so the components come from an iterative Tarjan over the CSR arrays,
 //! with no graph built.
 
+use super::lu::{DENSE, Factor};
 use std::ops::Range;
 
 /// A sub-stochastic matrix in CSR form: row `u` is `target/prob[start[u]..start[u+1]]`.
@@ -175,7 +176,26 @@ fn never_stops() -> String {
 /// Expected total rewards `h = r + P h` for `K` reward vectors at once. Fails if some
 /// component is closed (its runs never stop).
 pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>, String> {
-    values_after(c, r, None)
+    values_after(c, r, None, None)
+}
+
+/// Factorizations of large components, kept from one solve to the next: policy
+/// iteration solves chains that differ in a few rows, and a component whose members
+/// and rows are the same has the same matrix. Rows are named by the caller (a policy's
+/// choice per state); an entry not met in a solve is dropped after it.
+#[derive(Default)]
+pub struct Factors {
+    /// By the component's smallest member.
+    entries: crate::hash::FxMap<u32, Cached>,
+    generation: u32,
+}
+
+struct Cached {
+    /// Sorted; the factorization numbers the component in this order.
+    members: Vec<u32>,
+    rows: Vec<u32>,
+    factor: Factor,
+    used: u32,
 }
 
 /// What [`values_after`] may reuse: the values of an earlier solve and which rows
@@ -188,11 +208,17 @@ pub struct Earlier<'a, const K: usize> {
 /// [`values`], reusing an earlier solve: a component whose rows are unchanged and whose
 /// successors' values did not move keeps its values (they solve the same equations),
 /// so a policy-iteration round only pays for the part of the chain its switches reach.
+/// With `factors`, the factorizations of large components are looked up first
+/// (`row_of[u]` names state `u`'s row).
 pub fn values_after<const K: usize>(
     c: &Chain,
     r: &[[f64; K]],
     earlier: Option<Earlier<'_, K>>,
+    mut factors: Option<(&mut Factors, &[u32])>,
 ) -> Result<Vec<[f64; K]>, String> {
+    if let Some((f, _)) = &mut factors {
+        f.generation += 1;
+    }
     let comps = components(c);
     let n = c.n();
     let mut h = vec![[0.0f64; K]; n];
@@ -211,6 +237,11 @@ pub fn values_after<const K: usize>(
                 for &u in mem {
                     h[u as usize] = e.values[u as usize];
                     moved[u as usize] = false;
+                }
+                if let Some((f, _)) = &mut factors
+                    && let Some(entry) = mem.iter().min().and_then(|m| f.entries.get_mut(m))
+                {
+                    entry.used = f.generation;
                 }
                 continue;
             }
@@ -240,18 +271,33 @@ pub fn values_after<const K: usize>(
             mark(&h, &mut moved);
             continue;
         }
-        local.enter(mem);
-        let mut q: Vec<Vec<(usize, f64)>> = vec![Vec::new(); mem.len()];
-        let mut rhs: Vec<Vec<f64>> = vec![vec![0.0; mem.len()]; K];
+        // A large component with a cache: numbered in sorted order, factorization looked up.
+        let cached = match &factors {
+            Some((f, row_of)) if mem.len() > DENSE => {
+                let mut sorted = mem.to_vec();
+                sorted.sort_unstable();
+                let rows: Vec<u32> = sorted.iter().map(|&u| row_of[u as usize]).collect();
+                let hit = f.entries.get(&sorted[0]).is_some_and(|e| e.members == sorted && e.rows == rows);
+                Some((sorted, rows, hit))
+            }
+            _ => None,
+        };
+        let order: &[u32] = cached.as_ref().map_or(mem, |c| &c.0);
+        let hit = cached.as_ref().is_some_and(|c| c.2);
+        local.enter(order);
+        let mut q: Vec<Vec<(usize, f64)>> = vec![Vec::new(); if hit { 0 } else { order.len() }];
+        let mut rhs: Vec<Vec<f64>> = vec![vec![0.0; order.len()]; K];
         let mut leaks = false;
-        for (a, &u) in mem.iter().enumerate() {
+        for (a, &u) in order.iter().enumerate() {
             let mut inside = 0.0;
             (0..K).for_each(|j| rhs[j][a] = r[u as usize][j]);
             for e in c.row(u as usize) {
                 let t = c.target[e];
                 match local.get(t) {
                     Some(b) => {
-                        q[a].push((b, c.prob[e]));
+                        if !hit {
+                            q[a].push((b, c.prob[e]));
+                        }
                         inside += c.prob[e];
                     }
                     None => (0..K).for_each(|j| rhs[j][a] += c.prob[e] * h[t as usize][j]),
@@ -259,15 +305,33 @@ pub fn values_after<const K: usize>(
             }
             leaks |= inside < 1.0 - CLOSED;
         }
-        local.leave(mem);
+        local.leave(order);
         if !leaks {
             return Err(never_stops());
         }
-        super::lu::solve(&q, false, &mut rhs)?;
-        for (a, &u) in mem.iter().enumerate() {
+        match (&cached, &mut factors) {
+            (Some((members, rows, hit)), Some((f, _))) => {
+                let generation = f.generation;
+                if !hit {
+                    let factor = Factor::new(&q, false)?;
+                    let entry = Cached { members: members.clone(), rows: rows.clone(), factor, used: 0 };
+                    f.entries.insert(members[0], entry);
+                }
+                if let Some(entry) = f.entries.get_mut(&members[0]) {
+                    entry.used = generation;
+                    entry.factor.solve(&mut rhs)?;
+                }
+            }
+            _ => Factor::new(&q, false)?.solve(&mut rhs)?,
+        }
+        for (a, &u) in order.iter().enumerate() {
             (0..K).for_each(|j| h[u as usize][j] = rhs[j][a]);
         }
         mark(&h, &mut moved);
+    }
+    if let Some((f, _)) = factors {
+        let g = f.generation;
+        f.entries.retain(|_, e| e.used == g);
     }
     Ok(h)
 }
@@ -389,13 +453,46 @@ mod tests {
         after.push_row([]);
         let r2 = [[0.0], [1.0], [0.4], [2.0]];
         let changed = [false, false, true, false];
-        let reused = values_after(&after, &r2, Some(Earlier { values: &h, changed: &changed })).unwrap();
+        let reused = values_after(&after, &r2, Some(Earlier { values: &h, changed: &changed }), None).unwrap();
         let fresh = values(&after, &r2).unwrap();
         for u in 0..4 {
             assert!((reused[u][0] - fresh[u][0]).abs() < 1e-12, "{u}: {} vs {}", reused[u][0], fresh[u][0]);
         }
         assert_ne!(reused[0][0], h[0][0], "the change reaches state 0 through the cycle");
         assert_eq!(reused[3], h[3], "state 3 is not downstream of the change");
+    }
+
+    /// A ring of `k` states, each moving on with `p` and back with `back`.
+    fn ring(k: u32, p: f64, back: f64) -> Chain {
+        let mut c = Chain::new();
+        for u in 0..k {
+            c.push_row([((u + 1) % k, p), ((u + k - 1) % k, back)]);
+        }
+        c
+    }
+
+    /// The factorization cache returns what a fresh solve returns: on a hit (same rows),
+    /// and after a row changed (its name changes, so it misses).
+    #[test]
+    fn cached_factorizations_solve_the_same_systems() {
+        let k = 100;
+        let r: Vec<[f64; 1]> = (0..k).map(|u| [(u % 7) as f64]).collect();
+        let mut factors = Factors::default();
+        let names: Vec<u32> = (0..k).collect();
+        let c = ring(k, 0.5, 0.3);
+        let first = values_after(&c, &r, None, Some((&mut factors, &names))).unwrap();
+        assert_eq!(factors.entries.len(), 1, "the ring is one large component");
+        let again = values_after(&c, &r, None, Some((&mut factors, &names))).unwrap();
+        assert_eq!(first, again);
+        let fresh = values(&c, &r).unwrap();
+        assert!(first.iter().zip(&fresh).all(|(a, b)| (a[0] - b[0]).abs() < 1e-12));
+        // Another chain whose rows carry other names: a miss, then the right answer.
+        let other = ring(k, 0.4, 0.4);
+        let renamed: Vec<u32> = (k..2 * k).collect();
+        let got = values_after(&other, &r, None, Some((&mut factors, &renamed))).unwrap();
+        let want = values(&other, &r).unwrap();
+        assert!(got.iter().zip(&want).all(|(a, b)| (a[0] - b[0]).abs() < 1e-12));
+        assert_eq!(factors.entries.len(), 1, "the stale entry is gone");
     }
 
     #[test]

@@ -2,16 +2,68 @@
 //! policy's Markov chain, by a sparse LU factorization (rsparse, a CSparse port: AMD
 //! ordering, partial pivoting), factored once and applied to several right-hand sides.
 
-use rsparse::data::Sprs;
+use rsparse::data::{Nmrc, Sprs, Symb};
+
+/// A factorization of `I − Q` (or its transpose), applied to any number of right-hand
+/// sides: dense elimination for small components, sparse LU for the others.
+pub enum Factor {
+    Dense { k: usize, a: Vec<f64>, perm: Vec<usize> },
+    Sparse(Box<(Symb, Nmrc<f64>)>),
+}
 
 /// `q[a]` lists `(b, prob)`: the chain moves from local state `a` to local state `b`
 /// (both inside the component). `transpose` solves `(I − Q)ᵀ x = b` instead (for
 /// expected visits). Each vector in `rhs` is overwritten with its solution.
 pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> Result<(), String> {
-    let k = q.len();
-    if k <= DENSE {
-        return dense(q, transpose, rhs);
+    Factor::new(q, transpose)?.solve(rhs)
+}
+
+/// Up to this size a dense elimination beats the sparse ordering and factorization
+/// (most components of a policy's chain are this small).
+pub const DENSE: usize = 64;
+
+impl Factor {
+    pub fn new(q: &[Vec<(usize, f64)>], transpose: bool) -> Result<Factor, String> {
+        if q.len() <= DENSE { dense(q, transpose) } else { sparse(q, transpose) }
     }
+
+    pub fn solve(&self, rhs: &mut [Vec<f64>]) -> Result<(), String> {
+        match self {
+            Factor::Dense { k, a, perm } => {
+                let k = *k;
+                for b in rhs.iter_mut() {
+                    let mut x: Vec<f64> = perm.iter().map(|&p| b[p]).collect();
+                    for r in 0..k {
+                        let s: f64 = (0..r).map(|j| a[r * k + j] * x[j]).sum();
+                        x[r] -= s;
+                    }
+                    for r in (0..k).rev() {
+                        let s: f64 = (r + 1..k).map(|j| a[r * k + j] * x[j]).sum();
+                        x[r] = (x[r] - s) / a[r * k + r];
+                    }
+                    b.copy_from_slice(&x);
+                }
+            }
+            Factor::Sparse(f) => {
+                let (sym, num) = &**f;
+                let mut x = vec![0.0; num.l.n];
+                for b in rhs.iter_mut() {
+                    permute(&num.pinv, b, &mut x);
+                    rsparse::lsolve(&num.l, &mut x);
+                    rsparse::usolve(&num.u, &mut x);
+                    permute(&sym.q, &x, b);
+                }
+            }
+        }
+        if rhs.iter().flatten().any(|v| !v.is_finite()) {
+            return Err("singular chain: the policy does not stop with probability 1".into());
+        }
+        Ok(())
+    }
+}
+
+fn sparse(q: &[Vec<(usize, f64)>], transpose: bool) -> Result<Factor, String> {
+    let k = q.len();
     // Columns of A = I − Q (or its transpose), as (row, value) lists.
     let mut cols: Vec<Vec<(usize, f64)>> = (0..k).map(|j| vec![(j, 1.0)]).collect();
     for (a, row) in q.iter().enumerate() {
@@ -34,25 +86,11 @@ pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> 
     let mut sym = rsparse::sqr(&m, 1, false);
     let num = rsparse::lu(&m, &mut sym, 1.0)
         .map_err(|e| format!("singular chain (the policy does not stop surely?): {e:?}"))?;
-    let mut x = vec![0.0; k];
-    for b in rhs.iter_mut() {
-        permute(&num.pinv, b, &mut x);
-        rsparse::lsolve(&num.l, &mut x);
-        rsparse::usolve(&num.u, &mut x);
-        permute(&sym.q, &x, b);
-        if b.iter().any(|v| !v.is_finite()) {
-            return Err("singular chain: the policy does not stop with probability 1".into());
-        }
-    }
-    Ok(())
+    Ok(Factor::Sparse(Box::new((sym, num))))
 }
 
-/// Up to this size a dense elimination beats the sparse ordering and factorization
-/// (most components of a policy's chain are this small).
-const DENSE: usize = 64;
-
 /// Gaussian elimination with partial pivoting on the dense `I − Q` (or its transpose).
-fn dense(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> Result<(), String> {
+fn dense(q: &[Vec<(usize, f64)>], transpose: bool) -> Result<Factor, String> {
     let k = q.len();
     let mut a = vec![0.0f64; k * k];
     for i in 0..k {
@@ -87,22 +125,7 @@ fn dense(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> Resu
             }
         }
     }
-    for b in rhs.iter_mut() {
-        let mut x: Vec<f64> = perm.iter().map(|&p| b[p]).collect();
-        for r in 0..k {
-            let s: f64 = (0..r).map(|j| a[r * k + j] * x[j]).sum();
-            x[r] -= s;
-        }
-        for r in (0..k).rev() {
-            let s: f64 = (r + 1..k).map(|j| a[r * k + j] * x[j]).sum();
-            x[r] = (x[r] - s) / a[r * k + r];
-        }
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err("singular chain: the policy does not stop with probability 1".into());
-        }
-        b.copy_from_slice(&x);
-    }
-    Ok(())
+    Ok(Factor::Dense { k, a, perm })
 }
 
 /// `x[p[k]] = b[k]` (the identity when there is no permutation).
@@ -128,7 +151,7 @@ mod tests {
             let mut sparse = vec![b.clone()];
             solve(&q, transpose, &mut sparse).unwrap();
             let mut small = vec![b.clone()];
-            dense(&q, transpose, &mut small).unwrap();
+            dense(&q, transpose).unwrap().solve(&mut small).unwrap();
             for i in 0..k {
                 assert!((sparse[0][i] - small[0][i]).abs() < 1e-10, "{i}: {} vs {}", sparse[0][i], small[0][i]);
             }
