@@ -27,7 +27,8 @@ fn line(label: &str, secs: f64, out: &Outcome, sets: usize) {
 }
 
 /// Times a policy serially and on every core, from fresh simulators; both must agree.
-fn time(model: Model, label: &str, dist: &[Vec<(u32, f64)>], runs: u64) {
+/// Times a policy serially and on every core; returns the time on every core.
+fn time(model: Model, label: &str, dist: &[Vec<(u32, f64)>], runs: u64) -> f64 {
     let t = Instant::now();
     let mut sim = Simulator::new(model).expect("simulator");
     let serial = sim.run(dist, runs, 1, |_| {}).expect("simulation");
@@ -35,9 +36,11 @@ fn time(model: Model, label: &str, dist: &[Vec<(u32, f64)>], runs: u64) {
     let t = Instant::now();
     let mut sim = Simulator::new(model).expect("simulator");
     let parallel = sim.run_parallel(dist, runs, 1, 0).expect("simulation");
+    let secs = t.elapsed().as_secs_f64();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    line(&format!("{label}, {threads} threads"), t.elapsed().as_secs_f64(), &parallel, sim.estimate_sets());
+    line(&format!("{label}, {threads} threads"), secs, &parallel, sim.estimate_sets());
     assert_eq!(serial, parallel, "the thread count changed the result");
+    secs
 }
 
 fn main() {
@@ -51,9 +54,16 @@ fn main() {
         println!("{file}: {runs} runs per policy");
         match compile(&src, &Options::default()) {
             Ok((c, _)) => {
+                let mut slowest: f64 = 0.0;
                 for r in &c.results {
                     let dist = r.policy.distributions(c.product.n_states());
-                    time(Model::of_compiled(&c), &format!("LP policy at {}", r.threshold), &dist, runs);
+                    let secs = time(Model::of_compiled(&c), &format!("LP policy at {}", r.threshold), &dist, runs);
+                    slowest = slowest.max(secs);
+                }
+                if file == "power_plant.opq" && runs == 100_000 {
+                    // Issue 5's target: 100,000 runs of a power-plant policy.
+                    let verdict = if slowest < 2.0 { "met" } else { "MISSED" };
+                    println!("  slowest policy: {slowest:.3} s for {runs} runs  [target < 2 s: {verdict}]");
                 }
                 // What `opq simulate` reports, with the 4-standard-error check.
                 let reports = simulate_all(&c, runs, 1).expect("simulation");
@@ -67,7 +77,7 @@ fn main() {
         }
         let (b, _) = build(&src, None).expect("build");
         for (label, dist) in [("uniform", uniform(&b.product)), ("stop 0.02", stopping_with(&b.product, 0.02))] {
-            time(Model::of_built(&b), label, &dist, runs);
+            let _ = time(Model::of_built(&b), label, &dist, runs);
         }
     }
 }
