@@ -32,6 +32,8 @@ pub struct Stats {
     pub product_states: usize,
     pub lp_variables: usize,
     pub lp_constraints: usize,
+    /// The LP's solver (`policy-iteration` or `clarabel`).
+    pub solver: &'static str,
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -377,6 +379,7 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         product_states: product.n_states(),
         lp_variables,
         lp_constraints,
+        solver: opts.solver.name(),
     };
     Ok((
         Compiled {

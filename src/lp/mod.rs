@@ -68,6 +68,16 @@ pub enum Solver {
     Clarabel,
 }
 
+impl Solver {
+    /// The name on the command line and in the output.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::PolicyIteration => "policy-iteration",
+            Solver::Clarabel => "clarabel",
+        }
+    }
+}
+
 /// An optimal occupancy measure `m(v, a)` over all product choices, checked.
 #[derive(Clone, Debug)]
 pub struct Occupancy {

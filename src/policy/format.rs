@@ -40,7 +40,7 @@ pub fn table(c: &Compiled, opts: TableOptions) -> String {
     let _ = writeln!(s, "scenario {}: maximize {}", c.scenario, c.objective.as_str());
     let _ = writeln!(
         s,
-        "sizes: MDP {} states | task DFA {} | secret DFA {} | opaque DFA {} | product {} states ({} up to bisimulation) | LP {} variables x {} constraints",
+        "sizes: MDP {} states | task DFA {} | secret DFA {} | opaque DFA {} | product {} states ({} up to bisimulation) | LP {} variables x {} constraints, solver {}",
         st.mdp_states,
         st.task_dfa_states,
         st.secret_dfa_states,
@@ -48,7 +48,8 @@ pub fn table(c: &Compiled, opts: TableOptions) -> String {
         st.product_states,
         c.quotient_states,
         st.lp_variables,
-        st.lp_constraints
+        st.lp_constraints,
+        st.solver
     );
     if opts.timings {
         let t = &c.timings;
