@@ -14,7 +14,9 @@ use opq::policy::evaluate::{stopping_with, uniform};
 use opq::sim::{Model, Outcome, Simulator, simulate_all};
 use std::time::Instant;
 
-fn line(label: &str, secs: f64, out: &Outcome, sets: usize) {
+/// One timing; `sets` is the number of observer estimates met (serial runs only: parallel
+/// runs work on copies of the cache).
+fn line(label: &str, secs: f64, out: &Outcome, sets: &str) {
     let n = out.runs as f64;
     println!(
         "  {label:<26} {:>8.1} ms  {:>6.2} M moves/s  mean {:>6.2} moves/run  PH {:.4}  task {:.4}  estimates {sets}",
@@ -32,13 +34,13 @@ fn time(model: Model, label: &str, dist: &[Vec<(u32, f64)>], runs: u64) -> f64 {
     let t = Instant::now();
     let mut sim = Simulator::new(model).expect("simulator");
     let serial = sim.run(dist, runs, 1, |_| {}).expect("simulation");
-    line(&format!("{label}, 1 thread"), t.elapsed().as_secs_f64(), &serial, sim.estimate_sets());
+    line(&format!("{label}, 1 thread"), t.elapsed().as_secs_f64(), &serial, &sim.estimate_sets().to_string());
     let t = Instant::now();
     let mut sim = Simulator::new(model).expect("simulator");
     let parallel = sim.run_parallel(dist, runs, 1, 0).expect("simulation");
     let secs = t.elapsed().as_secs_f64();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    line(&format!("{label}, {threads} threads"), secs, &parallel, sim.estimate_sets());
+    line(&format!("{label}, {threads} threads"), secs, &parallel, "-");
     assert_eq!(serial, parallel, "the thread count changed the result");
     secs
 }
