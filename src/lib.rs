@@ -3,7 +3,9 @@
 //! The stages, in the order data flows through them: [`syntax`] → [`check`] →
 //! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
-//! [`cli`] sits on top. Each stage has its own data type and one entry function.
+//! [`cli`], [`lsp`] and [`sim`] sit on top. Each stage has its own data type and one
+//! entry function. Shared by the stages: [`sparse`] (sparse LU and Markov-chain
+//! solves), [`hash`], [`parallel`] and [`diag`].
 
 pub mod automata;
 pub mod check;
