@@ -39,23 +39,30 @@ const INVALID: &str = "$/opq/invalidRequest";
 pub fn run() -> i32 {
     let (server, client) = Connection::memory();
     let to_server = client.sender;
-    std::thread::Builder::new()
+    let reader = std::thread::Builder::new()
         .name("opq-lsp-reader".into())
-        .spawn(move || read_messages(std::io::stdin().lock(), |m| to_server.send(m).is_ok()))
-        .expect("spawning the reader thread");
+        .spawn(move || read_messages(std::io::stdin().lock(), |m| to_server.send(m).is_ok()));
+    if let Err(e) = reader {
+        eprintln!("opq lsp: cannot start the reader thread: {e}");
+        return 1;
+    }
     let from_server = client.receiver;
-    let writer = std::thread::Builder::new()
-        .name("opq-lsp-writer".into())
-        .spawn(move || {
-            let mut out = std::io::stdout().lock();
-            for m in from_server {
-                if m.write(&mut out).is_err() {
-                    break;
-                }
+    let writer = std::thread::Builder::new().name("opq-lsp-writer".into()).spawn(move || {
+        let mut out = std::io::stdout().lock();
+        for m in from_server {
+            if m.write(&mut out).is_err() {
+                break;
             }
-            let _ = out.flush();
-        })
-        .expect("spawning the writer thread");
+        }
+        let _ = out.flush();
+    });
+    let writer = match writer {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("opq lsp: cannot start the writer thread: {e}");
+            return 1;
+        }
+    };
     let code = match serve(&server) {
         Ok(true) => 0,
         Ok(false) => 1,
