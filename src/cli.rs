@@ -2,13 +2,14 @@
 //! Exit codes: 0 success, 1 the input is wrong (or the result could not be verified),
 //! 2 usage.
 
-use crate::diag::{self, Code, Diagnostic, Style};
+use crate::diag::{self, Code, Diagnostic, Span};
 use crate::lp::Solver;
+use crate::output;
 use crate::pipeline::{self, Options};
 use crate::policy::format::{self as fmt, TableOptions};
 use crate::syntax::ast::Objective;
 use clap::{Parser, Subcommand, ValueEnum};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
@@ -159,74 +160,74 @@ enum Command {
     Lsp,
 }
 
-/// Diagnostics style for stderr: colour and Unicode only on a terminal.
-pub fn stderr_style() -> Style {
-    let tty = std::io::stderr().is_terminal();
-    let color = tty && std::env::var_os("NO_COLOR").is_none();
-    Style { color, unicode: tty, width: 100 }
-}
-
 fn report(diags: &[Diagnostic], name: &str, source: &str) {
-    if diags.is_empty() {
-        return;
-    }
-    let s = diag::render(diags, name, source, stderr_style());
-    let _ = std::io::stderr().write_all(s.as_bytes());
+    output::report(diags, name, source);
 }
 
+/// Reads a scenario (or policy) file as UTF-8. Invalid UTF-8 is an `opq::io` error at the
+/// first bad byte, with its offset.
 fn read(path: &Path) -> Result<String, i32> {
-    std::fs::read_to_string(path).map_err(|e| {
-        let d = Diagnostic::error(Code::Io, format!("cannot read {}: {e}", path.display()))
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| {
+        let d = Diagnostic::error(Code::Io, format!("cannot read {}: {e}", diag::escape_controls(&name)))
             .help("check the path and its permissions");
-        report(&[d], &path.display().to_string(), "");
+        report(&[d], &name, "");
+        1
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let (d, shown) = invalid_utf8(&name, e.as_bytes(), e.utf8_error());
+        report(&[d], &name, &shown);
         1
     })
 }
 
-/// Writes `data` to `path` atomically: a temporary file in the same folder, renamed.
-pub fn write_atomically(path: &Path, data: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp.{}", std::process::id()));
-    let res = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(data)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if res.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    res
+/// The diagnostic for a file that is not UTF-8, and the text to show it against (the
+/// valid prefix is exact; bad bytes are shown as U+FFFD).
+fn invalid_utf8(name: &str, bytes: &[u8], e: std::str::Utf8Error) -> (Diagnostic, String) {
+    let at = e.valid_up_to();
+    let prefix = &bytes[..at];
+    let line = prefix.iter().filter(|&&b| b == b'\n').count() + 1;
+    let line_start = prefix.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    // The prefix is valid UTF-8 by definition.
+    let column = std::str::from_utf8(&prefix[line_start..]).map_or(0, |s| s.chars().count()) + 1;
+    let shown = String::from_utf8_lossy(bytes).into_owned();
+    let d = Diagnostic::error(
+        Code::Io,
+        format!(
+            "{} is not valid UTF-8: byte 0x{:02X} at byte offset {at} (line {line}, column {column})",
+            diag::escape_controls(name),
+            bytes[at]
+        ),
+    )
+    .at(Span::new(at, at + '\u{fffd}'.len_utf8()), "not UTF-8")
+    .help("opq reads scenarios as UTF-8: re-save the file as UTF-8 (e.g. `iconv -f latin1 -t utf-8`)");
+    (d, shown)
 }
 
+/// Writes a command's result to `-o PATH` or stdout (see [`crate::output`]).
 fn emit(output: Option<&Path>, text: &str) -> i32 {
-    match output {
-        Some(p) => match write_atomically(p, text.as_bytes()) {
-            Ok(()) => 0,
-            Err(e) => {
-                report(&[Diagnostic::error(Code::Io, format!("cannot write {}: {e}", p.display()))], "", "");
-                1
-            }
-        },
-        None => {
-            let mut out = std::io::stdout().lock();
-            // A closed pipe (`| head`) is not an error worth a message.
-            let _ = out.write_all(text.as_bytes());
-            let _ = out.flush();
-            0
-        }
-    }
+    output::emit(output::Target::of(output), text.as_bytes())
 }
 
 pub fn main() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let _ = e.print();
             return match e.kind() {
-                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => 0,
-                _ => 2,
+                // Help and version are results: on stdout, with its write errors.
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion
+                    if !std::io::stdout().is_terminal() =>
+                {
+                    emit(None, &e.render().to_string())
+                }
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
+                    let _ = e.print();
+                    0
+                }
+                _ => {
+                    let _ = e.print();
+                    2
+                }
             };
         }
     };
@@ -247,6 +248,18 @@ fn run(cmd: Command) -> i32 {
             all_variants,
             solver,
         } => {
+            let format = match (format, output.as_deref()) {
+                (Some(f), _) => f,
+                (None, Some(p)) => match format_of_path(p) {
+                    Ok(f) => f,
+                    Err(m) => {
+                        output::message(&m);
+                        return 2;
+                    }
+                },
+                (None, None) if std::io::stdout().is_terminal() => Format::Table,
+                (None, None) => Format::Json,
+            };
             let src = match read(&file) {
                 Ok(s) => s,
                 Err(code) => return code,
@@ -280,14 +293,6 @@ fn run(cmd: Command) -> i32 {
                     }
                 }
             }
-            let format =
-                format.unwrap_or_else(|| match output.as_ref().and_then(|p| p.extension()).and_then(|e| e.to_str()) {
-                    Some("json") => Format::Json,
-                    Some("csv") => Format::Csv,
-                    Some(_) => Format::Table,
-                    None if std::io::stdout().is_terminal() => Format::Table,
-                    None => Format::Json,
-                });
             let text = match (format, compiled.as_slice()) {
                 (Format::Table, [one]) => fmt::table(one, TableOptions { timings }),
                 (Format::Json, [one]) => fmt::json(one, !no_timings),
@@ -328,7 +333,7 @@ fn run(cmd: Command) -> i32 {
             let (checked, diags) = pipeline::front_end(&src, variant.as_deref());
             report(&diags, &name, &src);
             if checked.is_some() {
-                eprintln!("{name}: no errors");
+                output::message(&format!("{}: no errors\n", diag::escape_controls(&name)));
                 0
             } else {
                 1
@@ -374,11 +379,31 @@ fn run(cmd: Command) -> i32 {
             Some(c) => match Code::from_str(&c) {
                 Some(code) => emit(None, &format!("{}\n\n{}\n", code.as_str(), code.explain())),
                 None => {
-                    eprintln!("error: no diagnostic code `{c}`; `opq explain` lists them all");
+                    output::message(&format!(
+                        "error: no diagnostic code `{}`; `opq explain` lists them all\n",
+                        diag::escape_controls(&c)
+                    ));
                     2
                 }
             },
         },
+    }
+}
+
+/// The format an `-o` path asks for by its extension: `.json`, `.csv`, `.txt` or
+/// `.table` (a table); a path without extension (a device, a FIFO) gets JSON, as a
+/// non-terminal stdout does. Any other extension is a usage error.
+fn format_of_path(p: &Path) -> Result<Format, String> {
+    match p.extension().map(|e| e.to_string_lossy().to_ascii_lowercase()).as_deref() {
+        Some("json") => Ok(Format::Json),
+        Some("csv") => Ok(Format::Csv),
+        Some("txt" | "table") => Ok(Format::Table),
+        None => Ok(Format::Json),
+        Some(e) => Err(format!(
+            "error: opq does not know the output extension `.{}` of {}\n  help: use .json, .csv or .txt (a table), or pass --format json|csv|table\n",
+            diag::escape_controls(e),
+            diag::escape_controls(&p.display().to_string())
+        )),
     }
 }
 
@@ -449,7 +474,9 @@ fn evaluate_command(
 ) -> i32 {
     use crate::sim::{Model, load, output};
     if uniform && threshold.is_some() {
-        eprintln!("error: --threshold picks one policy of a --policy file; the uniform policy has no threshold");
+        crate::output::message(
+            "error: --threshold picks one policy of a --policy file; the uniform policy has no threshold\n",
+        );
         return 2;
     }
     let src = match read(file) {

@@ -240,9 +240,64 @@ impl Style {
     pub const PLAIN: Style = Style { color: false, unicode: false, width: 100 };
 }
 
-/// Renders diagnostics as miette reports, one after another.
+/// Whether a character must not reach a terminal as it is: control characters (except
+/// newline and tab; a carriage return only before a newline) and the bidirectional
+/// overrides that can make displayed source differ from the real one.
+fn is_hostile(c: char, next: Option<char>) -> bool {
+    match c {
+        '\n' | '\t' => false,
+        '\r' => next != Some('\n'),
+        '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}' => true,
+        c => c.is_control(),
+    }
+}
+
+/// `s` with every hostile character (see [`is_hostile`]) written as a Rust escape such
+/// as `\u{1b}`, so that a diagnostic cannot retitle or clear the terminal.
+pub fn escape_controls(s: &str) -> std::borrow::Cow<'_, str> {
+    escape_with_map(s).0
+}
+
+/// The escaped text and, for each escaped character, its byte offset in `s` and the
+/// bytes the escaping added up to and including it (for moving spans).
+fn escape_with_map(s: &str) -> (std::borrow::Cow<'_, str>, Vec<(usize, usize)>) {
+    let mut chars = s.char_indices().peekable();
+    let mut out: Option<String> = None;
+    let mut map = Vec::new();
+    let mut added = 0;
+    while let Some((i, c)) = chars.next() {
+        let next = chars.peek().map(|&(_, n)| n);
+        if is_hostile(c, next) {
+            let o = out.get_or_insert_with(|| s[..i].to_string());
+            let e = format!("\\u{{{:x}}}", c as u32);
+            added += e.len() - c.len_utf8();
+            map.push((i, added));
+            o.push_str(&e);
+        } else if let Some(o) = out.as_mut() {
+            o.push(c);
+        }
+    }
+    match out {
+        Some(o) => (std::borrow::Cow::Owned(o), map),
+        None => (std::borrow::Cow::Borrowed(s), map),
+    }
+}
+
+/// Renders diagnostics as miette reports, one after another. Control characters of the
+/// source, the file name and the messages are escaped (see [`escape_controls`]).
 pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style) -> String {
-    let named = miette::NamedSource::new(file_name, source.to_string());
+    let (shown, map) = escape_with_map(source);
+    // A byte offset of `source` in `shown`: after the escapes of the characters before it.
+    let moved = |off: usize| {
+        let k = map.partition_point(|&(at, _)| at < off);
+        off + if k == 0 { 0 } else { map[k - 1].1 }
+    };
+    let move_span = |s: Span| {
+        let start = s.start.min(source.len());
+        Span::new(moved(start), moved(s.end.min(source.len()).max(start)))
+    };
+    let clean = |t: &str| escape_controls(t).into_owned();
+    let named = miette::NamedSource::new(clean(file_name), shown.into_owned());
     let theme = match (style.unicode, style.color) {
         (true, true) => miette::GraphicalTheme::unicode(),
         (true, false) => miette::GraphicalTheme::unicode_nocolor(),
@@ -279,7 +334,14 @@ pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style)
         } else {
             d
         };
-        let r = Rendered { diag: d, source: &named };
+        let escaped = Diagnostic {
+            message: clean(&d.message),
+            primary: d.primary.as_ref().map(|(s, l)| (move_span(*s), clean(l))),
+            secondary: d.secondary.iter().map(|(s, l)| (move_span(*s), clean(l))).collect(),
+            help: d.help.as_deref().map(clean),
+            ..d.clone()
+        };
+        let r = Rendered { diag: &escaped, source: &named };
         // Writing into a String cannot fail.
         let _ = handler.render_report(&mut out, &r);
     }
@@ -324,6 +386,28 @@ mod tests {
             Diagnostic::warning(Code::Unreachable, "state `s` is never reached").at(Span::new(70_001, 70_002), "here");
         let out = render(&[d], "f.opq", &source, Style::PLAIN);
         assert!(out.contains("state `s` is never reached") && out.contains("at f.opq:1:70002: here"), "{out}");
+    }
+
+    #[test]
+    fn control_characters_are_escaped_and_spans_follow() {
+        assert_eq!(
+            escape_controls("a\u{1b}]0;x\u{7}b\r\n\tc\rd\u{202e}"),
+            "a\\u{1b}]0;x\\u{7}b\r\n\tc\\u{d}d\\u{202e}"
+        );
+        assert!(matches!(escape_controls("plain\n"), std::borrow::Cow::Borrowed(_)));
+        let source = "scenario \u{1b}[2J\u{1b}]0;owned\u{7}\nstates a a\n";
+        let second = source.rfind('a').unwrap();
+        let d = Diagnostic::error(Code::DuplicateName, "state `a\u{1b}[2J` is declared twice")
+            .at(Span::new(second, second + 1), "declared again \u{7}here")
+            .help("rename\u{1b}");
+        let out = render(&[d], "f\u{1b}.opq", source, Style::PLAIN);
+        assert!(!out.chars().any(|c| c.is_control() && c != '\n'), "{out:?}");
+        assert!(out.contains("scenario \\u{1b}[2J\\u{1b}]0;owned\\u{7}"), "{out}");
+        assert!(out.contains("declared again \\u{7}here") && out.contains("f\\u{1b}.opq"), "{out}");
+        // The label still points at the second `a` of line 2.
+        let line = out.lines().find(|l| l.contains("states a a")).unwrap();
+        let mark = out.lines().skip_while(|l| !l.contains("states a a")).nth(1).unwrap();
+        assert_eq!(mark.rfind(['^', '|']), line.rfind('a'), "{out}");
     }
 
     #[test]

@@ -17,6 +17,7 @@ pub mod lsp;
 pub mod ltlf;
 pub mod model;
 pub mod opacity;
+pub mod output;
 pub mod parallel;
 pub mod pipeline;
 pub mod policy;
