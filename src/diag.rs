@@ -112,6 +112,10 @@ codes! {
         "Warning: a task that every play satisfies. Its automaton accepts every non-empty trace over the propositions that actually hold, so every threshold is met by every policy; the thresholds then constrain nothing. Check the formula (for example `G true` or `F a | !a`).";
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
+    Nesting => "opq::nesting",
+        "A formula is nested too deeply. opq reads formulas nested up to 1000 levels: parentheses, unary operators (`! X WX F G`) and chains of binary operators (`a -> b -> ...`, `a U b U ...`) each add a level. Deeper formulas are refused rather than risking the stack; factor the formula, for example with a label or region for a repeated part, or write a long conjunction with fewer levels of nesting.";
+    Limit => "opq::limit",
+        "A stage of the compiler would build more than its size limit. Before lowering a grid with drones, during the subset construction of the opaque-observation DFA, while building the product MDP and before the LP, opq estimates or counts what it builds and stops at `--max-states N` states (default 4000000), with at most 64 entries per state in its largest tables; it also stops, with this code, when the memory for a table cannot be allocated. The message gives the estimate, the limit and the declarations that drive the size. Shrink those (fewer precise sensors, shorter drone routes, a smaller grid or secret region), or raise the limit with `--max-states N` if the machine has the memory.";
 }
 
 impl fmt::Display for Code {

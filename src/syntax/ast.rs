@@ -162,15 +162,19 @@ pub enum FormulaKind {
 
 impl Formula {
     /// Calls `f` on every atom occurrence, left to right.
+    /// Iterative (an explicit stack), so that no formula depth can overflow the call stack.
     pub fn for_each_atom<'a>(&'a self, f: &mut impl FnMut(&'a str, Span)) {
         use FormulaKind::*;
-        match &self.kind {
-            True | False | Last => {}
-            Atom(a) => f(a, self.span),
-            Not(x) | Next(x) | WeakNext(x) | Eventually(x) | Always(x) => x.for_each_atom(f),
-            And(a, b) | Or(a, b) | Implies(a, b) | Iff(a, b) | Until(a, b) | Release(a, b) => {
-                a.for_each_atom(f);
-                b.for_each_atom(f);
+        let mut stack = vec![self];
+        while let Some(g) = stack.pop() {
+            match &g.kind {
+                True | False | Last => {}
+                Atom(a) => f(a, g.span),
+                Not(x) | Next(x) | WeakNext(x) | Eventually(x) | Always(x) => stack.push(x),
+                And(a, b) | Or(a, b) | Implies(a, b) | Iff(a, b) | Until(a, b) | Release(a, b) => {
+                    stack.push(b);
+                    stack.push(a);
+                }
             }
         }
     }

@@ -2,14 +2,15 @@
 //! diagnostic that says in words what was expected.
 
 pub mod ast;
+mod formula;
 pub mod index;
+
+pub use formula::MAX_FORMULA_DEPTH;
 
 use crate::diag::{Code, Diagnostic, Span};
 use ast::*;
 use pest::Parser;
 use pest::iterators::Pair;
-use pest::pratt_parser::{Assoc, Op, PrattParser};
-use std::sync::OnceLock;
 
 #[derive(pest_derive::Parser)]
 #[grammar = "../grammar/opq.pest"]
@@ -17,6 +18,7 @@ struct OpqParser;
 
 /// Parses a whole scenario file.
 pub fn parse(source: &str) -> Result<Scenario, Diagnostic> {
+    formula::check_parentheses(source)?;
     let mut pairs = parse_rule(Rule::file, source)?;
     let whole = Span::new(0, source.len());
     let file = need(pairs.next(), "file", whole)?;
@@ -30,6 +32,7 @@ pub fn parse(source: &str) -> Result<Scenario, Diagnostic> {
 
 /// Parses a standalone LTLf formula (the argument of `opq ltlf`).
 pub fn parse_formula(source: &str) -> Result<Formula, Diagnostic> {
+    formula::check_parentheses(source)?;
     let mut pairs = parse_rule(Rule::formula_only, source).map_err(formula_diagnostic)?;
     let whole = Span::new(0, source.len());
     let top = need(pairs.next(), "formula", whole)?;
@@ -274,69 +277,8 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
     Ok(Decl { kind, span: sp, keyword })
 }
 
-fn pratt() -> &'static PrattParser<Rule> {
-    static PRATT: OnceLock<PrattParser<Rule>> = OnceLock::new();
-    PRATT.get_or_init(|| {
-        // Loosest first (semantics.md §2).
-        PrattParser::new()
-            .op(Op::infix(Rule::op_iff, Assoc::Left))
-            .op(Op::infix(Rule::op_implies, Assoc::Right))
-            .op(Op::infix(Rule::op_or, Assoc::Left))
-            .op(Op::infix(Rule::op_and, Assoc::Left))
-            .op(Op::infix(Rule::op_until, Assoc::Right) | Op::infix(Rule::op_release, Assoc::Right))
-            .op(Op::prefix(Rule::op_not)
-                | Op::prefix(Rule::op_next)
-                | Op::prefix(Rule::op_wnext)
-                | Op::prefix(Rule::op_eventually)
-                | Op::prefix(Rule::op_always))
-    })
-}
-
 fn formula(p: Pair<Rule>) -> Result<Formula, Diagnostic> {
-    pratt()
-        .map_primary(|q| {
-            let sp = span(&q);
-            let kind = match q.as_rule() {
-                Rule::paren => {
-                    let inner = need(q.into_inner().next(), "parenthesised formula", sp)?;
-                    return Ok(Formula { span: sp, ..formula(inner)? });
-                }
-                Rule::lit_true => FormulaKind::True,
-                Rule::lit_false => FormulaKind::False,
-                Rule::lit_last => FormulaKind::Last,
-                Rule::atom => FormulaKind::Atom(q.as_str().to_string()),
-                _ => return Err(tree_error("formula", sp)),
-            };
-            Ok(Formula { kind, span: sp })
-        })
-        .map_prefix(|op, x| {
-            let x = x?;
-            let sp = span(&op).join(x.span);
-            let x = Box::new(x);
-            let kind = match op.as_rule() {
-                Rule::op_not => FormulaKind::Not(x),
-                Rule::op_next => FormulaKind::Next(x),
-                Rule::op_wnext => FormulaKind::WeakNext(x),
-                Rule::op_eventually => FormulaKind::Eventually(x),
-                _ => FormulaKind::Always(x),
-            };
-            Ok(Formula { kind, span: sp })
-        })
-        .map_infix(|a, op, b| {
-            let (a, b) = (a?, b?);
-            let sp = a.span.join(b.span);
-            let (a, b) = (Box::new(a), Box::new(b));
-            let kind = match op.as_rule() {
-                Rule::op_iff => FormulaKind::Iff(a, b),
-                Rule::op_implies => FormulaKind::Implies(a, b),
-                Rule::op_or => FormulaKind::Or(a, b),
-                Rule::op_and => FormulaKind::And(a, b),
-                Rule::op_until => FormulaKind::Until(a, b),
-                _ => FormulaKind::Release(a, b),
-            };
-            Ok(Formula { kind, span: sp })
-        })
-        .parse(p.into_inner())
+    formula::build(p)
 }
 
 // ------------------------------------------------------------------ syntax errors in words

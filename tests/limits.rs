@@ -1,0 +1,113 @@
+//! Hostile sizes (issue 10, items 1 and 2): formulas nested far too deep and models far
+//! too large get a coded diagnostic (`opq::nesting`, `opq::limit`) and exit 1, never a
+//! signal; formulas up to the stated depth work. The big inputs are generated here rather
+//! than committed.
+
+use opq::syntax::{MAX_FORMULA_DEPTH, parse, parse_formula};
+use std::process::{Command, Output};
+
+fn opq(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_opq")).args(args).output().expect("run opq")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs `opq ARGS FILE` on a scenario written to a temporary file.
+fn opq_on(name: &str, args: &[&str], scenario: &str) -> Output {
+    let dir = std::env::temp_dir().join(format!("opq-limits-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.opq"));
+    std::fs::write(&path, scenario).unwrap();
+    let mut all: Vec<&str> = args.to_vec();
+    let p = path.to_str().unwrap();
+    all.push(p);
+    let out = opq(&all);
+    let _ = std::fs::remove_file(&path);
+    out
+}
+
+fn refused(o: &Output, code: &str) {
+    assert_eq!(o.status.code(), Some(1), "exit 1 expected; stderr:\n{}", stderr(o));
+    assert!(stderr(o).contains(code), "{code} expected on stderr:\n{}", stderr(o));
+}
+
+/// The hostile formulas of the issue, `n` levels deep.
+fn deep(n: usize) -> Vec<(&'static str, String)> {
+    vec![
+        ("not", format!("{}a", "!".repeat(n))),
+        ("next", format!("{}a", "X ".repeat(n))),
+        ("always", format!("{}a", "G ".repeat(n))),
+        ("implies", vec!["a"; n + 1].join(" -> ")),
+        ("until", vec!["a"; n + 1].join(" U ")),
+        ("and", vec!["a"; n + 1].join(" & ")),
+        ("parens", format!("{}a{}", "(".repeat(n), ")".repeat(n))),
+    ]
+}
+
+#[test]
+fn formulas_at_the_depth_limit_parse_and_one_more_level_is_refused_with_its_place() {
+    let n = MAX_FORMULA_DEPTH - 1;
+    for (what, f) in deep(n) {
+        let parsed = parse_formula(&f).unwrap_or_else(|d| panic!("{what}: {}", d.message));
+        let mut atoms = 0;
+        parsed.for_each_atom(&mut |_, _| atoms += 1);
+        assert!(atoms >= 1, "{what}");
+        // Every walk over it stays within the stack of a test thread.
+        let dfa = opq::ltlf::compile(&parsed).unwrap_or_else(|d| panic!("{what}: {}", d.message));
+        assert!(dfa.dfa.n_states() >= 1);
+        assert!(!parsed.to_string().is_empty());
+        assert_eq!(parsed.clone(), parsed);
+        let v = opq::ltlf::eval::values(&parsed, 3, &|i, _| i > 0);
+        assert_eq!(v.len(), 3);
+    }
+    for (what, f) in deep(MAX_FORMULA_DEPTH + 1) {
+        let d = parse_formula(&f).expect_err(what);
+        assert_eq!(d.code, opq::diag::Code::Nesting, "{what}: {}", d.message);
+        let (sp, _) = d.primary.clone().expect("a place");
+        assert!(sp.start < f.len() && sp.end <= f.len() && sp.start < sp.end, "{what}: {sp:?}");
+        assert!(d.help.is_some(), "{what}");
+    }
+    // Precedence is unchanged by depth: a long chain is right-nested for `->`.
+    let f = parse_formula("a -> b -> c & d | e").unwrap();
+    assert_eq!(f.to_string(), "(a -> (b -> ((c & d) | e)))");
+}
+
+#[test]
+fn opq_ltlf_refuses_ten_thousand_levels_with_a_code() {
+    for (what, f) in deep(10_000).into_iter().chain([("parens", format!("{}a{}", "(".repeat(6000), ")".repeat(6000)))])
+    {
+        let o = opq(&["ltlf", &f]);
+        assert_eq!(o.status.code(), Some(1), "{what}: {}", stderr(&o));
+        assert!(stderr(&o).contains("opq::nesting"), "{what}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn opq_ltlf_compiles_a_deep_but_reasonable_formula() {
+    // X^500 a: the DFA counts 500 steps, then accepts if `a` holds (and a sink).
+    let f = format!("{}a", "X ".repeat(500));
+    let o = opq(&["ltlf", "--format", "json", &f]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["states"].as_u64(), Some(503), "{v:.200}");
+}
+
+fn scenario_with_task(task: &str) -> String {
+    format!(
+        "scenario deep\nstates a b\nactions go\ninitial a\ntransitions {{\n a go -> b\n b go -> b\n}}\nobserve {{ a | b }}\ntask {task}\nsecret F b\nobjective opacity\nthresholds 0.5\n"
+    )
+}
+
+#[test]
+fn deep_formulas_in_a_scenario_are_refused_by_check_and_compile() {
+    for (what, f) in deep(10_000) {
+        let src = scenario_with_task(&f.replace('a', "b"));
+        assert!(parse(&src).is_err(), "{what}");
+        for cmd in ["check", "compile"] {
+            let o = opq_on(&format!("deep-{what}-{cmd}"), &[cmd], &src);
+            refused(&o, "opq::nesting");
+        }
+    }
+}
