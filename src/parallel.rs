@@ -27,3 +27,30 @@ pub fn map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> 
     done.sort_by_key(|d| d.0);
     done.into_iter().map(|d| d.1).collect()
 }
+
+/// The stack of [`on_big_stack`]: reserved, and only touched as far as it is used.
+pub const BIG_STACK: usize = 512 << 20;
+
+/// Runs `f` on a thread with a [`BIG_STACK`] stack and waits for it: a second line of
+/// defence under the nesting limits for recursion over user-sized structures (the
+/// command line and the language server's analysis run here). If the thread cannot be
+/// started, `f` runs on the caller's stack.
+pub fn on_big_stack<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let mut f = Some(f);
+    let ran = std::thread::scope(|scope| {
+        let f = &mut f;
+        let h = std::thread::Builder::new()
+            .name("opq-big-stack".into())
+            .stack_size(BIG_STACK)
+            .spawn_scoped(scope, move || f.take().map(|f| f()));
+        match h {
+            Ok(h) => h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+            Err(_) => None,
+        }
+    });
+    match (ran, f) {
+        (Some(r), _) => r,
+        (None, Some(f)) => f(),
+        (None, None) => unreachable!("the closure ran, so it returned a value"),
+    }
+}

@@ -111,3 +111,38 @@ fn deep_formulas_in_a_scenario_are_refused_by_check_and_compile() {
         }
     }
 }
+
+#[test]
+fn a_deep_document_does_not_kill_the_language_server() {
+    use std::io::Write;
+    let text = scenario_with_task(&format!("{}b", "!".repeat(10_000)));
+    let uri = "file:///deep.opq";
+    let messages = [
+        serde_json::json!({"jsonrpc": "2.0", "id": 1, "method": "initialize", "params": {"capabilities": {}}}),
+        serde_json::json!({"jsonrpc": "2.0", "method": "initialized", "params": {}}),
+        serde_json::json!({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {"textDocument": {
+            "uri": uri, "languageId": "opq", "version": 1, "text": text}}}),
+        serde_json::json!({"jsonrpc": "2.0", "id": 2, "method": "textDocument/hover", "params": {
+            "textDocument": {"uri": uri}, "position": {"line": 9, "character": 5}}}),
+        serde_json::json!({"jsonrpc": "2.0", "id": 3, "method": "shutdown"}),
+        serde_json::json!({"jsonrpc": "2.0", "method": "exit"}),
+    ];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_opq"))
+        .arg("lsp")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    for m in messages {
+        let body = m.to_string();
+        write!(stdin, "Content-Length: {}\r\n\r\n{body}", body.len()).unwrap();
+    }
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "the server exits cleanly after shutdown; stderr:\n{}", stderr(&out));
+    assert!(stdout.contains("publishDiagnostics") && stdout.contains("opq::nesting"), "{stdout:.2000}");
+    assert!(stdout.contains("\"id\":3"), "the server still answers after the deep document");
+}

@@ -328,10 +328,16 @@ impl Server<'_> {
 /// What `opq check` reports for the base scenario, and besides, each variant's own
 /// problems (prefixed with the variant's name).
 fn diagnostics(doc: &Doc) -> Vec<diag::Diagnostic> {
-    let (_, mut diags) = crate::pipeline::front_end(&doc.text, None);
+    // On a thread with a large stack, so that a deep document cannot overflow the server's.
+    let (text, variants) = (doc.text.as_str(), doc.variants());
+    crate::parallel::on_big_stack(|| analyse(text, variants))
+}
+
+fn analyse(text: &str, variants: Vec<String>) -> Vec<diag::Diagnostic> {
+    let (_, mut diags) = crate::pipeline::front_end(text, None);
     let mut seen = diags.clone();
-    for v in doc.variants() {
-        for mut d in crate::pipeline::front_end(&doc.text, Some(&v)).1 {
+    for v in variants {
+        for mut d in crate::pipeline::front_end(text, Some(&v)).1 {
             if !seen.contains(&d) {
                 seen.push(d.clone());
                 d.message = format!("in variant `{v}`: {}", d.message);
