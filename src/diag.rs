@@ -110,6 +110,12 @@ codes! {
         "Warning: a secret that no play can satisfy. Its automaton reaches no accepting state over the propositions that actually hold together in some state, so the secret's probability is 0 for every policy: opacity and transparency are then trivial. Check the formula (for example `F (a & b)` where `a` and `b` never hold in the same state).";
     CertainTask => "opq::certain-task",
         "Warning: a task that every play satisfies. Its automaton accepts every non-empty trace over the propositions that actually hold, so every threshold is met by every policy; the thresholds then constrain nothing. Check the formula (for example `G true` or `F a | !a`).";
+    Observer => "opq::observer",
+        "The observer does not fit the scenario. `observer events` reports a move only when a sensor or a drone camera detects the robot, so it needs a gridworld; an explicit scenario has observation classes instead: use `observer clock` or `observer changes`, and mark the classes the observer cannot see with `silent`, as in `observe { s1 | s2 s3 | silent s4 }`.";
+    IneffectiveSilent => "opq::silent-no-effect",
+        "Warning: a silent observation class that changes nothing. Under `observer changes` a move into a state of the same class emits nothing already; when every move into the class comes from the class itself, declaring it `silent` changes no observation word. Remove `silent`, or use `observer clock` if the class should be silent only there.";
+    TrivialObserver => "opq::trivial-observer",
+        "Warning: every play is opaque, or every play is transparent, whatever the policy. So every policy has the same value under this observer and the objective decides nothing. The message gives the reason: for example no move is ever observed, or the secret has one outcome on every play, or the observer tells the outcome from every observation word. Choose another observer (`observer clock | changes | events`), other sensors or another secret.";
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
 }

@@ -219,6 +219,8 @@ pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnost
     let product = product::build(&mdp, &task, &opaque);
     timings.product = ms(t);
     timings.total = ms(t0);
+    let mut warnings = warnings;
+    warnings.extend(crate::opacity::trivial_observer(&checked, &mdp, &opaque, &product));
     Ok((Built { checked, mdp, task, secret, opaque, product, timings }, warnings))
 }
 

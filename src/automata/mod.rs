@@ -1,7 +1,9 @@
 //! Finite automata over dense letter alphabets `0..n_letters`, one file per algorithm
-//! (after Spot): [`Dfa`] and [`Nfa`] here, `powerset` (determinization), `product`
-//! (intersection of NFAs) and `minimize` (partition refinement).
+//! (after Spot): [`Dfa`] and [`Nfa`] here, `powerset` (determinization), `epsilon`
+//! (determinization with ε-closure), `product` (intersection of NFAs) and `minimize`
+//! (partition refinement).
 
+pub mod epsilon;
 pub mod minimize;
 pub mod powerset;
 pub mod product;

@@ -53,6 +53,54 @@ pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
     Nfa::from_lists(a.n_letters, initial, accepting, lists)
 }
 
+/// The intersection of two NFAs whose letter `eps` is the empty word: the letters other
+/// than `eps` move both sides together, an `eps` edge of either side moves that side
+/// alone (and stays an `eps` edge). Accepts the intersection of the two languages, ε
+/// erased. For cross-checks only (the pipeline never builds pairs).
+pub fn intersect_with_epsilon(a: &Nfa, b: &Nfa, eps: u32) -> Nfa {
+    assert_eq!(a.n_letters, b.n_letters, "intersect: alphabets differ");
+    let mut index: FxMap<(u32, u32), u32> = FxMap::default();
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut id = |p: (u32, u32), pairs: &mut Vec<(u32, u32)>| -> u32 {
+        *index.entry(p).or_insert_with(|| {
+            pairs.push(p);
+            (pairs.len() - 1) as u32
+        })
+    };
+    let mut initial = Vec::new();
+    for &x in &a.initial {
+        for &y in &b.initial {
+            initial.push(id((x, y), &mut pairs));
+        }
+    }
+    let mut lists: Vec<Vec<(u32, u32)>> = Vec::new();
+    let mut i = 0;
+    while i < pairs.len() {
+        let (x, y) = pairs[i];
+        let mut out = Vec::new();
+        for &(la, tx) in a.edges(x) {
+            if la == eps {
+                out.push((eps, id((tx, y), &mut pairs)));
+                continue;
+            }
+            for &(lb, ty) in b.edges(y) {
+                if lb == la {
+                    out.push((la, id((tx, ty), &mut pairs)));
+                }
+            }
+        }
+        for &(lb, ty) in b.edges(y) {
+            if lb == eps {
+                out.push((eps, id((x, ty), &mut pairs)));
+            }
+        }
+        lists.push(out);
+        i += 1;
+    }
+    let accepting = pairs.iter().map(|&(x, y)| a.accepting[x as usize] && b.accepting[y as usize]).collect();
+    Nfa::from_lists(a.n_letters, initial, accepting, lists)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

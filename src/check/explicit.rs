@@ -17,6 +17,8 @@ pub struct ExplicitSpec {
     /// The observation partition: `class_of[s]`, and each class's display name.
     pub class_of: Vec<u32>,
     pub class_names: Vec<String>,
+    /// Per class: declared `silent` (entering its states emits nothing, semantics.md §3b).
+    pub class_silent: Vec<bool>,
 }
 
 impl ExplicitSpec {
@@ -31,7 +33,7 @@ impl ExplicitSpec {
     }
 }
 
-pub(super) fn check(decls: &[Decl], scenario: &Scenario, cx: &mut Cx) -> Option<ExplicitSpec> {
+pub(super) fn check(decls: &[Decl], scenario: &Scenario, observer: Observer, cx: &mut Cx) -> Option<ExplicitSpec> {
     let mut states = Names::default();
     let mut actions = Names::default();
     let mut initial: Option<&Decl> = None;
@@ -165,6 +167,8 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, cx: &mut Cx) -> Option<
     // The observation partition.
     let mut class_of = vec![u32::MAX; states.len()];
     let mut class_names = Vec::new();
+    let mut class_silent = Vec::new();
+    let mut silent_spans = Vec::new();
     match observe {
         None => {
             cx.push(
@@ -177,7 +181,10 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, cx: &mut Cx) -> Option<
         Some(d) => {
             let DeclKind::Observe(classes) = &d.kind else { unreachable!() };
             let mut first_span = vec![None; states.len()];
-            for (c, members) in classes.iter().enumerate() {
+            for (c, class) in classes.iter().enumerate() {
+                let members = &class.states;
+                class_silent.push(class.silent.is_some());
+                silent_spans.push(class.silent);
                 for m in members {
                     let Some(s) = states.resolve(cx, m, "state") else {
                         ok = false;
@@ -235,6 +242,9 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, cx: &mut Cx) -> Option<
         }
     }
 
+    if ok && observer == Observer::Changes {
+        ineffective_silent(&rows, &class_of, &silent_spans, &class_names, cx);
+    }
     let init = init?;
     ok.then(|| ExplicitSpec {
         states: states.names,
@@ -244,7 +254,40 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, cx: &mut Cx) -> Option<
         labels,
         class_of,
         class_names,
+        class_silent,
     })
+}
+
+/// Under `observer changes`, a move within a class emits nothing anyway: a silent class
+/// that is entered only from its own states (or never) changes no observation word.
+fn ineffective_silent(
+    rows: &[(u32, u32, Vec<(u32, f64)>)],
+    class_of: &[u32],
+    silent: &[Option<crate::diag::Span>],
+    names: &[String],
+    cx: &mut Cx,
+) {
+    let mut entered_from_outside = vec![false; silent.len()];
+    for (s, _, succ) in rows {
+        for &(t, p) in succ {
+            let c = class_of[t as usize];
+            if p > 0.0 && class_of[*s as usize] != c {
+                entered_from_outside[c as usize] = true;
+            }
+        }
+    }
+    for (c, sp) in silent.iter().enumerate() {
+        if let (Some(sp), false) = (sp, entered_from_outside[c]) {
+            cx.push(
+                Diagnostic::warning(
+                    Code::IneffectiveSilent,
+                    format!("declaring the class {} silent changes nothing under `observer changes`", names[c]),
+                )
+                .at(*sp, "no effect")
+                .help("every move into this class comes from the class itself, and `changes` emits nothing for those already; remove `silent`, or use `observer clock`"),
+            );
+        }
+    }
 }
 
 /// The start state and stop action names must not clash with declared names.

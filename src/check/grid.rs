@@ -88,6 +88,7 @@ fn singleton_key(k: &DeclKind) -> Option<u8> {
         DeclKind::Secret(_) => 6,
         DeclKind::Objective(_) => 7,
         DeclKind::Thresholds(_) => 8,
+        DeclKind::Observer(_) => 9,
         _ => return None,
     })
 }
@@ -119,7 +120,7 @@ pub(super) fn apply_variant(s: &Scenario, variant: Option<&str>, cx: &mut Cx) ->
                         cx.push(
                             Diagnostic::error(Code::Variant, "a variant cannot declare a grid or another variant")
                                 .at(inner.keyword, "not allowed in a variant")
-                                .help("a variant changes the sensors, drones, regions, walls, alarms, slip, start, formulas or thresholds of the base scenario"),
+                                .help("a variant changes the sensors, drones, regions, walls, alarms, slip, start, observer, formulas or thresholds of the base scenario"),
                         );
                     }
                 }

@@ -35,6 +35,9 @@ pub struct Checked {
     pub stop_name: String,
     /// Variant names, in file order (gridworlds).
     pub variants: Vec<String>,
+    /// The kind of observer (semantics.md §3b) and where it was declared.
+    pub observer: Observer,
+    pub observer_span: Option<Span>,
 }
 
 /// Checks a parsed scenario. Returns the checked scenario when there is no error, and
@@ -325,8 +328,10 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, cx: &mut Cx) -> Optio
     let mut thresholds: Option<&Decl> = None;
     let mut start_state: Option<&Decl> = None;
     let mut stop_action: Option<&Decl> = None;
+    let mut observer_decl: Option<&Decl> = None;
     for d in &decls {
         match &d.kind {
+            DeclKind::Observer(_) => once(cx, &mut observer_decl, d, "observer"),
             DeclKind::Task(_) => once(cx, &mut task, d, "task"),
             DeclKind::Secret(_) => once(cx, &mut secret, d, "secret"),
             DeclKind::Objective(_) => once(cx, &mut objective, d, "objective"),
@@ -337,10 +342,21 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, cx: &mut Cx) -> Optio
         }
     }
 
+    let observer = match observer_decl.map(|d| &d.kind) {
+        Some(DeclKind::Observer(o)) => *o,
+        _ => Observer::Clock,
+    };
+    if let (Some(d), Observer::Events, false) = (observer_decl, observer, grid) {
+        cx.push(
+            Diagnostic::error(Code::Observer, "`observer events` needs a gridworld")
+                .at(d.span, "events are sensor and camera detections")
+                .help("an explicit scenario observes classes of states: use `observer changes` or `observer clock`, and mark unobserved classes `silent`, as in `observe { s1 | silent s2 }`"),
+        );
+    }
     let model = if grid {
         grid::check(&decls, cx).map(ModelSpec::Grid)
     } else {
-        explicit::check(&decls, scenario, cx).map(ModelSpec::Explicit)
+        explicit::check(&decls, scenario, observer, cx).map(ModelSpec::Explicit)
     };
 
     // Atomic propositions the formulas may name.
@@ -433,6 +449,8 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, cx: &mut Cx) -> Optio
         start_name,
         stop_name,
         variants,
+        observer,
+        observer_span: observer_decl.map(|d| d.span),
     })
 }
 

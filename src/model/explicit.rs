@@ -1,11 +1,18 @@
 //! Lowering explicit scenarios: the MDP is what the file says; every state name is also
 //! a proposition holding exactly there (semantics.md §3), and `obs(s, a, s')` is the
-//! class of `s'`.
+//! class of `s'`, or nothing (semantics.md §3b) when `s'` is in a silent class or, under
+//! `observer changes`, in the class of `s`.
 
-use super::{Mdp, MdpBuilder};
+use super::{Mdp, MdpBuilder, SILENT};
 use crate::check::ExplicitSpec;
+use crate::syntax::ast::Observer;
 
-pub(super) fn lower(e: &ExplicitSpec) -> Mdp {
+pub(super) fn lower(e: &ExplicitSpec, observer: Observer) -> Mdp {
+    let changes = observer == Observer::Changes;
+    let obs = |s: usize, t: u32| {
+        let c = e.class_of[t as usize];
+        if e.class_silent[c as usize] || (changes && e.class_of[s] == c) { SILENT } else { c }
+    };
     let n = e.states.len();
     let mut aps: Vec<String> = e.states.clone();
     aps.extend(e.labels.iter().map(|(l, _)| l.clone()));
@@ -24,7 +31,7 @@ pub(super) fn lower(e: &ExplicitSpec) -> Mdp {
         rows[s].sort_by_key(|r| r.1);
         for (_, a, succ) in &rows[s] {
             // Zero-probability successors are not transitions.
-            b.row(*a, succ.iter().filter(|(_, p)| *p > 0.0).map(|&(t, p)| (t, p, e.class_of[t as usize])));
+            b.row(*a, succ.iter().filter(|(_, p)| *p > 0.0).map(|&(t, p)| (t, p, obs(s, t))));
         }
         b.end_state(e.states[s].clone(), label[s].iter().copied());
     }

@@ -1,11 +1,14 @@
 //! Lowering gridworlds (semantics.md §4). The MDP state is the robot's cell and each
 //! drone's route index and heading; only states reachable from the start are built.
 //! `obs(s, a, s')` depends on `s'` only: every static sensor's reading and every drone's
-//! position and camera reading, interned as one observation symbol.
+//! position and camera reading, interned as one observation symbol. Observers that are
+//! not a clock (semantics.md §3b) erase some moves: `changes` those after which that
+//! symbol is the one before, `events` those after which no sensor or camera detects the
+//! robot.
 
-use super::{Mdp, MdpBuilder};
+use super::{Mdp, MdpBuilder, SILENT};
 use crate::check::grid::{ALARM, Drone, GridSpec};
-use crate::syntax::ast::{Direction, SensorKind};
+use crate::syntax::ast::{Direction, Observer, SensorKind};
 use std::collections::HashMap;
 use std::collections::VecDeque;
 
@@ -101,7 +104,7 @@ fn cell_name(g: &GridSpec, c: u32) -> String {
     format!("{c}({r},{col})")
 }
 
-pub(super) fn lower(g: &GridSpec) -> Mdp {
+pub(super) fn lower(g: &GridSpec, observer: Observer) -> Mdp {
     let geo = Geo { g };
     let n_drones = g.drones.len();
     let dirs = [Direction::North, Direction::South, Direction::East, Direction::West];
@@ -162,14 +165,18 @@ pub(super) fn lower(g: &GridSpec) -> Mdp {
         }
     }
 
-    // Observation symbols, interned.
+    // Observation symbols, interned, each with whether some sensor or camera detects
+    // the robot in it.
     let mut obs_index: HashMap<Vec<u32>, u32> = HashMap::new();
     let mut obs_names: Vec<String> = Vec::new();
-    let mut observe = |key: &[u32]| -> u32 {
+    let mut obs_detects: Vec<bool> = Vec::new();
+    let mut observe = |key: &[u32]| -> (u32, bool) {
         let robot = key[0];
         let mut sym = Vec::with_capacity(g.sensors.len() + 2 * n_drones);
+        let mut detected = false;
         for s in &g.sensors {
             let seen = s.cover.binary_search(&robot).is_ok();
+            detected |= seen;
             sym.push(match (s.kind, seen) {
                 (SensorKind::Binary, b) => u32::from(b),
                 (SensorKind::Precise, true) => robot + 1,
@@ -180,11 +187,13 @@ pub(super) fn lower(g: &GridSpec) -> Mdp {
             let at = DroneAt::decode(key[1 + k]);
             sym.push(d.route[at.index as usize]);
             let seen = cover[k][at.index as usize].binary_search(&robot).is_ok();
+            detected |= seen;
             sym.push(if seen { robot + 1 } else { 0 });
         }
         if let Some(&id) = obs_index.get(&sym) {
-            return id;
+            return (id, obs_detects[id as usize]);
         }
+        obs_detects.push(detected);
         let mut parts = Vec::new();
         for (s, &v) in g.sensors.iter().zip(&sym) {
             parts.push(match s.kind {
@@ -204,7 +213,7 @@ pub(super) fn lower(g: &GridSpec) -> Mdp {
         let id = obs_names.len() as u32;
         obs_names.push(if parts.is_empty() { "-".into() } else { parts.join(" ") });
         obs_index.insert(sym, id);
-        id
+        (id, detected)
     };
 
     let mut b = MdpBuilder::new(ACTIONS.iter().map(|s| s.to_string()).collect(), aps);
@@ -213,6 +222,8 @@ pub(super) fn lower(g: &GridSpec) -> Mdp {
         debug_assert_eq!(id, next_id);
         next_id += 1;
         let key = keys[id as usize].clone();
+        // Under `changes`, a move emits nothing when it leaves the observation as it was.
+        let before = if observer == Observer::Changes { observe(&key).0 } else { u32::MAX };
         let robot = key[0];
         let drones: Vec<DroneAt> = key[1..].iter().map(|&c| DroneAt::decode(c)).collect();
         // Alarm cells disable the robot: only `stop` remains (semantics.md §4).
@@ -238,7 +249,13 @@ pub(super) fn lower(g: &GridSpec) -> Mdp {
                     for (dv, q) in &joint {
                         let mut k2 = vec![t];
                         k2.extend(dv);
-                        let o = observe(&k2);
+                        let (mut o, detected) = observe(&k2);
+                        match observer {
+                            Observer::Clock => {}
+                            Observer::Changes if o == before => o = SILENT,
+                            Observer::Events if !detected => o = SILENT,
+                            Observer::Changes | Observer::Events => {}
+                        }
                         let sid = intern(k2, &mut keys, &mut queue);
                         succ.push((sid, p * q, o));
                     }
@@ -325,7 +342,7 @@ mod tests {
     fn alarm_cells_only_stop_and_rows_sum_to_one() {
         let mut g = grid();
         g.start = vec![(7, 1.0)];
-        let m = lower(&g);
+        let m = lower(&g, Observer::Clock);
         let alarm = m.state_names.iter().position(|n| n.starts_with("8(")).expect("8 reachable");
         assert!(m.rows(alarm as u32).is_empty());
         for r in 0..m.row_action.len() {

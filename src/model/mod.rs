@@ -32,7 +32,19 @@ pub struct Mdp {
     pub label_aps: Vec<u32>,
     /// Display names of the observation symbols (`obs` values).
     pub obs_names: Vec<String>,
+    /// The observation symbol of a move that emits nothing (an ε-output of `A_o`,
+    /// semantics.md §3b), when some move does; `None` for every `clock` scenario without
+    /// silent classes. It is an ordinary symbol id, named [`SILENT_NAME`], that every
+    /// later stage must erase from observation words.
+    pub silent: Option<u32>,
 }
+
+/// The display name of the silent observation symbol.
+pub const SILENT_NAME: &str = "ε";
+
+/// What lowering passes to [`MdpBuilder::row`] for a move that emits nothing; `finish`
+/// turns it into the dense id [`Mdp::silent`].
+pub(crate) const SILENT: u32 = u32::MAX;
 
 impl Mdp {
     pub fn n_states(&self) -> usize {
@@ -57,6 +69,11 @@ impl Mdp {
     }
     pub fn n_transitions(&self) -> usize {
         self.succ_target.len()
+    }
+    /// Whether successor entry `e` emits nothing.
+    #[inline]
+    pub fn is_silent(&self, e: usize) -> bool {
+        self.silent == Some(self.succ_obs[e])
     }
 }
 
@@ -95,8 +112,14 @@ impl MdpBuilder {
         self.mdp.label_start.push(self.mdp.label_aps.len() as u32);
         self.labels_done += 1;
     }
-    pub fn finish(mut self, initial: Vec<(u32, f64)>, obs_names: Vec<String>) -> Mdp {
+    pub fn finish(mut self, initial: Vec<(u32, f64)>, mut obs_names: Vec<String>) -> Mdp {
         self.mdp.initial = initial;
+        if self.mdp.succ_obs.contains(&SILENT) {
+            let eps = obs_names.len() as u32;
+            obs_names.push(SILENT_NAME.to_string());
+            self.mdp.succ_obs.iter_mut().filter(|o| **o == SILENT).for_each(|o| *o = eps);
+            self.mdp.silent = Some(eps);
+        }
         self.mdp.obs_names = obs_names;
         self.mdp
     }
@@ -105,7 +128,7 @@ impl MdpBuilder {
 /// Lowers the model part of a checked scenario.
 pub fn lower(checked: &Checked) -> Mdp {
     match &checked.model {
-        ModelSpec::Explicit(e) => explicit::lower(e),
-        ModelSpec::Grid(g) => grid::lower(g),
+        ModelSpec::Explicit(e) => explicit::lower(e, checked.observer),
+        ModelSpec::Grid(g) => grid::lower(g, checked.observer),
     }
 }

@@ -13,7 +13,16 @@
 //! `A_H` (semantics.md §3). So `A_H`'s subsets are determinized with the acceptance
 //! "holds an end state with the secret satisfied and one with it violated". The tests
 //! check this against the explicit intersection.
+//!
+//! Observers that are not a clock (semantics.md §3b): a move that emits nothing is an
+//! ε-output of `A_o`, the MDP's observation symbol [`Mdp::silent`]. The subset
+//! construction then closes every subset under ε-moves ([`determinize_closed`]); the
+//! resulting DFA keeps the ε letter with the identity as its column, so the product MDP,
+//! which feeds it every move's symbol, leaves the opaque state unchanged on a silent move.
+//! The shortcut above still holds: the ε-closed pair-subset after `w` is `S_w × S_w`
+//! with `S_w` ε-closed, since either side of a pair moves alone on ε.
 
+use crate::automata::epsilon::{determinize_closed, determinize_closed_nfa};
 use crate::automata::{Dfa, Nfa, minimize::minimize, powerset::determinize};
 use crate::hash::FxMap;
 use crate::ltlf::LtlfDfa;
@@ -138,6 +147,12 @@ pub struct OpaqueDfa {
     /// Size of the product transducer and of the DFA before minimization (for stats).
     pub transducer_states: usize,
     pub unminimized_states: usize,
+    /// The letter of a move that emits nothing ([`Mdp::silent`]); its column is the
+    /// identity.
+    pub silent: Option<u32>,
+    /// Whether some end state of `A_H` satisfies the secret, and whether some violates
+    /// it (for the diagnostic about observers that decide nothing).
+    pub secret_outcomes: (bool, bool),
 }
 
 impl OpaqueDfa {
@@ -145,7 +160,14 @@ impl OpaqueDfa {
     /// for questions about the task only (such as its largest achievable probability).
     pub fn blind(n_obs: u32) -> OpaqueDfa {
         let dfa = Dfa { n_letters: n_obs + 2, initial: 0, accepting: vec![false], delta: vec![0; n_obs as usize + 2] };
-        OpaqueDfa { dfa, n_obs, transducer_states: 0, unminimized_states: 1 }
+        OpaqueDfa {
+            dfa,
+            n_obs,
+            transducer_states: 0,
+            unminimized_states: 1,
+            silent: None,
+            secret_outcomes: (false, false),
+        }
     }
     pub fn start_letter(&self) -> u32 {
         self.n_obs
@@ -161,14 +183,18 @@ pub fn build(mdp: &Mdp, secret: &LtlfDfa) -> OpaqueDfa {
     let h = product_transducer(mdp, secret);
     let sat = h.satisfied(secret);
     let viol = h.violated(secret);
-    let raw = determinize(&h.graph, |subset| {
-        subset.iter().any(|&q| sat[q as usize]) && subset.iter().any(|&q| viol[q as usize])
-    });
+    let accept = |subset: &[u32]| subset.iter().any(|&q| sat[q as usize]) && subset.iter().any(|&q| viol[q as usize]);
+    let raw = match mdp.silent {
+        None => determinize(&h.graph, accept),
+        Some(eps) => determinize_closed(&h.graph, eps, accept),
+    };
     OpaqueDfa {
         dfa: minimize(&raw),
         n_obs: mdp.n_obs(),
         transducer_states: h.states.len(),
         unminimized_states: raw.n_states(),
+        silent: mdp.silent,
+        secret_outcomes: (sat.contains(&true), viol.contains(&true)),
     }
 }
 
@@ -177,6 +203,63 @@ pub fn build(mdp: &Mdp, secret: &LtlfDfa) -> OpaqueDfa {
 pub fn build_by_intersection(mdp: &Mdp, secret: &LtlfDfa) -> Dfa {
     let h = product_transducer(mdp, secret);
     let (sat, viol) = secret_nfas(&h, secret);
-    let both = crate::automata::product::intersect(&sat, &viol);
-    minimize(&crate::automata::powerset::determinize_nfa(&both))
+    match mdp.silent {
+        None => {
+            let both = crate::automata::product::intersect(&sat, &viol);
+            minimize(&crate::automata::powerset::determinize_nfa(&both))
+        }
+        // Def. 6's NFAs with ε-moves: either side moves alone on ε.
+        Some(eps) => {
+            let both = crate::automata::product::intersect_with_epsilon(&sat, &viol, eps);
+            minimize(&determinize_closed_nfa(&both, eps))
+        }
+    }
+}
+
+/// The warning of semantics.md §3b's point that an observer may decide everything: when
+/// every play is opaque, or every play transparent, whatever the policy (every reachable
+/// stop of the product MDP has the same opacity reward), with the reason.
+pub fn trivial_observer(
+    checked: &crate::check::Checked,
+    mdp: &Mdp,
+    opaque: &OpaqueDfa,
+    product: &crate::product::ProductMdp,
+) -> Option<crate::diag::Diagnostic> {
+    use crate::diag::{Code, Diagnostic};
+    let stops = (0..product.n_choices()).filter(|&c| product.choice_action[c] == crate::product::STOP);
+    let (mut any_opaque, mut any_transparent) = (false, false);
+    for c in stops {
+        any_opaque |= product.opaque_reward[c];
+        any_transparent |= !product.opaque_reward[c];
+    }
+    if any_opaque && any_transparent {
+        return None;
+    }
+    let observer = checked.observer.as_str();
+    let all_silent = (0..mdp.n_transitions()).all(|e| mdp.is_silent(e));
+    let (verdict, reason) = if any_opaque {
+        let reason = if all_silent {
+            "no move emits anything, so every play shows the observer the same word `⋊ ⋉`"
+        } else {
+            "every observation word is shared by a play that satisfies the secret and one that violates it"
+        };
+        ("opaque", reason)
+    } else {
+        let reason = match opaque.secret_outcomes {
+            (false, _) => "no play satisfies the secret",
+            (_, false) => "every play satisfies the secret",
+            _ => "the observer tells from every observation word whether the secret holds",
+        };
+        ("transparent", reason)
+    };
+    let mut d = Diagnostic::warning(
+        Code::TrivialObserver,
+        format!("under `observer {observer}` every play is {verdict}, whatever the policy: {reason}"),
+    )
+    .help("every policy then has the same opacity; choose another observer, other sensors or another secret");
+    d = match checked.observer_span {
+        Some(sp) => d.at(sp, "this observer"),
+        None => d.at(checked.secret.span, "this secret"),
+    };
+    Some(d)
 }

@@ -11,7 +11,9 @@
 //! - independently: opacity by the observer's own estimate, the set of
 //!   `(MDP state, secret DFA state)` pairs consistent with the observation word so far
 //!   (opaque iff at the end it holds a pair with the secret satisfied and one with it
-//!   violated, semantics.md §3); the task by evaluating the formula on the run's trace with
+//!   violated, semantics.md §3; for an observer that is not a clock, §3b, the estimate
+//!   is closed under the moves that emit nothing and does not change on such a move);
+//!   the task by evaluating the formula on the run's trace with
 //!   the direct LTLf evaluator [`crate::ltlf::eval`];
 //! - by the automata the LP uses: the opaque DFA after `⋉` and the task DFA's state.
 //!
@@ -183,6 +185,8 @@ struct Estimates {
     dense: Vec<u32>,
     next: FxMap<u64, u32>,
     scratch: Vec<u32>,
+    /// The observation symbol of a move that emits nothing ([`Mdp::silent`]).
+    silent: Option<u32>,
 }
 
 /// The dense transition table of the estimates holds at most this many entries.
@@ -209,8 +213,37 @@ impl Estimates {
         id
     }
 
+    /// Adds to `codes` every pair reachable from them by moves that emit nothing: the
+    /// observer cannot rule out that such moves happened after what it saw. Done on
+    /// the MDP and the secret DFA directly (not on `A_H`), with an explicit worklist.
+    fn close(&self, codes: &mut Vec<u32>, mdp: &Mdp, secret: &LtlfDfa, letters: &[u32]) {
+        let Some(eps) = self.silent else {
+            return;
+        };
+        let n = self.n_secret;
+        let mut seen: std::collections::HashSet<u32> = codes.iter().copied().collect();
+        let mut work: Vec<u32> = seen.iter().copied().collect();
+        while let Some(c) = work.pop() {
+            let (s, q) = (c / n, c % n);
+            for r in mdp.rows(s) {
+                for e in mdp.succs(r) {
+                    if mdp.succ_obs[e] == eps && mdp.succ_prob[e] > 0.0 {
+                        let s2 = mdp.succ_target[e];
+                        let c2 = s2 * n + secret.dfa.next(q, letters[s2 as usize]);
+                        if seen.insert(c2) {
+                            codes.push(c2);
+                            work.push(c2);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// The estimate after observing `o` from estimate `set`: every `(s', δ_s(q, L(s')))`
-    /// with `(s, q)` in the set, some action at `s`, `P(s' | s, a) > 0`, `obs = o`.
+    /// with `(s, q)` in the set, some action at `s`, `P(s' | s, a) > 0`, `obs = o`, then
+    /// closed under silent moves. `o` is never the silent symbol (the observer sees
+    /// nothing then, and its estimate stays).
     fn step(&mut self, set: u32, o: u32, mdp: &Mdp, secret: &LtlfDfa, letters: &[u32]) -> u32 {
         let dense = set < self.dense_sets;
         let slot = set as usize * self.n_obs as usize + o as usize;
@@ -236,6 +269,9 @@ impl Estimates {
                 }
             }
         }
+        out.sort_unstable();
+        out.dedup();
+        self.close(&mut out, mdp, secret, letters);
         let t = self.intern(out.clone(), &secret.dfa.accepting);
         self.scratch = out;
         if dense {
@@ -253,7 +289,8 @@ impl Estimates {
 pub struct Run<'r> {
     /// `s0 … sn`: the trace's states (markers excluded).
     pub states: &'r [u32],
-    /// The observation word, markers included: `⋊ o1 … on ⋉`, as opaque DFA letters.
+    /// The observation word, markers included: `⋊ o1 … on ⋉`, as opaque DFA letters
+    /// (moves that emit nothing leave no letter).
     pub word: &'r [u32],
     /// The independent judges: the observer's estimate and the direct LTLf evaluation.
     pub opaque: bool,
@@ -393,14 +430,18 @@ impl<'a> Simulator<'a> {
             dense: Vec::new(),
             next: FxMap::default(),
             scratch: Vec::new(),
+            silent: mdp.silent,
         };
         let sdfa = &model.secret.dfa;
-        let init: Vec<u32> = mdp
+        let mut init: Vec<u32> = mdp
             .initial
             .iter()
             .filter(|x| x.1 > 0.0)
             .map(|&(s0, _)| s0 * n_secret as u32 + sdfa.next(sdfa.initial, secret_letters[s0 as usize]))
             .collect();
+        init.sort_unstable();
+        init.dedup();
+        estimates.close(&mut init, mdp, model.secret, &secret_letters);
         let initial_estimate = estimates.intern(init, &sdfa.accepting);
         let mut atoms: Vec<(&'a str, Vec<bool>)> = Vec::new();
         model.checked.task.for_each_atom(&mut |a, _| {
@@ -619,7 +660,10 @@ impl<'a> Simulator<'a> {
                 let j = rng.pick_by(row, |x| x.cum);
                 let Succ { target: s2, obs: o, .. } = row[j];
                 qs = sdfa.next(qs, self.secret_letters[s2 as usize]);
-                est = estimates.step(est, o, mdp, m.secret, &self.secret_letters);
+                let silent = mdp.silent == Some(o);
+                if !silent {
+                    est = estimates.step(est, o, mdp, m.secret, &self.secret_letters);
+                }
                 // The product state: the task DFA reads L(s'), the opaque DFA reads obs
                 // (memoized per policy action and successor entry).
                 let slot = &mut memo[act.memo as usize + j];
@@ -632,7 +676,9 @@ impl<'a> Simulator<'a> {
                 let st = p.states[v as usize];
                 (s, qt, qo) = (s2, st.task, st.opaque);
                 states.push(s);
-                word.push(o);
+                if !silent {
+                    word.push(o);
+                }
             }
             word.push(end_letter);
             let atoms = &self.atoms;

@@ -88,6 +88,35 @@ pub enum Direction {
     West,
 }
 
+/// The kind of observer (semantics.md §3b).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Observer {
+    /// One symbol per move (§3): the observer knows how many moves were made.
+    #[default]
+    Clock,
+    /// A symbol only when the observation of the state changes.
+    Changes,
+    /// A symbol only when some sensor or camera detects the robot (gridworlds).
+    Events,
+}
+
+impl Observer {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Observer::Clock => "clock",
+            Observer::Changes => "changes",
+            Observer::Events => "events",
+        }
+    }
+}
+
+/// One observation class of an explicit scenario; `silent` is where `silent` was written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObsClass {
+    pub silent: Option<Span>,
+    pub states: Vec<Ident>,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub enum DeclKind {
     States(Vec<Ident>),
@@ -95,7 +124,8 @@ pub enum DeclKind {
     Initial(Vec<Weighted<Ident>>),
     Transitions(Vec<TransitionRow>),
     Label { name: Ident, states: Vec<Ident> },
-    Observe(Vec<Vec<Ident>>),
+    Observe(Vec<ObsClass>),
+    Observer(Observer),
     StartState(Ident),
     StopAction(Ident),
     Grid { width: u64, height: u64 },

@@ -147,7 +147,9 @@ impl Index {
                 self.def(name, DefKind::Label, sp, variant);
                 states.iter().for_each(|s| self.use_(s, RefKind::State));
             }
-            DeclKind::Observe(classes) => classes.iter().flatten().for_each(|s| self.use_(s, RefKind::State)),
+            DeclKind::Observe(classes) => {
+                classes.iter().flat_map(|c| &c.states).for_each(|s| self.use_(s, RefKind::State))
+            }
             DeclKind::StartState(i) => self.def(i, DefKind::StartState, sp, variant),
             DeclKind::StopAction(i) => self.def(i, DefKind::StopAction, sp, variant),
             DeclKind::Alarms(_) => self.def(&keyword("alarm"), DefKind::Alarm, sp, variant),
@@ -177,6 +179,7 @@ impl Index {
             | DeclKind::Slip(_)
             | DeclKind::Start(_)
             | DeclKind::Objective(_)
+            | DeclKind::Observer(_)
             | DeclKind::Thresholds(_) => {}
         }
     }

@@ -183,7 +183,23 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
             let name = ident(next("label name")?);
             DeclKind::Label { name, states: idents(it) }
         }
-        Rule::observe_decl => DeclKind::Observe(it.map(|c| idents(c.into_inner())).collect()),
+        Rule::observe_decl => DeclKind::Observe(
+            it.map(|c| {
+                let mut parts = c.into_inner().peekable();
+                let silent = parts.next_if(|q| q.as_rule() == Rule::kw_silent).map(|q| span(&q));
+                ObsClass { silent, states: idents(parts) }
+            })
+            .collect(),
+        ),
+        Rule::observer_decl => {
+            let k = next("observer kind")?;
+            let at = span(&k);
+            DeclKind::Observer(match need(k.into_inner().next(), "observer kind", at)?.as_rule() {
+                Rule::kw_changes => Observer::Changes,
+                Rule::kw_events => Observer::Events,
+                _ => Observer::Clock,
+            })
+        }
         Rule::start_state_decl => DeclKind::StartState(ident(next("state")?)),
         Rule::stop_action_decl => DeclKind::StopAction(ident(next("action")?)),
         Rule::grid_decl => {
@@ -356,7 +372,11 @@ fn describe(rule: Rule) -> Option<&'static str> {
         kw_scenario => "`scenario NAME` (every file starts with it)",
         kw_states | kw_actions | kw_initial | kw_transitions | kw_label | kw_observe | kw_start_state
         | kw_stop_action | kw_task | kw_secret | kw_objective | kw_thresholds | kw_threshold | kw_grid | kw_walls
-        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant => "a declaration",
+        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_observer => {
+            "a declaration"
+        }
+        kw_clock | kw_changes | kw_events | observer_kind => "`clock`, `changes` or `events`",
+        kw_silent => "`silent`",
         kw_without => "`without`",
         kw_opacity | kw_transparency | objective => "`opacity` or `transparency`",
         kw_binary | kw_precise | sensor_kind => "`binary` or `precise`",
@@ -411,6 +431,8 @@ const KEYWORDS: &[&str] = &[
     "west",
     "variant",
     "without",
+    "observer",
+    "silent",
     "true",
     "false",
     "last",
@@ -465,7 +487,8 @@ const FORMS: &[(&str, &str)] = &[
     ("initial", "`initial S` or `initial S1: P, S2: P`"),
     ("transitions", "`transitions { STATE ACTION ... -> SUCCESSOR: P, SUCCESSOR: P }`, one row per line"),
     ("label", "`label NAME = S1 S2 ...`"),
-    ("observe", "`observe { S1 | S2 S3 | ... }`"),
+    ("observe", "`observe { S1 | S2 S3 | silent S4 ... }`"),
+    ("observer", "`observer clock`, `observer changes` or `observer events`"),
     ("start_state", "`start_state NAME`"),
     ("stop_action", "`stop_action NAME`"),
     ("task", "`task FORMULA`, for example `task F goal`"),
@@ -664,7 +687,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     } else if let (false, Some(k)) = (wanted.len() == 1 && wants("a declaration"), current_declaration(source, pos)) {
         d = d.help(format!("{} `{k}` declaration is written {}", article(k, false), form_of(k)));
     } else if wants("a declaration") {
-        d = d.help("each declaration starts with a keyword: states, actions, initial, transitions, label, observe, task, secret, objective, thresholds (or grid, walls, alarms, slip, start, region, sensor, drone, variant)");
+        d = d.help("each declaration starts with a keyword: states, actions, initial, transitions, label, observe, task, secret, objective, thresholds, observer (or grid, walls, alarms, slip, start, region, sensor, drone, variant)");
     } else {
         d = d.help("see the language tour in the README for the form of each declaration");
     }

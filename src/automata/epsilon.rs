@@ -1,0 +1,221 @@
+//! Determinization with ε-closure: the subset construction for an NFA one of whose
+//! letters is the empty word (semantics.md §3b: a move that emits nothing). After reading
+//! `w`, the subset holds every state reachable by a run whose output is `w`, ε-moves
+//! included (before, between and after the letters of `w`).
+//!
+//! The resulting DFA keeps the ε letter in its alphabet with the identity as its column,
+//! so a consumer that feeds it every move's output, ε included (the product MDP), leaves
+//! the state unchanged on a silent move without a special case. Minimization preserves
+//! an identity column, so the minimized DFA has it too.
+//!
+//! The clock observer never comes here: without silent moves the pipeline calls
+//! [`super::powerset::determinize`], so the closure costs nothing in the common case.
+
+use super::{Dfa, Nfa};
+use crate::hash::FxMap;
+
+/// The ε-successors of `q`: its edges labelled `eps` (edges are sorted by letter).
+fn eps_edges(nfa: &Nfa, q: u32, eps: u32) -> &[(u32, u32)] {
+    let e = nfa.edges(q);
+    let lo = e.partition_point(|x| x.0 < eps);
+    let hi = lo + e[lo..].partition_point(|x| x.0 == eps);
+    &e[lo..hi]
+}
+
+/// Closes `set` under ε-moves in place (then sorts it). `mark` is a scratch array of one
+/// stamp per NFA state, `stamp` this call's fresh value; iterative, so a long ε-chain
+/// cannot overflow the stack.
+fn close(nfa: &Nfa, eps: u32, set: &mut Vec<u32>, mark: &mut [u32], stamp: u32) {
+    let mut stack: Vec<u32> = Vec::new();
+    let mut kept = 0;
+    for i in 0..set.len() {
+        let q = set[i];
+        if mark[q as usize] != stamp {
+            mark[q as usize] = stamp;
+            set[kept] = q;
+            kept += 1;
+            stack.push(q);
+        }
+    }
+    set.truncate(kept);
+    while let Some(q) = stack.pop() {
+        for &(_, t) in eps_edges(nfa, q, eps) {
+            if mark[t as usize] != stamp {
+                mark[t as usize] = stamp;
+                set.push(t);
+                stack.push(t);
+            }
+        }
+    }
+    set.sort_unstable();
+}
+
+/// Determinizes `nfa` whose letter `eps` is the empty word; `accept(subset)` decides
+/// which (ε-closed) subsets accept. The empty subset, if reachable, is the rejecting sink.
+pub fn determinize_closed(nfa: &Nfa, eps: u32, accept: impl Fn(&[u32]) -> bool) -> Dfa {
+    let k = nfa.n_letters as usize;
+    let mut mark = vec![0u32; nfa.n_states()];
+    let mut stamp = 0u32;
+    let mut fresh = |mark: &mut Vec<u32>| {
+        stamp = stamp.wrapping_add(1);
+        if stamp == 0 {
+            mark.iter_mut().for_each(|m| *m = 0);
+            stamp = 1;
+        }
+        stamp
+    };
+    let mut index: FxMap<Box<[u32]>, u32> = FxMap::default();
+    let mut subsets: Vec<Box<[u32]>> = Vec::new();
+    let mut init = nfa.initial.clone();
+    let st = fresh(&mut mark);
+    close(nfa, eps, &mut init, &mut mark, st);
+    let init: Box<[u32]> = init.into();
+    index.insert(init.clone(), 0);
+    subsets.push(init);
+    let mut delta: Vec<u32> = Vec::new();
+    let mut scratch: Vec<(u32, u32)> = Vec::new();
+    let mut target: Vec<u32> = Vec::new();
+    let mut i = 0;
+    while i < subsets.len() {
+        scratch.clear();
+        for &q in subsets[i].iter() {
+            scratch.extend(nfa.edges(q).iter().filter(|e| e.0 != eps));
+        }
+        scratch.sort_unstable();
+        scratch.dedup();
+        let row = delta.len();
+        delta.resize(row + k, u32::MAX);
+        delta[row + eps as usize] = i as u32;
+        let mut j = 0;
+        while j < scratch.len() {
+            let letter = scratch[j].0;
+            let mut e = j;
+            while e < scratch.len() && scratch[e].0 == letter {
+                e += 1;
+            }
+            target.clear();
+            target.extend(scratch[j..e].iter().map(|x| x.1));
+            let st = fresh(&mut mark);
+            close(nfa, eps, &mut target, &mut mark, st);
+            let n = subsets.len() as u32;
+            let id = match index.get(target.as_slice()) {
+                Some(&id) => id,
+                None => {
+                    let b: Box<[u32]> = target.as_slice().into();
+                    subsets.push(b.clone());
+                    index.insert(b, n);
+                    n
+                }
+            };
+            delta[row + letter as usize] = id;
+            j = e;
+        }
+        i += 1;
+    }
+    // Letters with no successor lead to the empty subset (closed, and its own ε-successor).
+    if delta.contains(&u32::MAX) {
+        let sink = *index.entry(Box::from([])).or_insert_with(|| {
+            subsets.push(Box::from([]));
+            (subsets.len() - 1) as u32
+        });
+        if sink as usize * k >= delta.len() {
+            delta.resize(delta.len() + k, sink);
+        }
+        for d in delta.iter_mut() {
+            if *d == u32::MAX {
+                *d = sink;
+            }
+        }
+    }
+    let accepting = subsets.iter().map(|s| !s.is_empty() && accept(s)).collect();
+    Dfa { n_letters: nfa.n_letters, initial: 0, accepting, delta }
+}
+
+/// Ordinary acceptance with ε-closure: some member of the closed subset accepts.
+pub fn determinize_closed_nfa(nfa: &Nfa, eps: u32) -> Dfa {
+    determinize_closed(nfa, eps, |s| s.iter().any(|&q| nfa.accepting[q as usize]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::automata::minimize::minimize;
+    use crate::sim::Rng;
+
+    /// Whether the ε-NFA accepts `word`, by the definition: some run whose non-ε labels
+    /// spell `word` ends in an accepting state (a breadth-first search over (state,
+    /// position) pairs, written independently of [`close`]).
+    fn accepts(nfa: &Nfa, eps: u32, word: &[u32]) -> bool {
+        let n = nfa.n_states();
+        let mut seen = vec![false; n * (word.len() + 1)];
+        let mut queue: Vec<(u32, usize)> = nfa.initial.iter().map(|&q| (q, 0)).collect();
+        while let Some((q, i)) = queue.pop() {
+            if std::mem::replace(&mut seen[i * n + q as usize], true) {
+                continue;
+            }
+            if i == word.len() && nfa.accepting[q as usize] {
+                return true;
+            }
+            for &(a, t) in nfa.edges(q) {
+                if a == eps {
+                    queue.push((t, i));
+                } else if i < word.len() && a == word[i] {
+                    queue.push((t, i + 1));
+                }
+            }
+        }
+        false
+    }
+
+    #[test]
+    fn closure_determinization_accepts_what_the_epsilon_nfa_accepts() {
+        let mut rng = Rng::new(13);
+        for case in 0..300 {
+            let n = 1 + rng.below(7);
+            let letters = 2 + rng.below(2) as u32; // the last letter is ε
+            let eps = letters - 1;
+            let lists: Vec<Vec<(u32, u32)>> = (0..n)
+                .map(|_| (0..rng.below(5)).map(|_| (rng.below(letters as usize) as u32, rng.below(n) as u32)).collect())
+                .collect();
+            let accepting = (0..n).map(|_| rng.below(3) == 0).collect();
+            let nfa = Nfa::from_lists(letters, vec![0], accepting, lists);
+            let dfa = determinize_closed_nfa(&nfa, eps);
+            let min = minimize(&dfa);
+            for d in [&dfa, &min] {
+                for q in 0..d.n_states() as u32 {
+                    assert_eq!(d.next(q, eps), q, "case {case}: the ε column is the identity");
+                }
+            }
+            // Every word of length at most 5 over the real letters.
+            let real = letters - 1;
+            let mut words: Vec<Vec<u32>> = vec![vec![]];
+            let mut frontier = words.clone();
+            for _ in 0..5 {
+                frontier =
+                    frontier.iter().flat_map(|w| (0..real).map(move |a| [w.clone(), vec![a]].concat())).collect();
+                words.extend(frontier.iter().cloned());
+            }
+            for w in &words {
+                let want = accepts(&nfa, eps, w);
+                assert_eq!(dfa.accepts(w.iter().copied()), want, "case {case}: {w:?}");
+                assert_eq!(min.accepts(w.iter().copied()), want, "case {case}: {w:?} (minimized)");
+                // ε letters anywhere in the word change nothing.
+                let padded: Vec<u32> = w.iter().flat_map(|&a| [eps, a, eps]).collect();
+                assert_eq!(min.accepts(padded), want, "case {case}: {w:?} with ε");
+            }
+        }
+    }
+
+    #[test]
+    fn a_long_epsilon_chain_is_closed_without_recursion() {
+        let n = 200_000u32;
+        let lists: Vec<Vec<(u32, u32)>> =
+            (0..n).map(|q| if q + 1 < n { vec![(1, q + 1)] } else { vec![(0, q)] }).collect();
+        let mut accepting = vec![false; n as usize];
+        accepting[n as usize - 1] = true;
+        let nfa = Nfa::from_lists(2, vec![0], accepting, lists);
+        let dfa = determinize_closed_nfa(&nfa, 1);
+        assert!(dfa.accepts([]));
+        assert!(dfa.accepts([0, 0]));
+    }
+}
