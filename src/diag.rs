@@ -112,6 +112,8 @@ codes! {
         "Warning: a task that every play satisfies. Its automaton accepts every non-empty trace over the propositions that actually hold, so every threshold is met by every policy; the thresholds then constrain nothing. Check the formula (for example `G true` or `F a | !a`).";
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
+    SolverFallback => "opq::solver-fallback",
+        "Warning: the default exact solver (policy iteration) failed on this LP, so clarabel's interior-point method solved it instead, and its answer passed the same checks (flow residuals, task bound, the policy evaluated on the full product). The result is right, only slower and more randomized; please report the scenario, since the exact route should not fail.";
 }
 
 impl fmt::Display for Code {

@@ -214,10 +214,12 @@ pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnost
     let t = Instant::now();
     let opaque = opacity::build(&mdp, &secret);
     timings.opaque = ms(t);
+    lp::trace_time(&format!("opaque DFA ({} states, MDP {})", opaque.dfa.n_states(), mdp.n_states()), t);
 
     let t = Instant::now();
     let product = product::build(&mdp, &task, &opaque);
     timings.product = ms(t);
+    lp::trace_time(&format!("product ({} states)", product.n_states()), t);
     timings.total = ms(t0);
     Ok((Built { checked, mdp, task, secret, opaque, product, timings }, warnings))
 }
@@ -227,9 +229,18 @@ fn solver_error(msg: impl Into<String>) -> Diagnostic {
         .help("this is a bug or a numerically hard instance; please report it together with the scenario file")
 }
 
+/// The exact solver failed where clarabel then found a verified answer.
+fn fallback_warning(what: &str, why: &str) -> Diagnostic {
+    Diagnostic::warning(
+        Code::SolverFallback,
+        format!("{what}: the exact solver failed ({why}); clarabel solved it instead"),
+    )
+    .help("the result passed every check; please report the scenario, the exact solver should not fail on it")
+}
+
 /// Compiles a scenario to verified policies, one per threshold.
 pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (built, warnings) = build(source, opts.variant.as_deref())?;
+    let (built, mut warnings) = build(source, opts.variant.as_deref())?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
     let objective = match opts.objective.or(checked.objective) {
@@ -282,12 +293,17 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         .max_task()
         .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
     let max_task = best.task_probability.min(1.0);
+    if let Some(why) = &best.fallback {
+        warnings.push(fallback_warning("computing the largest task probability", why));
+    }
     let max_task_ms = ms(t);
+    lp::trace_time(&format!("largest task probability ({} states)", task_only.n_states()), t);
     // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
     // its policy is lifted back and evaluated on the full product.
     let t_q = Instant::now();
     let quotient = product::bisim::quotient(&product);
     timings.product += ms(t_q);
+    lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
     let t = Instant::now();
     let lp = Lp::new(&quotient.mdp, opts.solver);
     let (lp_variables, lp_constraints) = lp.size();
@@ -324,6 +340,11 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     // above allows 1e-9) is solved at the maximum.
     let capped: Vec<f64> = thresholds.iter().map(|&(eps, _)| eps.min(max_task)).collect();
     let occupancies = lp.sweep(goal, &capped);
+    for (&(eps, _), occ) in thresholds.iter().zip(&occupancies) {
+        if let Ok(lp::Occupancy { fallback: Some(why), .. }) = occ {
+            warnings.push(fallback_warning(&format!("threshold {}", check::fmt_num(eps)), why));
+        }
+    }
     let jobs: Vec<(f64, Result<lp::Occupancy, LpError>)> = thresholds.iter().map(|t| t.0).zip(occupancies).collect();
     let check_one = |(eps, occ): &(f64, Result<lp::Occupancy, LpError>)| {
         let eps = *eps;
@@ -338,12 +359,16 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
             }
             Err(LpError::Solver(m)) => return Err(vec![solver_error(format!("threshold {eps}: {m}"))]),
         };
+        let t = Instant::now();
         let pol = policy::extract(&quotient.mdp, occ)
             .and_then(|qp| policy::lift(&product, &quotient, &qp))
             .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
+        lp::trace_time("extract and lift the policy", t);
+        let t = Instant::now();
         // Numbers are checked, not trusted: evaluate the lifted policy on the full product.
         let ev = evaluate(&product, &pol.distributions(product.n_states()))
             .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
+        lp::trace_time("evaluate the policy on the product", t);
         if (ev.opacity - occ.opacity).abs() > TOLERANCE
             || (ev.task_probability - occ.task_probability).abs() > TOLERANCE
         {

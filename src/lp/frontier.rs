@@ -28,7 +28,6 @@
 use super::LpError;
 use super::iterate::{self, GAIN};
 use super::quotient::Transient;
-use crate::sparse::chain::Factors;
 
 /// A deterministic policy and its `(A, T)` at the initial node.
 #[derive(Clone)]
@@ -110,8 +109,8 @@ pub struct Frontier<'a> {
     /// is 1, `found[i]` is `i + 2`): the optimum at their multiplier and its values.
     between: crate::hash::FxMap<(usize, usize), usize>,
     found: Vec<(Vertex, Vec<[f64; 2]>)>,
-    /// Factorizations shared by all the policy iterations.
-    factors: Factors,
+    /// Components and factorizations shared by all the policy iterations.
+    cache: iterate::Cache,
     /// Policy evaluations so far, for the trace.
     pub evaluations: usize,
 }
@@ -125,7 +124,7 @@ impl<'a> Frontier<'a> {
             top: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
             between: Default::default(),
             found: Vec::new(),
-            factors: Factors::default(),
+            cache: iterate::Cache::default(),
             evaluations: 0,
         };
         let mut policy = stop_at_once(t);
@@ -148,7 +147,7 @@ impl<'a> Frontier<'a> {
         policy: &mut [u32],
         allowed: Option<&[bool]>,
     ) -> Result<(Vertex, Vec<[f64; 2]>), String> {
-        let (h, n) = iterate::optimize_among(self.t, w, policy, allowed, Some(&mut self.factors))?;
+        let (h, n) = iterate::optimize_among(self.t, w, policy, allowed, Some(&mut self.cache))?;
         self.evaluations += n;
         let h0 = h[self.t.initial as usize];
         Ok((Vertex { policy: policy.to_vec(), a: self.sign * h0[0], t: h0[1] }, h))

@@ -87,6 +87,8 @@ pub struct Occupancy {
     pub task_probability: f64,
     /// Largest flow residual of the combined solution.
     pub residual: f64,
+    /// Why the default solver failed, when clarabel solved this instead.
+    pub fallback: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -108,6 +110,13 @@ fn trace() -> bool {
     std::env::var_os("OPQ_LP_TRACE").is_some()
 }
 
+/// With `OPQ_LP_TRACE`, prints how long `what` took since `start` (to stderr).
+pub fn trace_time(what: &str, start: std::time::Instant) {
+    if trace() {
+        eprintln!("time: {what}: {:.3} s", start.elapsed().as_secs_f64());
+    }
+}
+
 /// The quotient LP of a product MDP, assembled once and solved per goal and threshold.
 pub struct Lp<'a> {
     p: &'a ProductMdp,
@@ -117,7 +126,10 @@ pub struct Lp<'a> {
 
 impl<'a> Lp<'a> {
     pub fn new(p: &'a ProductMdp, solver: Solver) -> Self {
-        Lp { p, q: quotient::build(p), solver }
+        let t = std::time::Instant::now();
+        let q = quotient::build(p);
+        trace_time(&format!("MEC quotient ({} MECs, {} nodes)", q.mecs.count, q.mdp.n_nodes()), t);
+        Lp { p, q, solver }
     }
 
     /// Variables and constraints of the LP that is actually solved (the quotient).
@@ -128,24 +140,47 @@ impl<'a> Lp<'a> {
     /// The largest achievable task probability and an occupancy that achieves it.
     pub fn max_task(&self) -> Result<Occupancy, LpError> {
         let t = &self.q.mdp;
-        let (x, value) = match self.solver {
+        match self.solver {
             Solver::PolicyIteration => {
-                let s = frontier::max_task(t)?;
-                (s.x, Some(s.bound))
+                let exact = frontier::max_task(t).map_err(LpError::from).and_then(|s| {
+                    let occ = self.finish(&s.x)?;
+                    // Policy iteration's own value of its policy against the occupancy's.
+                    if (occ.task_probability - s.bound).abs() > TOLERANCE {
+                        return Err(LpError::Solver(format!(
+                            "the largest task probability {} differs from its occupancy's {}",
+                            s.bound, occ.task_probability
+                        )));
+                    }
+                    Ok(occ)
+                });
+                self.or_clarabel(exact, [0.0, 1.0], 0.0)
             }
-            Solver::Clarabel => (interior::InteriorLp::new(t).solve(t, [0.0, 1.0], 0.0)?, None),
-        };
-        let occ = self.finish(&x)?;
-        // Policy iteration's own value of its policy against the occupancy's.
-        if let Some(v) = value
-            && (occ.task_probability - v).abs() > TOLERANCE
-        {
-            return Err(LpError::Solver(format!(
-                "the largest task probability {v} differs from its occupancy's {}",
-                occ.task_probability
-            )));
+            Solver::Clarabel => self.clarabel(&interior::InteriorLp::new(t), [0.0, 1.0], 0.0),
         }
+    }
+
+    /// clarabel's answer for `w · r` subject to `Pr(task) ≥ eps`, checked.
+    fn clarabel(&self, lp: &interior::InteriorLp, w: [f64; 2], eps: f64) -> Result<Occupancy, LpError> {
+        let x = lp.solve(&self.q.mdp, w, eps)?;
+        let occ = self.finish(&x)?;
+        self.task_bound(&occ, eps)?;
         Ok(occ)
+    }
+
+    /// The exact route's answer or, where it failed (not where it proved the threshold
+    /// infeasible), clarabel's, marked with the reason: an answer wherever the LP has one.
+    fn or_clarabel(&self, exact: Result<Occupancy, LpError>, w: [f64; 2], eps: f64) -> Result<Occupancy, LpError> {
+        match exact {
+            Err(LpError::Solver(why)) => {
+                let mut occ = self.clarabel(&interior::InteriorLp::new(&self.q.mdp), w, eps).map_err(|e| match e {
+                    LpError::Solver(m) => LpError::Solver(format!("{why}; clarabel too: {m}")),
+                    e => e,
+                })?;
+                occ.fallback = Some(why);
+                Ok(occ)
+            }
+            other => other,
+        }
     }
 
     /// Solves for `goal` subject to `Pr(task) ≥ eps` for each `eps`, and verifies each
@@ -155,38 +190,37 @@ impl<'a> Lp<'a> {
         let sign = goal.sign();
         match self.solver {
             Solver::PolicyIteration => {
-                let mut f = match frontier::Frontier::new(t, sign) {
-                    Ok(f) => f,
-                    Err(e) => return eps.iter().map(|_| Err(e.clone())).collect(),
-                };
+                let start = std::time::Instant::now();
+                let mut f = frontier::Frontier::new(t, sign);
+                trace_time("the two ends of the frontier", start);
                 eps.iter()
                     .map(|&e| {
-                        let before = f.evaluations;
-                        let s = f.solve(e)?;
-                        if trace() {
-                            eprintln!(
-                                "lp (policy iteration): {} nodes, {} choices: threshold {e}: multiplier {:.6}, {} policy evaluations",
-                                t.n_nodes(),
-                                t.n_choices(),
-                                s.lambda,
-                                f.evaluations - before
-                            );
-                        }
-                        let occ = self.finish(&s.x)?;
-                        certify(sign * occ.opacity, s.bound)?;
-                        self.task_bound(&occ, e)?;
-                        Ok(occ)
+                        let exact = f.as_mut().map_err(|e| e.clone()).and_then(|f| {
+                            let before = f.evaluations;
+                            let start = std::time::Instant::now();
+                            let s = f.solve(e)?;
+                            trace_time("solve", start);
+                            if trace() {
+                                eprintln!(
+                                    "lp (policy iteration): {} nodes, {} choices: threshold {e}: multiplier {:.6}, {} policy evaluations",
+                                    t.n_nodes(),
+                                    t.n_choices(),
+                                    s.lambda,
+                                    f.evaluations - before
+                                );
+                            }
+                            let occ = self.finish(&s.x)?;
+                            certify(sign * occ.opacity, s.bound)?;
+                            self.task_bound(&occ, e)?;
+                            Ok(occ)
+                        });
+                        self.or_clarabel(exact, [sign, 0.0], e)
                     })
                     .collect()
             }
             Solver::Clarabel => {
                 let lp = interior::InteriorLp::new(t);
-                crate::parallel::map(eps, |&e| {
-                    let x = lp.solve(t, [sign, 0.0], e)?;
-                    let occ = self.finish(&x)?;
-                    self.task_bound(&occ, e)?;
-                    Ok(occ)
-                })
+                crate::parallel::map(eps, |&e| self.clarabel(&lp, [sign, 0.0], e))
             }
         }
     }
@@ -208,7 +242,9 @@ impl<'a> Lp<'a> {
         for (j, &c) in self.q.choice.iter().enumerate() {
             m[c as usize] = x[j].max(0.0);
         }
+        let t = std::time::Instant::now();
         recover::recover(self.p, &self.q.mecs, &mut m).map_err(LpError::Solver)?;
+        trace_time("recover the moves inside MECs", t);
         self.verify(m)
     }
 
@@ -236,7 +272,7 @@ impl<'a> Lp<'a> {
         if !(residual <= TOLERANCE) {
             return Err(LpError::Solver(format!("flow residual {residual:e} exceeds {TOLERANCE:e}")));
         }
-        Ok(Occupancy { m, opacity, task_probability: task, residual })
+        Ok(Occupancy { m, opacity, task_probability: task, residual, fallback: None })
     }
 }
 

@@ -1,22 +1,24 @@
 //! The moves inside each maximal end component, given the quotient's occupancy of its
 //! exits: the flow that enters the MEC must be carried to the states where it leaves.
 //!
-//! For each state `s` where exits are taken, the flow is carried there by the policy
-//! that reaches `s` in the fewest expected moves inside the MEC (policy iteration on a
-//! small MDP with cost 1 per move, started from the backward breadth-first one, which
-//! surely reaches `s`), and the MEC's inflow is split among the exit states in
-//! proportion to what leaves from each. The result is exact: every flow equation of the
-//! original LP holds, and no move loops needlessly.
+//! One linear solve per MEC, whatever its number of exit states. Let `σ` choose every
+//! internal choice of a state with the same probability (a MEC is strongly connected
+//! under its internal choices, so `σ`'s chain on it is irreducible), and let `z(v)` be
+//! the flow that moves on from `v`. The flow equations of the original LP inside the
+//! MEC are `z − Pσᵀ z = b − out` (`b` the inflow from outside, `out` the exits taken at
+//! each state), a singular system whose right-hand side sums to zero: its solutions are
+//! one particular solution plus any multiple of `σ`'s stationary measure `π`. Both come
+//! from one factorization, with `z` and `π` pinned at a reference state `r` (the chain
+//! with `r` removed leaks, so the reduced system is regular); the smallest multiple of
+//! `π` that makes `z ≥ 0` is added, so at some state nothing circulates. The result is
+//! exact: every flow equation of the original LP holds (checked afterwards).
+//!
+//! (This replaced one policy iteration per exit state, "reach it in the fewest moves",
+//! which on a two-drone grid ran 1,000 rounds on one 894-state MEC without settling.)
 
-use super::iterate;
 use super::mec::{Mecs, NONE};
-use super::quotient::Transient;
 use crate::product::ProductMdp;
-
-/// Exits carrying less than this fraction of a MEC's flow are rounding noise (an
-/// interior-point answer has plenty); the flow check afterwards bounds what ignoring
-/// them costs.
-const NOISE: f64 = 1e-12;
+use crate::sparse::chain::{self, Chain};
 
 pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String> {
     if mecs.count == 0 {
@@ -39,6 +41,7 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
         }
     }
     let mut local = vec![u32::MAX; n];
+    let mut row: Vec<(u32, f64)> = Vec::new();
     for mem in &members {
         let total: f64 = mem.iter().map(|&v| out[v as usize]).sum();
         if !(total > 0.0) {
@@ -47,21 +50,52 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
         for (a, &v) in mem.iter().enumerate() {
             local[v as usize] = a as u32;
         }
-        let b: Vec<f64> = mem.iter().map(|&v| inflow[v as usize]).collect();
-        // The inflow is split among the exit states that carry more than noise.
-        let routed: f64 = mem.iter().map(|&v| out[v as usize]).filter(|&o| o > NOISE * total).sum();
-        for (si, &s) in mem.iter().enumerate() {
-            if out[s as usize] <= NOISE * total {
-                continue;
+        // The reference: where the most flow leaves (the first such state).
+        let r = (0..mem.len()).fold(0, |best, a| if out[mem[a] as usize] > out[mem[best] as usize] { a } else { best });
+        // σ's chain with `r` cut out (no row, no moves into it); what `r` sends out is
+        // the right-hand side for `π`.
+        let mut cut = Chain::new();
+        let mut rhs = vec![[0.0f64; 2]; mem.len()];
+        for (a, &v) in mem.iter().enumerate() {
+            row.clear();
+            let k = p.choices(v).filter(|&c| mecs.internal[c]).count() as f64;
+            for c in p.choices(v).filter(|&c| mecs.internal[c]) {
+                row.extend(p.succs(c).map(|e| (local[p.succ_target[e] as usize], p.succ_prob[e] / k)));
             }
-            let share = out[s as usize] / routed;
-            let (t, choice) = reach(p, mecs, mem, &local, si);
-            let mut policy = attractor(&t, si)?;
-            iterate::optimize(&t, [1.0, 0.0], &mut policy)?;
-            let x = iterate::visits_from(&t, &policy, &b)?;
-            for (a, &c) in policy.iter().enumerate() {
-                if a != si {
-                    m[choice[c as usize] as usize] += share * x[a];
+            crate::sparse::sum_duplicates(&mut row);
+            if a == r {
+                for &(b, pr) in row.iter().filter(|e| e.0 as usize != r) {
+                    rhs[b as usize][1] += pr;
+                }
+                cut.push_row([]);
+            } else {
+                cut.push_row(row.iter().copied().filter(|e| e.0 as usize != r));
+                rhs[a][0] = inflow[v as usize] - out[v as usize];
+            }
+        }
+        let start = std::time::Instant::now();
+        let x = chain::visits_many(&cut, &rhs)?;
+        super::trace_time(&format!("recover: a MEC of {} states, {} moves", mem.len(), cut.target.len()), start);
+        // z + c·π ≥ 0 with the least c (π(r) = 1, z(r) = 0).
+        let mut c = 0.0f64;
+        for (_, xa) in x.iter().enumerate().filter(|&(a, _)| a != r) {
+            let (z, pi) = (xa[0], xa[1]);
+            if z < 0.0 {
+                if !(pi > 0.0) {
+                    return Err("an end component is not strongly connected under its internal moves".into());
+                }
+                c = c.max(-z / pi);
+            }
+        }
+        for (a, &v) in mem.iter().enumerate() {
+            let z = if a == r { c } else { (x[a][0] + c * x[a][1]).max(0.0) };
+            if !z.is_finite() {
+                return Err(format!("the flow inside an end component of {} states is not finite", mem.len()));
+            }
+            if z > 0.0 {
+                let k = p.choices(v).filter(|&c| mecs.internal[c]).count() as f64;
+                for ch in p.choices(v).filter(|&c| mecs.internal[c]) {
+                    m[ch] += z / k;
                 }
             }
         }
@@ -72,56 +106,60 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
     Ok(())
 }
 
-/// The MDP "reach `mem[si]` inside the MEC": local states, the internal choices with
-/// reward −1 each, and at the target a single choice that ends the run. Returns it with
-/// the product choice of each of its choices (`u32::MAX` for the end).
-fn reach(p: &ProductMdp, mecs: &Mecs, mem: &[u32], local: &[u32], si: usize) -> (Transient, Vec<u32>) {
-    let mut t = Transient::empty(0);
-    let mut choice = Vec::new();
-    let mut succ: Vec<(u32, f64)> = Vec::new();
-    for (a, &v) in mem.iter().enumerate() {
-        if a == si {
-            t.push_choice(&[], [0.0, 0.0]);
-            choice.push(u32::MAX);
-        } else {
-            for c in p.choices(v).filter(|&c| mecs.internal[c]) {
-                succ.clear();
-                succ.extend(p.succs(c).map(|e| (local[p.succ_target[e] as usize], p.succ_prob[e])));
-                crate::sparse::sum_duplicates(&mut succ);
-                t.push_choice(&succ, [-1.0, 0.0]);
-                choice.push(c as u32);
-            }
-        }
-        t.end_node();
-    }
-    (t, choice)
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lp::mec;
+    use crate::product::{ProductState, START, STOP};
 
-/// A policy that surely reaches `target`: each state takes a choice that can move it
-/// one breadth-first layer closer.
-fn attractor(t: &Transient, target: usize) -> Result<Vec<u32>, String> {
-    let n = t.n_nodes();
-    let mut preds: Vec<Vec<(u32, u32)>> = vec![Vec::new(); n];
-    for u in 0..n {
-        for c in t.choices(u) {
-            for e in t.succs(c) {
-                preds[t.succ_node[e] as usize].push((u as u32, c as u32));
+    /// `v0` moves into a ring of `k` states; each ring state can move on, move either
+    /// way at random, or stop. Flow leaves by stopping at three states in given amounts:
+    /// the recovered moves must satisfy every flow equation, with no negative flow.
+    #[test]
+    fn the_flow_reaches_every_exit_in_its_amount() {
+        let k = 7u32;
+        let states = (0..=k).map(|i| ProductState { mdp: i, task: 0, opaque: 0 }).collect();
+        let mut p = ProductMdp::with_states(states);
+        let choice = |p: &mut ProductMdp, action: u32, to: &[(u32, f64)]| {
+            for &(t, pr) in to {
+                p.succ_target.push(t);
+                p.succ_prob.push(pr);
+            }
+            p.succ_start.push(p.succ_target.len() as u32);
+            p.choice_action.push(action);
+            p.task_reward.push(false);
+            p.opaque_reward.push(false);
+        };
+        choice(&mut p, START, &[(1, 1.0)]);
+        p.choice_start.push(p.choice_action.len() as u32);
+        let ring = |v: u32| 1 + (v - 1 + k) % k;
+        for v in 1..=k {
+            choice(&mut p, 0, &[(ring(v + 1), 1.0)]);
+            choice(&mut p, 1, &[(ring(v + 1), 0.5), (ring(v + k - 1), 0.5)]);
+            choice(&mut p, STOP, &[]);
+            p.choice_start.push(p.choice_action.len() as u32);
+        }
+        let mecs = mec::decompose(&p);
+        assert_eq!(mecs.count, 1);
+        let mut m = vec![0.0; p.n_choices()];
+        m[0] = 1.0; // the start
+        let stop = |v: u32| p.choices(v).last().unwrap();
+        for (v, amount) in [(2, 0.25), (5, 0.6), (7, 0.15)] {
+            m[stop(v)] = amount;
+        }
+        recover(&p, &mecs, &mut m).unwrap();
+        let mut balance = vec![0.0; p.n_states()];
+        balance[0] = -1.0;
+        for v in 0..p.n_states() as u32 {
+            for c in p.choices(v) {
+                assert!(m[c] >= 0.0, "negative flow {} on choice {c}", m[c]);
+                balance[v as usize] += m[c];
+                for e in p.succs(c) {
+                    balance[p.succ_target[e] as usize] -= p.succ_prob[e] * m[c];
+                }
             }
         }
+        assert!(balance.iter().all(|b| b.abs() < 1e-12), "flow residuals {balance:?}");
+        assert_eq!([2, 5, 7].map(|v| m[stop(v)]), [0.25, 0.6, 0.15], "the exits are as given");
     }
-    let mut policy = vec![u32::MAX; n];
-    policy[target] = t.choice_start[target];
-    let mut queue = std::collections::VecDeque::from([target as u32]);
-    while let Some(w) = queue.pop_front() {
-        for &(u, c) in &preds[w as usize] {
-            if policy[u as usize] == u32::MAX {
-                policy[u as usize] = c;
-                queue.push_back(u);
-            }
-        }
-    }
-    if policy.contains(&u32::MAX) {
-        return Err("an end component is not strongly connected".into());
-    }
-    Ok(policy)
 }

@@ -45,8 +45,12 @@ impl Policy {
 ///
 /// Solver residue can leave a choice with a little mass that leads to a state
 /// whose own occupancy is zero: such a choice is dropped too (and its state's
-/// distribution renormalized), so the policy is defined wherever it goes. The value of
-/// the result is checked by evaluation afterwards, so nothing here can hide an error.
+/// distribution renormalized), so the policy is defined wherever it goes. But where
+/// that choice is all its state does, the state it leads to is reached, with a
+/// probability too small for a double (a task `X X … X a` goes 480 moves deep, 0.2^480
+/// is 0): there the policy stops, which changes no value by a representable amount.
+/// The value of the result is checked by evaluation afterwards, so nothing here can
+/// hide an error.
 pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
     let n = p.n_states();
     let total: Vec<f64> = (0..n as u32).map(|v| p.choices(v).map(|c| occ.m[c]).sum()).collect();
@@ -56,20 +60,30 @@ pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
             banned[c] = !(t > 0.0) || occ.m[c] / t < NEGLIGIBLE;
         }
     }
+    // States reached with a vanishing probability, where the policy stops.
+    let mut vanishing = vec![false; n];
+    let stop_of = |v: u32| p.choices(v).find(|&c| p.choice_action[c] == crate::product::STOP);
     'retry: loop {
         let mut seen = vec![false; n];
         let mut stack = vec![ProductMdp::INITIAL];
         seen[ProductMdp::INITIAL as usize] = true;
         let mut rows = Vec::new();
         while let Some(v) = stack.pop() {
-            let live: Vec<usize> = p.choices(v).filter(|&c| !banned[c]).collect();
+            let live: Vec<usize> = match vanishing[v as usize] {
+                true => stop_of(v).into_iter().collect(),
+                false => p.choices(v).filter(|&c| !banned[c]).collect(),
+            };
             if live.is_empty() {
                 return Err(format!("the policy reaches product state {v}, where the occupancy is zero"));
             }
             for &c in &live {
                 for e in p.succs(c) {
                     let t = p.succ_target[e] as usize;
-                    if p.succ_prob[e] > 0.0 && !p.choices(t as u32).any(|d| !banned[d]) {
+                    if p.succ_prob[e] > 0.0 && !vanishing[t] && !p.choices(t as u32).any(|d| !banned[d]) {
+                        if live.len() == 1 && stop_of(t as u32).is_some() {
+                            vanishing[t] = true;
+                            continue;
+                        }
                         // `c` leads where the policy is undefined: drop it, start again.
                         banned[c] = true;
                         continue 'retry;
@@ -86,7 +100,10 @@ pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
                 }
             }
             let s: f64 = live.iter().map(|&c| occ.m[c]).sum();
-            let actions = live.iter().map(|&c| (c as u32, occ.m[c] / s)).collect();
+            let actions = match vanishing[v as usize] {
+                true => vec![(live[0] as u32, 1.0)],
+                false => live.iter().map(|&c| (c as u32, occ.m[c] / s)).collect(),
+            };
             rows.push(PolicyRow { state: v, occupancy: total[v as usize], actions });
         }
         rows.sort_by_key(|r| {

@@ -9,8 +9,9 @@
 //!
 //! Partition refinement: a state's signature is its class and, per choice, the action,
 //! the rewards and the sorted (class, probability) pairs of its successors; a class is
-//! split by signature, and only the classes of the predecessors of states that changed
-//! class are looked at again, until nothing changes. Probabilities are compared
+//! split by signature, and only the predecessors of states that changed class are
+//! looked at again (the largest part of a split keeps its class), until nothing
+//! changes. Probabilities are compared
 //! after rounding to 2^-40, far below the 1e-6 at which results are checked.
 
 use super::ProductMdp;
@@ -57,7 +58,12 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
     let (mut key, mut acc) = (Vec::new(), Vec::new());
     let mut groups: FxMap<Vec<i64>, usize> = FxMap::default();
     let mut parts: Vec<Vec<u32>> = Vec::new();
-    // Only classes with a member whose successors changed class can split.
+    // Only classes with a member whose successors changed class can split, and only
+    // such members ("dirty") can differ from the rest: the others kept their signature,
+    // which they shared when their class was last split. So a split costs its dirty
+    // members, and the largest part keeps the class, the smaller ones move: each state
+    // moves O(log n) times, not once per round.
+    let mut dirty = vec![true; n];
     let mut touched: Vec<u32> = vec![0];
     let mut is_touched = vec![false; 1];
     while !touched.is_empty() {
@@ -65,7 +71,17 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
         for &b in &touched {
             groups.clear();
             parts.clear();
-            for &v in &members[b as usize] {
+            // The clean members form one part, under the signature of the first of them.
+            let mem = std::mem::take(&mut members[b as usize]);
+            if let Some(&v) = mem.iter().find(|&&v| !dirty[v as usize]) {
+                signature(p, &class, v, &mut key, &mut acc);
+                groups.insert(key.clone(), 0);
+                parts.push(mem.iter().copied().filter(|&v| !dirty[v as usize]).collect());
+            }
+            for &v in &mem {
+                if !std::mem::replace(&mut dirty[v as usize], false) {
+                    continue;
+                }
                 signature(p, &class, v, &mut key, &mut acc);
                 let g = match groups.get(&key) {
                     Some(&g) => g,
@@ -78,11 +94,13 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
                 parts[g].push(v);
             }
             if parts.len() == 1 {
+                members[b as usize] = parts.pop().unwrap_or_default();
                 continue;
             }
-            // The part holding the first member keeps the class; the others are new.
-            members[b as usize] = std::mem::take(&mut parts[0]);
-            for part in parts.drain(1..) {
+            // The largest part (the first of them) keeps the class; the others are new.
+            let keep = (0..parts.len()).fold(0, |k, g| if parts[g].len() > parts[k].len() { g } else { k });
+            members[b as usize] = std::mem::take(&mut parts[keep]);
+            for part in parts.drain(..).filter(|p| !p.is_empty()) {
                 let id = members.len() as u32;
                 for &v in &part {
                     class[v as usize] = id;
@@ -95,6 +113,7 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
         touched.clear();
         for &w in &changed {
             for &v in &preds[w as usize] {
+                dirty[v as usize] = true;
                 let b = class[v as usize];
                 if !is_touched[b as usize] {
                     is_touched[b as usize] = true;

@@ -339,10 +339,17 @@ pub fn values_after<const K: usize>(
 /// Expected visits `x = b + Pᵀ x` of every state, for the start distribution `b`.
 /// Fails if runs enter a closed component.
 pub fn visits(c: &Chain, b: &[f64]) -> Result<Vec<f64>, String> {
+    let b: Vec<[f64; 1]> = b.iter().map(|&v| [v]).collect();
+    Ok(visits_many(c, &b)?.into_iter().map(|x| x[0]).collect())
+}
+
+/// [`visits`] for `K` right-hand sides at once (of any sign), one factorization per
+/// component serving all of them.
+pub fn visits_many<const K: usize>(c: &Chain, b: &[[f64; K]]) -> Result<Vec<[f64; K]>, String> {
     let comps = components(c);
     let incoming = c.transpose();
     let n = c.n();
-    let mut x = vec![0.0f64; n];
+    let mut x = vec![[0.0f64; K]; n];
     let mut local = Local { id: vec![u32::MAX; n] };
     for k in (0..comps.count()).rev() {
         let mem = comps.of(k);
@@ -354,46 +361,46 @@ pub fn visits(c: &Chain, b: &[f64]) -> Result<Vec<f64>, String> {
                 if v == u {
                     stay += incoming.prob[e];
                 } else {
-                    acc += incoming.prob[e] * x[v];
+                    (0..K).for_each(|j| acc[j] += incoming.prob[e] * x[v][j]);
                 }
             }
-            if acc != 0.0 && stay >= 1.0 - CLOSED {
+            if acc.iter().any(|&a| a != 0.0) && stay >= 1.0 - CLOSED {
                 return Err(never_stops());
             }
-            x[u] = if acc == 0.0 { 0.0 } else { acc / (1.0 - stay) };
+            x[u] = acc.map(|a| if a == 0.0 { 0.0 } else { a / (1.0 - stay) });
             continue;
         }
         local.enter(mem);
         let mut q: Vec<Vec<(usize, f64)>> = vec![Vec::new(); mem.len()];
-        let mut base = vec![0.0; mem.len()];
+        let mut rhs: Vec<Vec<f64>> = vec![vec![0.0; mem.len()]; K];
         let mut leaks = false;
         for (a, &u) in mem.iter().enumerate() {
-            base[a] = b[u as usize];
+            (0..K).for_each(|j| rhs[j][a] = b[u as usize][j]);
             for e in incoming.row(u as usize) {
                 let v = incoming.target[e];
                 if local.get(v).is_none() {
-                    base[a] += incoming.prob[e] * x[v as usize];
+                    (0..K).for_each(|j| rhs[j][a] += incoming.prob[e] * x[v as usize][j]);
                 }
             }
-            let inside: f64 = c.row(u as usize).filter(|&e| local.get(c.target[e]).is_some()).map(|e| c.prob[e]).sum();
+            let mut inside = 0.0;
             for e in c.row(u as usize) {
                 if let Some(t) = local.get(c.target[e]) {
                     q[a].push((t, c.prob[e]));
+                    inside += c.prob[e];
                 }
             }
             leaks |= inside < 1.0 - CLOSED;
         }
         local.leave(mem);
-        if base.iter().all(|&v| v == 0.0) {
+        if rhs.iter().flatten().all(|&v| v == 0.0) {
             continue; // never entered
         }
         if !leaks {
             return Err(never_stops());
         }
-        let mut rhs = vec![base];
         super::lu::solve(&q, true, &mut rhs)?;
         for (a, &u) in mem.iter().enumerate() {
-            x[u as usize] = rhs[0][a];
+            (0..K).for_each(|j| x[u as usize][j] = rhs[j][a]);
         }
     }
     Ok(x)
