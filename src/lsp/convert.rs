@@ -8,6 +8,7 @@ use lsp_types::{
 };
 
 /// Converts one diagnostic. Diagnostics with no place in the file go on the first line.
+/// Control characters from the source are escaped (`\u{1b}`), as on the terminal.
 pub fn diagnostic(d: &diag::Diagnostic, uri: &Uri, text: &str, lines: &LineIndex) -> lsp_types::Diagnostic {
     let range = match &d.primary {
         Some((span, _)) => lines.range(text, *span),
@@ -23,12 +24,13 @@ pub fn diagnostic(d: &diag::Diagnostic, uri: &Uri, text: &str, lines: &LineIndex
     if let Some(help) = &d.help {
         message.push_str(&format!("\nhelp: {help}"));
     }
+    let message = diag::escape_controls(&message).into_owned();
     let related: Vec<DiagnosticRelatedInformation> = d
         .secondary
         .iter()
         .map(|(span, label)| DiagnosticRelatedInformation {
             location: Location { uri: uri.clone(), range: lines.range(text, *span) },
-            message: label.clone(),
+            message: diag::escape_controls(label).into_owned(),
         })
         .collect();
     let unnecessary = matches!(
@@ -84,5 +86,18 @@ mod tests {
         assert_eq!(l.range.start, Position::new(0, 0));
         assert_eq!(l.severity, Some(DiagnosticSeverity::WARNING));
         assert!(l.related_information.is_none());
+    }
+
+    #[test]
+    fn control_characters_are_escaped() {
+        let text = "scenario \u{1b}]0;x\u{7}\n";
+        let lines = LineIndex::new(text);
+        let uri: Uri = "file:///tmp/x.opq".parse().unwrap();
+        let d = Diagnostic::error(Code::Syntax, "found `\u{1b}]0;x\u{7}`")
+            .at(Span::new(9, 10), "bad \u{1b}")
+            .also(Span::new(0, 1), "\u{9b}");
+        let l = diagnostic(&d, &uri, text, &lines);
+        assert_eq!(l.message, "found `\\u{1b}]0;x\\u{7}`\nbad \\u{1b}");
+        assert_eq!(l.related_information.unwrap()[0].message, "\\u{9b}");
     }
 }

@@ -71,6 +71,7 @@ pub fn keyword_doc(word: &str) -> Option<&'static str> {
 }
 
 /// An open document: its current text and the index of the last text that parsed.
+#[derive(Clone)]
 pub struct Doc {
     pub text: String,
     pub lines: LineIndex,
@@ -85,6 +86,7 @@ pub struct Doc {
 }
 
 /// The last text that parsed, and its index.
+#[derive(Clone)]
 pub struct Good {
     pub text: String,
     pub lines: LineIndex,
