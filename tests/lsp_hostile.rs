@@ -13,7 +13,7 @@ const SMALL: &str = "scenario s\nstates a b\nactions go\ninitial a\ntransitions 
 
 struct Server {
     child: Child,
-    stdin: ChildStdin,
+    stdin: Option<ChildStdin>,
     messages: Receiver<Value>,
     next_id: i64,
 }
@@ -22,6 +22,7 @@ impl Server {
     fn start() -> Server {
         let mut child = Command::new(env!("CARGO_BIN_EXE_opq"))
             .arg("lsp")
+            .env("OPQ_LSP_STALL_SECS", "1")
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
@@ -57,7 +58,7 @@ impl Server {
                 }
             }
         });
-        let mut s = Server { child, stdin, messages, next_id: 100 };
+        let mut s = Server { child, stdin: Some(stdin), messages, next_id: 100 };
         let id = s.send_request("initialize", json!({ "processId": null, "rootUri": null, "capabilities": {} }));
         s.response(id);
         s.send(&json!({ "jsonrpc": "2.0", "method": "initialized", "params": {} }));
@@ -66,8 +67,10 @@ impl Server {
 
     fn raw(&mut self, bytes: &[u8]) {
         // The server may have exited already (that is what some tests expect).
-        let _ = self.stdin.write_all(bytes);
-        let _ = self.stdin.flush();
+        if let Some(stdin) = self.stdin.as_mut() {
+            let _ = stdin.write_all(bytes);
+            let _ = stdin.flush();
+        }
     }
 
     fn send(&mut self, v: &Value) {
@@ -242,4 +245,16 @@ fn control_characters_are_escaped_in_diagnostics() {
     let message = d["params"]["diagnostics"][0]["message"].as_str().unwrap().to_string();
     assert!(message.contains("\\u{1b}"), "{message:?}");
     assert!(!message.chars().any(|c| c.is_control() && c != '\n'), "{message:?}");
+}
+
+#[test]
+fn a_body_that_stalls_is_reported_not_waited_on_silently() {
+    let mut s = Server::start();
+    // Fewer bytes than the Content-Length says, and then nothing.
+    s.raw(b"Content-Length: 500\r\n\r\n{\"jsonrpc\":\"2.0\"");
+    let log = s.wait_for("a warning", |v| v["method"] == "window/logMessage", |_| {});
+    assert!(log["params"]["message"].as_str().unwrap().contains("500 bytes"), "{log}");
+    // Closing the input ends the server (without `exit`: code 1).
+    s.stdin = None;
+    assert_eq!(s.exit_code(), 1);
 }

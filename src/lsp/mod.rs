@@ -87,8 +87,10 @@ enum Out {
 pub fn run() -> i32 {
     let (events, inbox) = channel::<Event>();
     let to_loop = events.clone();
+    let watch = Arc::new(BodyWatch::default());
+    let reader_watch = watch.clone();
     let reader = std::thread::Builder::new().name("opq-lsp-reader".into()).spawn(move || {
-        read_messages(std::io::stdin().lock(), |m| to_loop.send(Event::In(m)).is_ok());
+        read_watched(std::io::stdin().lock(), &reader_watch, |m| to_loop.send(Event::In(m)).is_ok());
         let _ = to_loop.send(Event::Closed);
     });
     if let Err(e) = reader {
@@ -131,7 +133,7 @@ pub fn run() -> i32 {
         return 1;
     }
     let mut server = Server { docs: HashMap::new(), texts: HashMap::new(), out, jobs, latest, seq: 0 };
-    let code = server.serve(&inbox);
+    let code = server.serve(&inbox, &watch);
     // Closing the channel ends the writer once it has written everything. The reader
     // may still wait on stdin and the analysis may still run; the process exits without them.
     drop(server);
@@ -194,7 +196,34 @@ fn parse_error(message: String) -> Incoming {
 /// message is passed as [`Incoming::Invalid`]; after a bad header or a body that is not
 /// JSON the reader skips to the next `Content-Length` header, even one inside the bad
 /// frame's bytes. A `Content-Length` past [`MAX_MESSAGE`] is [`Incoming::Fatal`].
-pub fn read_messages(input: impl BufRead, mut send: impl FnMut(Incoming) -> bool) {
+pub fn read_messages(input: impl BufRead, send: impl FnMut(Incoming) -> bool) {
+    read_watched(input, &BodyWatch::default(), send)
+}
+
+/// Since when the reader waits for the rest of a body, and of how many bytes: the
+/// request loop warns when a client stalls inside a message (a wrong Content-Length).
+#[derive(Default)]
+struct BodyWatch(Mutex<Option<(Instant, u64)>>);
+
+impl BodyWatch {
+    fn set(&self, v: Option<(Instant, u64)>) {
+        if let Ok(mut w) = self.0.lock() {
+            *w = v;
+        }
+    }
+    fn get(&self) -> Option<(Instant, u64)> {
+        self.0.lock().ok().and_then(|w| *w)
+    }
+}
+
+/// How long a body may stall before the request loop says so (10 s; the environment
+/// variable `OPQ_LSP_STALL_SECS` changes it, for tests).
+fn stall() -> Duration {
+    let secs = std::env::var("OPQ_LSP_STALL_SECS").ok().and_then(|v| v.parse().ok()).unwrap_or(10);
+    Duration::from_secs(secs)
+}
+
+fn read_watched(input: impl BufRead, watch: &BodyWatch, mut send: impl FnMut(Incoming) -> bool) {
     let mut frames = Frames { input, back: Vec::new() };
     // After a bad frame: drop lines until one holds a Content-Length header.
     let mut skipping = false;
@@ -269,7 +298,10 @@ pub fn read_messages(input: impl BufRead, mut send: impl FnMut(Incoming) -> bool
             )));
             return;
         }
-        let body = match frames.body(length as usize) {
+        watch.set(Some((Instant::now(), length)));
+        let body = frames.body(length as usize);
+        watch.set(None);
+        let body = match body {
             Ok(b) => b,
             Err(got) => {
                 crate::output::message(&format!(
@@ -497,10 +529,34 @@ struct Server {
 impl Server {
     /// The handshake, then messages until `exit`; the exit code: 0 when `shutdown` came
     /// first, 1 otherwise (also when the input ends or cannot go on).
-    fn serve(&mut self, inbox: &Receiver<Event>) -> i32 {
+    fn serve(&mut self, inbox: &Receiver<Event>, watch: &BodyWatch) -> i32 {
         let mut initialized = false;
         let mut shutdown = false;
-        for event in inbox {
+        let mut warned: Option<Instant> = None;
+        let stall = stall();
+        loop {
+            let event = match inbox.recv_timeout(Duration::from_secs(1)) {
+                Ok(e) => e,
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return 1,
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    // Never wait silently inside a message whose bytes do not come.
+                    if let Some((since, length)) = watch.get()
+                        && since.elapsed() > stall
+                        && warned != Some(since)
+                    {
+                        warned = Some(since);
+                        self.log(
+                            MessageType::WARNING,
+                            format!(
+                                "opq lsp: still waiting after {} s for the rest of a message of {length} bytes \
+                                 (its Content-Length); the client may have sent a wrong length",
+                                stall.as_secs()
+                            ),
+                        );
+                    }
+                    continue;
+                }
+            };
             let msg = match event {
                 Event::Closed => return 1,
                 Event::Analysed(a) => {
@@ -563,7 +619,6 @@ impl Server {
                 Message::Response(_) => {}
             }
         }
-        1
     }
 
     fn send(&self, m: Message) {
