@@ -98,6 +98,9 @@ enum Command {
         /// The occupancy LP's solver.
         #[arg(long, value_enum, default_value = "policy-iteration")]
         solver: SolverArg,
+        /// The most states any stage may build (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -136,6 +139,9 @@ enum Command {
         /// The occupancy LP's solver.
         #[arg(long, value_enum, default_value = "policy-iteration")]
         solver: SolverArg,
+        /// The most states any stage may build (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
     /// Evaluate a policy file (from `opq compile --format json`) or the uniform policy exactly.
     Evaluate {
@@ -154,6 +160,9 @@ enum Command {
         format: Option<ReportFormat>,
         #[arg(long)]
         variant: Option<String>,
+        /// The most states any stage may build (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
     /// Run the language server on stdin and stdout (what editors start).
     Lsp,
@@ -246,6 +255,7 @@ fn run(cmd: Command) -> i32 {
             no_timings,
             all_variants,
             solver,
+            max_states,
         } => {
             let src = match read(&file) {
                 Ok(s) => s,
@@ -268,7 +278,13 @@ fn run(cmd: Command) -> i32 {
             };
             let mut compiled = Vec::new();
             for v in variants {
-                let opts = Options { objective, thresholds: threshold.clone(), variant: v, solver: solver.into() };
+                let opts = Options {
+                    objective,
+                    thresholds: threshold.clone(),
+                    variant: v,
+                    solver: solver.into(),
+                    limits: crate::limit::Limits { max_states: max_states as usize },
+                };
                 match pipeline::compile(&src, &opts) {
                     Ok((c, warnings)) => {
                         report(&warnings, &name, &src);
@@ -357,11 +373,13 @@ fn run(cmd: Command) -> i32 {
             emit(None, &text)
         }
         Command::Lsp => crate::lsp::run(),
-        Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver } => {
-            simulate_command(&file, objective, threshold, runs, seed, format, variant, solver)
+        Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver, max_states } => {
+            let limits = crate::limit::Limits { max_states: max_states as usize };
+            simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits)
         }
-        Command::Evaluate { file, policy, uniform, threshold, format, variant } => {
-            evaluate_command(&file, policy.as_deref(), uniform, threshold, format, variant)
+        Command::Evaluate { file, policy, uniform, threshold, format, variant, max_states } => {
+            let limits = crate::limit::Limits { max_states: max_states as usize };
+            evaluate_command(&file, policy.as_deref(), uniform, threshold, format, variant, limits)
         }
         Command::Explain { code } => match code {
             None => {
@@ -397,6 +415,7 @@ fn simulate_command(
     format: Option<ReportFormat>,
     variant: Option<String>,
     solver: SolverArg,
+    limits: crate::limit::Limits,
 ) -> i32 {
     let src = match read(file) {
         Ok(s) => s,
@@ -411,6 +430,7 @@ fn simulate_command(
         thresholds: threshold,
         variant,
         solver: solver.into(),
+        limits,
     };
     let (compiled, warnings) = match pipeline::compile(&src, &opts) {
         Ok(x) => x,
@@ -446,6 +466,7 @@ fn evaluate_command(
     threshold: Option<f64>,
     format: Option<ReportFormat>,
     variant: Option<String>,
+    limits: crate::limit::Limits,
 ) -> i32 {
     use crate::sim::{Model, load, output};
     if uniform && threshold.is_some() {
@@ -457,7 +478,7 @@ fn evaluate_command(
         Err(code) => return code,
     };
     let name = file.display().to_string();
-    let (built, warnings) = match pipeline::build(&src, variant.as_deref()) {
+    let (built, warnings) = match pipeline::build_within(&src, variant.as_deref(), limits) {
         Ok(x) => x,
         Err(diags) => {
             report(&diags, &name, &src);

@@ -5,13 +5,14 @@
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
 //! [`cli`], [`lsp`] and [`sim`] sit on top. Each stage has its own data type and one
 //! entry function. Shared by the stages: [`sparse`] (sparse LU and Markov-chain
-//! solves), [`hash`], [`parallel`] and [`diag`].
+//! solves), [`hash`], [`parallel`], [`limit`] and [`diag`].
 
 pub mod automata;
 pub mod check;
 pub mod cli;
 pub mod diag;
 pub mod hash;
+pub mod limit;
 pub mod lp;
 pub mod lsp;
 pub mod ltlf;

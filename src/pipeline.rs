@@ -4,6 +4,7 @@
 
 use crate::check::{self, Checked};
 use crate::diag::{Code, Diagnostic, Span};
+use crate::limit::{Exceeded, Limits};
 use crate::lp::{self, Goal, Lp, LpError, Solver, TOLERANCE};
 use crate::ltlf::{self, LtlfDfa};
 use crate::model::{self, Mdp};
@@ -21,6 +22,8 @@ pub struct Options {
     pub variant: Option<String>,
     /// The algorithm for the occupancy LP.
     pub solver: Solver,
+    /// The size limits (`--max-states`).
+    pub limits: Limits,
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -192,13 +195,66 @@ pub struct Built {
     pub timings: Timings,
 }
 
-/// Runs every stage up to the product MDP.
+/// Runs every stage up to the product MDP, within the default size limits.
 pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
+    build_within(source, variant, Limits::default())
+}
+
+/// Runs every stage up to the product MDP, refusing with `opq::limit` what would pass
+/// `limits`.
+pub fn build_within(
+    source: &str,
+    variant: Option<&str>,
+    limits: Limits,
+) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
     let (checked, warnings) = front_end(source, variant);
     let Some(checked) = checked else {
         return Err(warnings);
     };
+    build_checked(source, checked, warnings, limits, t0)
+}
+
+/// The declarations of `source` (top level) whose keyword is one of `keywords`, with a
+/// label each: what a size limit points at.
+fn drivers(source: &str, keywords: &[&str]) -> Vec<(Span, String)> {
+    let Ok(ast) = syntax::parse(source) else { return Vec::new() };
+    ast.decls
+        .iter()
+        .filter_map(|d| {
+            let kw = &source[d.keyword.start..d.keyword.end];
+            keywords.contains(&kw).then(|| {
+                let label = match kw {
+                    "grid" | "states" => "the model's states",
+                    "drone" => "multiplies the states by its route positions",
+                    "sensor" => "its readings are observation letters",
+                    "secret" => "the secret's automaton",
+                    "task" => "the task's automaton",
+                    _ => "drives the size",
+                };
+                (d.span, label.to_string())
+            })
+        })
+        .collect()
+}
+
+fn refuse(source: &str, e: Exceeded, keywords: &[&str], limits: Limits) -> Vec<Diagnostic> {
+    vec![e.diagnostic(&drivers(source, keywords), limits)]
+}
+
+fn build_checked(
+    source: &str,
+    checked: Checked,
+    warnings: Vec<Diagnostic>,
+    limits: Limits,
+    t0: Instant,
+) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
+    // Drones multiply the grid: bound the states before lowering.
+    let estimate = model::estimate_states(&checked);
+    if estimate > limits.max_states as u64 {
+        let e = Exceeded::states("the model (grid cells × drone positions)", estimate, limits.max_states, true);
+        return Err(refuse(source, e, &["grid", "drone", "states"], limits));
+    }
     let mdp = model::lower(&checked);
     let mut timings = Timings { parse: ms(t0), ..Timings::default() };
 
@@ -212,11 +268,13 @@ pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnost
     timings.automata = ms(t);
 
     let t = Instant::now();
-    let opaque = opacity::build(&mdp, &secret);
+    let opaque = opacity::build_within(&mdp, &secret, limits)
+        .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "observe", "secret"], limits))?;
     timings.opaque = ms(t);
 
     let t = Instant::now();
-    let product = product::build(&mdp, &task, &opaque);
+    let product = product::build_within(&mdp, &task, &opaque, limits)
+        .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], limits))?;
     timings.product = ms(t);
     timings.total = ms(t0);
     Ok((Built { checked, mdp, task, secret, opaque, product, timings }, warnings))
@@ -229,9 +287,13 @@ fn solver_error(msg: impl Into<String>) -> Diagnostic {
 
 /// Compiles a scenario to verified policies, one per threshold.
 pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (built, warnings) = build(source, opts.variant.as_deref())?;
-    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
-
+    let t0 = Instant::now();
+    let (checked, warnings) = front_end(source, opts.variant.as_deref());
+    let Some(checked) = checked else {
+        return Err(warnings);
+    };
+    // The cheap errors (no objective, no threshold, a threshold out of range) come
+    // before any building.
     let objective = match opts.objective.or(checked.objective) {
         Some(o) => o,
         None => {
@@ -273,11 +335,14 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     if !errors.is_empty() {
         return Err(errors);
     }
+    let (built, warnings) = build_checked(source, checked, warnings, opts.limits, t0)?;
+    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
     let t = Instant::now();
     // The largest task probability does not depend on the observer: solve it on the much
     // smaller product with the task DFA alone.
-    let task_only = product::build(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()));
+    let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
+        .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
     let best = Lp::new(&task_only, opts.solver)
         .max_task()
         .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
@@ -288,6 +353,14 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     let t_q = Instant::now();
     let quotient = product::bisim::quotient(&product);
     timings.product += ms(t_q);
+    // The LP has a variable per choice of the quotient: bound it before assembling.
+    let choices = quotient.mdp.n_choices();
+    let max_choices = opts.limits.max_states.saturating_mul(4);
+    if choices > max_choices {
+        let mut e = Exceeded::states("the occupancy LP", choices as u64, max_choices, true);
+        e.unit = "variables";
+        return Err(refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], opts.limits));
+    }
     let t = Instant::now();
     let lp = Lp::new(&quotient.mdp, opts.solver);
     let (lp_variables, lp_constraints) = lp.size();

@@ -5,11 +5,23 @@
 
 use super::{Dfa, Nfa};
 use crate::hash::FxMap;
+use crate::limit::{Exceeded, Limits, reserve};
 
 /// Determinizes `nfa`; `accept(subset)` decides which subsets accept. The empty subset,
 /// if reachable, becomes the rejecting sink (it must not accept).
 pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
+    // Without limits only a failed allocation can stop it, and std aborts on those too.
+    determinize_within(nfa, accept, Limits::NONE).unwrap_or_else(|e| panic!("{}", e.what))
+}
+
+/// [`determinize`], stopped as soon as the subsets number more than `limits.max_states`
+/// or the transition table or the subsets' members more than `limits.max_entries()`
+/// (its size cannot be known before it is built). Tables grow by fallible reservation.
+pub fn determinize_within(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool, limits: Limits) -> Result<Dfa, Exceeded> {
+    const WHAT: &str = "the subset construction of the opaque-observation DFA";
     let k = nfa.n_letters as usize;
+    let (max_states, max_entries) = (limits.max_states, limits.max_entries());
+    let mut members = 0usize;
     let mut index: FxMap<Box<[u32]>, u32> = FxMap::default();
     let mut subsets: Vec<Box<[u32]>> = Vec::new();
     let mut init = nfa.initial.clone();
@@ -29,6 +41,10 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
         scratch.sort_unstable();
         scratch.dedup();
         let row = delta.len();
+        if row + k > max_entries {
+            return Err(Exceeded::entries(format!("{WHAT} (its transition table)"), (row + k) as u64, max_entries));
+        }
+        reserve(&mut delta, k, WHAT)?;
         delta.resize(row + k, u32::MAX);
         let mut j = 0;
         while j < scratch.len() {
@@ -39,10 +55,26 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
             }
             let target: Box<[u32]> = scratch[j..e].iter().map(|x| x.1).collect();
             let n = subsets.len() as u32;
-            let id = *index.entry(target).or_insert_with_key(|t| {
-                subsets.push(t.clone());
-                n
-            });
+            let id = match index.get(&target) {
+                Some(&id) => id,
+                None => {
+                    if subsets.len() >= max_states {
+                        return Err(Exceeded::states(WHAT, subsets.len() as u64 + 1, max_states, false));
+                    }
+                    members += target.len();
+                    if members > max_entries {
+                        return Err(Exceeded::entries(
+                            format!("{WHAT} (its subsets' members)"),
+                            members as u64,
+                            max_entries,
+                        ));
+                    }
+                    reserve(&mut subsets, 1, WHAT)?;
+                    subsets.push(target.clone());
+                    index.insert(target, n);
+                    n
+                }
+            };
             delta[row + letter as usize] = id;
             j = e;
         }
@@ -64,7 +96,7 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
         }
     }
     let accepting = subsets.iter().map(|s| !s.is_empty() && accept(s)).collect();
-    Dfa { n_letters: nfa.n_letters, initial: 0, accepting, delta }
+    Ok(Dfa { n_letters: nfa.n_letters, initial: 0, accepting, delta })
 }
 
 /// Ordinary NFA acceptance: some member accepts.

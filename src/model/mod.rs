@@ -109,3 +109,19 @@ pub fn lower(checked: &Checked) -> Mdp {
         ModelSpec::Grid(g) => grid::lower(g),
     }
 }
+
+/// An upper bound on the states [`lower`] builds, computed before building: an explicit
+/// scenario's states, or a grid's open cells times each drone's `2 × route length`
+/// positions and headings (only the reachable ones are built).
+pub fn estimate_states(checked: &Checked) -> u64 {
+    match &checked.model {
+        ModelSpec::Explicit(e) => e.states.len() as u64,
+        ModelSpec::Grid(g) => {
+            let open = g.wall.iter().filter(|&&w| !w).count() as u64;
+            g.drones.iter().fold(open, |n, d| {
+                let positions = if d.route.len() <= 1 { 1 } else { 2 * d.route.len() as u64 };
+                n.saturating_mul(positions)
+            })
+        }
+    }
+}

@@ -14,8 +14,9 @@
 //! "holds an end state with the secret satisfied and one with it violated". The tests
 //! check this against the explicit intersection.
 
-use crate::automata::{Dfa, Nfa, minimize::minimize, powerset::determinize};
+use crate::automata::{Dfa, Nfa, minimize::minimize, powerset::determinize_within};
 use crate::hash::FxMap;
+use crate::limit::{Exceeded, Limits};
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
 
@@ -91,6 +92,12 @@ impl ProductTransducer {
 /// Def. 5: builds `A_H` from `(⊤, init_s)`. The secret DFA reads `L(s')` on every move
 /// into an MDP state and stays put on the stop move.
 pub fn product_transducer(mdp: &Mdp, secret: &LtlfDfa) -> ProductTransducer {
+    // Unlimited, only an allocation failure could stop it (and std aborts on those too).
+    product_transducer_within(mdp, secret, Limits::NONE).unwrap_or_else(|e| panic!("{}", e.what))
+}
+
+/// [`product_transducer`], stopped when it passes `limits.max_states` states.
+pub fn product_transducer_within(mdp: &Mdp, secret: &LtlfDfa, limits: Limits) -> Result<ProductTransducer, Exceeded> {
     let fst = ObservationTransducer { mdp };
     let letters = secret.letters(mdp);
     let mut index: FxMap<HState, u32> = FxMap::default();
@@ -112,6 +119,10 @@ pub fn product_transducer(mdp: &Mdp, secret: &LtlfDfa) -> ProductTransducer {
                 states.push(h2);
                 n
             });
+            if states.len() > limits.max_states {
+                let what = "the product transducer A_H (MDP states × secret DFA states)";
+                return Err(Exceeded::states(what, states.len() as u64, limits.max_states, false));
+            }
             out.push((o, id));
         }
         lists.push(out);
@@ -119,7 +130,7 @@ pub fn product_transducer(mdp: &Mdp, secret: &LtlfDfa) -> ProductTransducer {
     }
     let n = states.len();
     let graph = Nfa::from_lists(fst.n_letters(), vec![0], vec![false; n], lists);
-    ProductTransducer { states, graph }
+    Ok(ProductTransducer { states, graph })
 }
 
 /// Def. 6: the NFAs accepting `L_O(A_H)` (secret satisfied) and `L_O(A_H†)` (violated).
@@ -158,18 +169,26 @@ impl OpaqueDfa {
 /// The whole stage: `A_H`, then the subset construction with the pair-subset
 /// acceptance of semantics.md §3, then minimization.
 pub fn build(mdp: &Mdp, secret: &LtlfDfa) -> OpaqueDfa {
-    let h = product_transducer(mdp, secret);
+    build_within(mdp, secret, Limits::NONE).unwrap_or_else(|e| panic!("{}", e.what))
+}
+
+/// [`build`], stopped at the size limits (the subset construction cannot be sized before
+/// it runs, so it is counted while it runs).
+pub fn build_within(mdp: &Mdp, secret: &LtlfDfa, limits: Limits) -> Result<OpaqueDfa, Exceeded> {
+    let h = product_transducer_within(mdp, secret, limits)?;
     let sat = h.satisfied(secret);
     let viol = h.violated(secret);
-    let raw = determinize(&h.graph, |subset| {
-        subset.iter().any(|&q| sat[q as usize]) && subset.iter().any(|&q| viol[q as usize])
-    });
-    OpaqueDfa {
+    let raw = determinize_within(
+        &h.graph,
+        |subset| subset.iter().any(|&q| sat[q as usize]) && subset.iter().any(|&q| viol[q as usize]),
+        limits,
+    )?;
+    Ok(OpaqueDfa {
         dfa: minimize(&raw),
         n_obs: mdp.n_obs(),
         transducer_states: h.states.len(),
         unminimized_states: raw.n_states(),
-    }
+    })
 }
 
 /// The same DFA built the long way, as the paper describes it: intersect the two NFAs of

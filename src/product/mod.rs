@@ -8,6 +8,7 @@
 pub mod bisim;
 
 use crate::hash::FxMap;
+use crate::limit::{Exceeded, Limits, reserve};
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
 use crate::opacity::OpaqueDfa;
@@ -73,6 +74,15 @@ impl ProductMdp {
 /// Def. 7 with semantics.md §5: the task DFA reads `L(s')` on every move but stop; the
 /// opaque DFA reads `obs(s, a, s')` on every move, markers included.
 pub fn build(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa) -> ProductMdp {
+    // Unlimited, only an allocation failure could stop it (and std aborts on those too).
+    build_within(mdp, task, opaque, Limits::NONE).unwrap_or_else(|e| panic!("{}", e.what))
+}
+
+/// [`build`], stopped when the product passes `limits.max_states` states or its
+/// successor table `limits.max_entries()` entries (only reachable states are built, so
+/// they are counted as they come).
+pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limits) -> Result<ProductMdp, Exceeded> {
+    const WHAT: &str = "the product MDP";
     let letters = task.letters(mdp);
     let (tdfa, odfa) = (&task.dfa, &opaque.dfa);
     let mut index: FxMap<ProductState, u32> = FxMap::default();
@@ -123,7 +133,20 @@ pub fn build(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa) -> ProductMdp {
             close_choice(&mut p, STOP, task_r, opaque_r);
         }
         p.choice_start.push(p.choice_action.len() as u32);
+        if p.states.len() > limits.max_states {
+            return Err(Exceeded::states(WHAT, p.states.len() as u64, limits.max_states, false));
+        }
+        if p.succ_target.len() > limits.max_entries() {
+            let what = format!("{WHAT} (its transitions)");
+            return Err(Exceeded::entries(what, p.succ_target.len() as u64, limits.max_entries()));
+        }
+        // Room for the next state's transitions, reserved fallibly.
+        let room = p.succ_target.len().max(1024) / 8;
+        if p.succ_target.capacity() - p.succ_target.len() < 64 {
+            reserve(&mut p.succ_target, room, WHAT)?;
+            reserve(&mut p.succ_prob, room, WHAT)?;
+        }
         i += 1;
     }
-    p
+    Ok(p)
 }
