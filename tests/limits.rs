@@ -146,3 +146,54 @@ fn a_deep_document_does_not_kill_the_language_server() {
     assert!(stdout.contains("publishDiagnostics") && stdout.contains("opq::nesting"), "{stdout:.2000}");
     assert!(stdout.contains("\"id\":3"), "the server still answers after the deep document");
 }
+
+/// Runs this file's cases of `tests/hostile/` (the `// args:`, `// exit:`, `// code:`
+/// header convention; the full runner is `tests/hostile.rs`).
+#[test]
+fn the_hostile_size_and_depth_cases_are_refused_with_their_codes() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/hostile");
+    let mine = ["deep_", "wide_", "three_drones", "half_secret"];
+    let mut ran = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if !name.ends_with(".opq") || !mine.iter().any(|m| name.starts_with(m)) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let header = |key: &str| text.lines().find_map(|l| l.strip_prefix(&format!("// {key}: ")).map(str::to_string));
+        let args = header("args").expect("an args line");
+        let mut argv: Vec<&str> = args.split_whitespace().collect();
+        let p = path.to_str().unwrap();
+        argv.push(p);
+        let o = opq(&argv);
+        let exit: i32 = header("exit").expect("an exit line").parse().unwrap();
+        assert_eq!(o.status.code(), Some(exit), "{name}: {}", stderr(&o));
+        if let Some(code) = header("code") {
+            assert!(stderr(&o).contains(&code), "{name}: {code} expected:\n{}", stderr(&o));
+        }
+        ran += 1;
+    }
+    assert!(ran >= 10, "only {ran} cases found");
+}
+
+#[test]
+fn every_stage_stops_at_its_limit_with_the_size_in_the_message() {
+    use opq::limit::Limits;
+    use opq::pipeline::{Options, compile};
+    let src = "scenario s\ngrid 12 x 12\nstart 0\nregion goal = 143\nregion s = (6,0)..(11,11)\nsensor b binary covers (0,6)..(5,11)\ntask F goal\nsecret F s\nobjective opacity\nthresholds 0.5\n";
+    let ok = compile(src, &Options::default());
+    assert!(ok.is_ok(), "within the default limits");
+    let (c, _) = ok.unwrap();
+    let (mdp, opaque, product) = (c.stats.mdp_states, c.stats.opaque_dfa_states, c.stats.product_states);
+    // A limit just under each stage's size stops that stage (or an earlier one), with opq::limit.
+    for (max, stage) in [(mdp - 1, "model"), (opaque.max(2) - 1, ""), (product - 1, "")] {
+        let opts = Options { limits: Limits { max_states: max }, ..Options::default() };
+        let err = compile(src, &opts).err().unwrap_or_else(|| panic!("limit {max} must refuse"));
+        assert_eq!(err.len(), 1);
+        assert_eq!(err[0].code, opq::diag::Code::Limit, "{}", err[0].message);
+        assert!(err[0].message.contains(stage), "{}", err[0].message);
+        assert!(err[0].help.as_deref().unwrap_or("").contains("--max-states"));
+        assert!(err[0].primary.is_some(), "points at a declaration");
+    }
+}
