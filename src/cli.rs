@@ -175,7 +175,26 @@ pub fn stderr_style() -> Style {
     Style { color, unicode: tty, width: 100 }
 }
 
+/// Shows the stage a long compile is in, on one line of stderr, on a terminal only.
+fn show_stage(stage: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = write!(err, "\r\x1b[2Kopq: {stage}…");
+    let _ = err.flush();
+}
+
+fn progress() -> Option<fn(&str)> {
+    std::io::stderr().is_terminal().then_some(show_stage as fn(&str))
+}
+
+/// Clears the progress line before anything else is written to stderr.
+fn clear_progress() {
+    if std::io::stderr().is_terminal() {
+        let _ = std::io::stderr().write_all(b"\r\x1b[2K");
+    }
+}
+
 fn report(diags: &[Diagnostic], name: &str, source: &str) {
+    clear_progress();
     if diags.is_empty() {
         return;
     }
@@ -284,6 +303,7 @@ fn run(cmd: Command) -> i32 {
                     variant: v,
                     solver: solver.into(),
                     limits: crate::limit::Limits { max_states: max_states as usize },
+                    progress: progress(),
                 };
                 match pipeline::compile(&src, &opts) {
                     Ok((c, warnings)) => {
@@ -431,6 +451,7 @@ fn simulate_command(
         variant,
         solver: solver.into(),
         limits,
+        progress: progress(),
     };
     let (compiled, warnings) = match pipeline::compile(&src, &opts) {
         Ok(x) => x,

@@ -24,6 +24,15 @@ pub struct Options {
     pub solver: Solver,
     /// The size limits (`--max-states`).
     pub limits: Limits,
+    /// Told the stage about to run and its size (the CLI shows it on a terminal); the
+    /// core itself prints nothing.
+    pub progress: Option<fn(&str)>,
+}
+
+fn note(progress: Option<fn(&str)>, stage: impl FnOnce() -> String) {
+    if let Some(p) = progress {
+        p(&stage());
+    }
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -212,7 +221,7 @@ pub fn build_within(
     let Some(checked) = checked else {
         return Err(warnings);
     };
-    build_checked(source, checked, warnings, limits, t0)
+    build_checked(source, checked, warnings, limits, None, t0)
 }
 
 /// The declarations of `source` (top level) whose keyword is one of `keywords`, with a
@@ -247,6 +256,7 @@ fn build_checked(
     checked: Checked,
     warnings: Vec<Diagnostic>,
     limits: Limits,
+    progress: Option<fn(&str)>,
     t0: Instant,
 ) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
     // Drones multiply the grid: bound the states before lowering.
@@ -255,10 +265,12 @@ fn build_checked(
         let e = Exceeded::states("the model (grid cells × drone positions)", estimate, limits.max_states, true);
         return Err(refuse(source, e, &["grid", "drone", "states"], limits));
     }
+    note(progress, || format!("lowering the model (at most {} states)", crate::limit::group(estimate)));
     let mdp = model::lower(&checked);
     let mut timings = Timings { parse: ms(t0), ..Timings::default() };
 
     let t = Instant::now();
+    note(progress, || "compiling the task and secret to DFAs".into());
     let task = ltlf::compile(&checked.task);
     let secret = ltlf::compile(&checked.secret);
     let (task, secret) = match (task, secret) {
@@ -268,11 +280,19 @@ fn build_checked(
     timings.automata = ms(t);
 
     let t = Instant::now();
+    note(progress, || {
+        let (n, o) = (crate::limit::group(mdp.n_states() as u64), mdp.n_obs());
+        format!("building the opaque-observation DFA ({n} MDP states, {o} observations)")
+    });
     let opaque = opacity::build_within(&mdp, &secret, limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "observe", "secret"], limits))?;
     timings.opaque = ms(t);
 
     let t = Instant::now();
+    note(progress, || {
+        let (n, o) = (crate::limit::group(mdp.n_states() as u64), opaque.dfa.n_states());
+        format!("building the product MDP ({n} MDP states × task DFA {} × opaque DFA {o})", task.dfa.n_states())
+    });
     let product = product::build_within(&mdp, &task, &opaque, limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], limits))?;
     timings.product = ms(t);
@@ -335,7 +355,7 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     if !errors.is_empty() {
         return Err(errors);
     }
-    let (built, warnings) = build_checked(source, checked, warnings, opts.limits, t0)?;
+    let (built, warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, t0)?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
     let t = Instant::now();
@@ -350,6 +370,9 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     let max_task_ms = ms(t);
     // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
     // its policy is lifted back and evaluated on the full product.
+    note(opts.progress, || {
+        format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
+    });
     let t_q = Instant::now();
     let quotient = product::bisim::quotient(&product);
     timings.product += ms(t_q);
@@ -361,6 +384,7 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         e.unit = "variables";
         return Err(refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], opts.limits));
     }
+    note(opts.progress, || format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)));
     let t = Instant::now();
     let lp = Lp::new(&quotient.mdp, opts.solver);
     let (lp_variables, lp_constraints) = lp.size();

@@ -8,7 +8,8 @@ use opq::syntax::ast::Objective;
 const RUNNING: &str = include_str!("../examples/running_example.opq");
 
 fn run_with(solver: Solver, objective: Objective, thresholds: &[f64]) -> Vec<(f64, f64)> {
-    let opts = Options { objective: Some(objective), thresholds: Some(thresholds.to_vec()), solver, variant: None };
+    let opts =
+        Options { objective: Some(objective), thresholds: Some(thresholds.to_vec()), solver, ..Options::default() };
     let (c, _) = compile(RUNNING, &opts).unwrap_or_else(|d| panic!("{d:?}"));
     c.results.iter().map(|r| (r.value, r.task_probability)).collect()
 }

@@ -60,7 +60,8 @@ fn both_solvers_agree_on_random_scenarios() {
         let src = scenario(&mut rng);
         for objective in [Objective::Opacity, Objective::Transparency] {
             let run = |solver| {
-                let opts = Options { objective: Some(objective), thresholds: Some(ts.to_vec()), solver, variant: None };
+                let opts =
+                    Options { objective: Some(objective), thresholds: Some(ts.to_vec()), solver, ..Options::default() };
                 compile(&src, &opts)
             };
             match (run(Solver::PolicyIteration), run(Solver::Clarabel)) {
