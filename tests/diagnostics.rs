@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 /// Codes no scenario file can produce: IO errors come from the command line, solver
 /// errors are bugs, policy files are not read by the compiler, and simulations run
 /// after it.
-const NOT_FROM_A_SCENARIO: &[Code] = &[Code::Io, Code::Solver, Code::Policy, Code::Simulation];
+// `opq::limit` comes from building (compile), not from `opq check`: tests/limits.rs and
+// tests/hostile/ cover it.
+const NOT_FROM_A_SCENARIO: &[Code] = &[Code::Io, Code::Solver, Code::Policy, Code::Simulation, Code::Limit];
 
 #[derive(Debug)]
 struct Expected {
