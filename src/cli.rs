@@ -9,7 +9,7 @@ use crate::pipeline::{self, Options};
 use crate::policy::format::{self as fmt, TableOptions};
 use crate::syntax::ast::Objective;
 use clap::{Parser, Subcommand, ValueEnum};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
@@ -99,6 +99,9 @@ enum Command {
         /// The occupancy LP's solver.
         #[arg(long, value_enum, default_value = "policy-iteration")]
         solver: SolverArg,
+        /// The most states any stage may build (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -137,6 +140,9 @@ enum Command {
         /// The occupancy LP's solver.
         #[arg(long, value_enum, default_value = "policy-iteration")]
         solver: SolverArg,
+        /// The most states any stage may build (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
     /// Evaluate a policy file (from `opq compile --format json`) or the uniform policy exactly.
     Evaluate {
@@ -155,12 +161,36 @@ enum Command {
         format: Option<ReportFormat>,
         #[arg(long)]
         variant: Option<String>,
+        /// The most states any stage may build (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
     /// Run the language server on stdin and stdout (what editors start).
     Lsp,
 }
 
+pub use crate::output::stderr_style;
+
+/// Shows the stage a long compile is in, on one line of stderr, on a terminal only.
+fn show_stage(stage: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = write!(err, "\r\x1b[2Kopq: {stage}…");
+    let _ = err.flush();
+}
+
+fn progress() -> Option<fn(&str)> {
+    std::io::stderr().is_terminal().then_some(show_stage as fn(&str))
+}
+
+/// Clears the progress line before anything else is written to stderr.
+fn clear_progress() {
+    if std::io::stderr().is_terminal() {
+        let _ = std::io::stderr().write_all(b"\r\x1b[2K");
+    }
+}
+
 fn report(diags: &[Diagnostic], name: &str, source: &str) {
+    clear_progress();
     output::report(diags, name, source);
 }
 
@@ -247,6 +277,7 @@ fn run(cmd: Command) -> i32 {
             no_timings,
             all_variants,
             solver,
+            max_states,
         } => {
             let format = match (format, output.as_deref()) {
                 (Some(f), _) => f,
@@ -281,7 +312,14 @@ fn run(cmd: Command) -> i32 {
             };
             let mut compiled = Vec::new();
             for v in variants {
-                let opts = Options { objective, thresholds: threshold.clone(), variant: v, solver: solver.into() };
+                let opts = Options {
+                    objective,
+                    thresholds: threshold.clone(),
+                    variant: v,
+                    solver: solver.into(),
+                    limits: crate::limit::Limits { max_states: max_states as usize },
+                    progress: progress(),
+                };
                 match pipeline::compile(&src, &opts) {
                     Ok((c, warnings)) => {
                         report(&warnings, &name, &src);
@@ -362,11 +400,13 @@ fn run(cmd: Command) -> i32 {
             emit(None, &text)
         }
         Command::Lsp => crate::lsp::run(),
-        Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver } => {
-            simulate_command(&file, objective, threshold, runs, seed, format, variant, solver)
+        Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver, max_states } => {
+            let limits = crate::limit::Limits { max_states: max_states as usize };
+            simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits)
         }
-        Command::Evaluate { file, policy, uniform, threshold, format, variant } => {
-            evaluate_command(&file, policy.as_deref(), uniform, threshold, format, variant)
+        Command::Evaluate { file, policy, uniform, threshold, format, variant, max_states } => {
+            let limits = crate::limit::Limits { max_states: max_states as usize };
+            evaluate_command(&file, policy.as_deref(), uniform, threshold, format, variant, limits)
         }
         Command::Explain { code } => match code {
             None => {
@@ -422,6 +462,7 @@ fn simulate_command(
     format: Option<ReportFormat>,
     variant: Option<String>,
     solver: SolverArg,
+    limits: crate::limit::Limits,
 ) -> i32 {
     let src = match read(file) {
         Ok(s) => s,
@@ -436,6 +477,8 @@ fn simulate_command(
         thresholds: threshold,
         variant,
         solver: solver.into(),
+        limits,
+        progress: progress(),
     };
     let (compiled, warnings) = match pipeline::compile(&src, &opts) {
         Ok(x) => x,
@@ -471,6 +514,7 @@ fn evaluate_command(
     threshold: Option<f64>,
     format: Option<ReportFormat>,
     variant: Option<String>,
+    limits: crate::limit::Limits,
 ) -> i32 {
     use crate::sim::{Model, load, output};
     if uniform && threshold.is_some() {
@@ -484,7 +528,7 @@ fn evaluate_command(
         Err(code) => return code,
     };
     let name = file.display().to_string();
-    let (built, warnings) = match pipeline::build(&src, variant.as_deref()) {
+    let (built, warnings) = match pipeline::build_within(&src, variant.as_deref(), limits) {
         Ok(x) => x,
         Err(diags) => {
             report(&diags, &name, &src);

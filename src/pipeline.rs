@@ -4,6 +4,7 @@
 
 use crate::check::{self, Checked};
 use crate::diag::{Code, Diagnostic, Span};
+use crate::limit::{Exceeded, Limits};
 use crate::lp::{self, Goal, Lp, LpError, Solver, TOLERANCE};
 use crate::ltlf::{self, LtlfDfa};
 use crate::model::{self, Mdp};
@@ -21,6 +22,17 @@ pub struct Options {
     pub variant: Option<String>,
     /// The algorithm for the occupancy LP.
     pub solver: Solver,
+    /// The size limits (`--max-states`).
+    pub limits: Limits,
+    /// Told the stage about to run and its size (the CLI shows it on a terminal); the
+    /// core itself prints nothing.
+    pub progress: Option<fn(&str)>,
+}
+
+fn note(progress: Option<fn(&str)>, stage: impl FnOnce() -> String) {
+    if let Some(p) = progress {
+        p(&stage());
+    }
 }
 
 #[derive(Clone, Debug, Default, serde::Serialize)]
@@ -192,17 +204,73 @@ pub struct Built {
     pub timings: Timings,
 }
 
-/// Runs every stage up to the product MDP.
+/// Runs every stage up to the product MDP, within the default size limits.
 pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
+    build_within(source, variant, Limits::default())
+}
+
+/// Runs every stage up to the product MDP, refusing with `opq::limit` what would pass
+/// `limits`.
+pub fn build_within(
+    source: &str,
+    variant: Option<&str>,
+    limits: Limits,
+) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
     let (checked, warnings) = front_end(source, variant);
     let Some(checked) = checked else {
         return Err(warnings);
     };
+    build_checked(source, checked, warnings, limits, None, t0)
+}
+
+/// The declarations of `source` (top level) whose keyword is one of `keywords`, with a
+/// label each: what a size limit points at.
+fn drivers(source: &str, keywords: &[&str]) -> Vec<(Span, String)> {
+    let Ok(ast) = syntax::parse(source) else { return Vec::new() };
+    ast.decls
+        .iter()
+        .filter_map(|d| {
+            let kw = &source[d.keyword.start..d.keyword.end];
+            keywords.contains(&kw).then(|| {
+                let label = match kw {
+                    "grid" | "states" => "the model's states",
+                    "drone" => "multiplies the states by its route positions",
+                    "sensor" => "its readings are observation letters",
+                    "secret" => "the secret's automaton",
+                    "task" => "the task's automaton",
+                    _ => "drives the size",
+                };
+                (d.span, label.to_string())
+            })
+        })
+        .collect()
+}
+
+fn refuse(source: &str, e: Exceeded, keywords: &[&str], limits: Limits) -> Vec<Diagnostic> {
+    vec![e.diagnostic(&drivers(source, keywords), limits)]
+}
+
+fn build_checked(
+    source: &str,
+    checked: Checked,
+    warnings: Vec<Diagnostic>,
+    limits: Limits,
+    progress: Option<fn(&str)>,
+    t0: Instant,
+) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
+    // Drones multiply the grid: bound the states before lowering.
+    let estimate = model::estimate_states(&checked);
+    if estimate > limits.max_states as u64 {
+        let e = Exceeded::states("the model (grid cells × drone positions)", estimate, limits.max_states, true);
+        return Err(refuse(source, e, &["grid", "drone", "states"], limits));
+    }
+    note(progress, || format!("lowering the model (at most {} states)", crate::limit::group(estimate)));
     let mdp = model::lower(&checked);
     let mut timings = Timings { parse: ms(t0), ..Timings::default() };
 
     let t = Instant::now();
+    note(progress, || "compiling the task and secret to DFAs".into());
     let task = ltlf::compile(&checked.task);
     let secret = ltlf::compile(&checked.secret);
     let (task, secret) = match (task, secret) {
@@ -212,12 +280,22 @@ pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnost
     timings.automata = ms(t);
 
     let t = Instant::now();
-    let opaque = opacity::build(&mdp, &secret);
+    note(progress, || {
+        let (n, o) = (crate::limit::group(mdp.n_states() as u64), mdp.n_obs());
+        format!("building the opaque-observation DFA ({n} MDP states, {o} observations)")
+    });
+    let opaque = opacity::build_within(&mdp, &secret, limits)
+        .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "observe", "secret"], limits))?;
     timings.opaque = ms(t);
     lp::trace_time(&format!("opaque DFA ({} states, MDP {})", opaque.dfa.n_states(), mdp.n_states()), t);
 
     let t = Instant::now();
-    let product = product::build(&mdp, &task, &opaque);
+    note(progress, || {
+        let (n, o) = (crate::limit::group(mdp.n_states() as u64), opaque.dfa.n_states());
+        format!("building the product MDP ({n} MDP states × task DFA {} × opaque DFA {o})", task.dfa.n_states())
+    });
+    let product = product::build_within(&mdp, &task, &opaque, limits)
+        .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], limits))?;
     timings.product = ms(t);
     lp::trace_time(&format!("product ({} states)", product.n_states()), t);
     timings.total = ms(t0);
@@ -242,9 +320,13 @@ fn fallback_warning(what: &str, why: &str) -> Diagnostic {
 
 /// Compiles a scenario to verified policies, one per threshold.
 pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (built, mut warnings) = build(source, opts.variant.as_deref())?;
-    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
-
+    let t0 = Instant::now();
+    let (checked, warnings) = front_end(source, opts.variant.as_deref());
+    let Some(checked) = checked else {
+        return Err(warnings);
+    };
+    // The cheap errors (no objective, no threshold, a threshold out of range) come
+    // before any building.
     let objective = match opts.objective.or(checked.objective) {
         Some(o) => o,
         None => {
@@ -286,11 +368,14 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     if !errors.is_empty() {
         return Err(errors);
     }
+    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, t0)?;
+    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
     let t = Instant::now();
     // The largest task probability does not depend on the observer: solve it on the much
     // smaller product with the task DFA alone.
-    let task_only = product::build(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()));
+    let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
+        .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
     let best = Lp::new(&task_only, opts.solver)
         .max_task()
         .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
@@ -302,10 +387,22 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     lp::trace_time(&format!("largest task probability ({} states)", task_only.n_states()), t);
     // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
     // its policy is lifted back and evaluated on the full product.
+    note(opts.progress, || {
+        format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
+    });
     let t_q = Instant::now();
     let quotient = product::bisim::quotient(&product);
     timings.product += ms(t_q);
     lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
+    // The LP has a variable per choice of the quotient: bound it before assembling.
+    let choices = quotient.mdp.n_choices();
+    let max_choices = opts.limits.max_states.saturating_mul(4);
+    if choices > max_choices {
+        let mut e = Exceeded::states("the occupancy LP", choices as u64, max_choices, true);
+        e.unit = "variables";
+        return Err(refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], opts.limits));
+    }
+    note(opts.progress, || format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)));
     let t = Instant::now();
     let lp = Lp::new(&quotient.mdp, opts.solver);
     let (lp_variables, lp_constraints) = lp.size();
