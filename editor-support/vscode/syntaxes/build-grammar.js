@@ -17,8 +17,12 @@ const DECLARATION = [
   'scenario', 'states', 'actions', 'initial', 'transitions', 'label', 'observe',
   'start_state', 'stop_action', 'task', 'secret', 'objective', 'thresholds', 'threshold',
   'grid', 'walls', 'alarms', 'slip', 'start', 'region', 'sensor', 'covers', 'drone',
-  'route', 'move', 'camera', 'variant', 'without',
+  'route', 'move', 'camera', 'variant', 'without', 'observer',
 ];
+// `silent` marks an observation class; `observer` takes one of OBSERVERS, which are not
+// reserved (they are keywords only right after `observer`).
+const MODIFIERS = ['silent'];
+const OBSERVERS = ['clock', 'changes', 'events'];
 // Keywords that stand for a value.
 const OBJECTIVES = ['opacity', 'transparency'];
 const SENSOR_KINDS = ['binary', 'precise'];
@@ -39,7 +43,7 @@ const NAMED = [
 ];
 
 const ALL_KEYWORDS = [
-  ...DECLARATION, ...OBJECTIVES, ...SENSOR_KINDS, ...DIRECTIONS, ...TEMPORAL, ...BOOLEANS, ...LAST,
+  ...DECLARATION, ...MODIFIERS, ...OBJECTIVES, ...SENSOR_KINDS, ...DIRECTIONS, ...TEMPORAL, ...BOOLEANS, ...LAST,
 ];
 
 // ---------------------------------------------------------------- regex pieces
@@ -88,7 +92,7 @@ function block(keyword, inner) {
   };
 }
 
-const SPECIAL = new Set([...NAMED.map(([k]) => k), 'transitions', 'observe', 'grid']);
+const SPECIAL = new Set([...NAMED.map(([k]) => k), 'transitions', 'observe', 'grid', 'observer']);
 
 const grammar = {
   $schema: 'https://raw.githubusercontent.com/martinring/tmlanguage/master/tmlanguage.json',
@@ -102,6 +106,7 @@ const grammar = {
     { include: '#transitions' },
     { include: '#observe' },
     { include: '#grid' },
+    { include: '#observer' },
     { include: '#keywords' },
     { include: '#values' },
     { include: '#ltlf' },
@@ -139,6 +144,7 @@ const grammar = {
         block('observe', [
           { include: '#comments' },
           { comment: 'between observation classes', name: 'punctuation.separator.class.opq', match: '\\|' },
+          { comment: 'a class the observer does not see', name: 'storage.modifier.silent.opq', match: words(MODIFIERS) },
           { include: '#identifiers' },
         ]),
       ],
@@ -157,8 +163,21 @@ const grammar = {
         },
       ],
     },
+    observer: {
+      patterns: [
+        {
+          comment: '`observer clock|changes|events`: the kinds are keywords only here',
+          match: `${WORD_START}(observer)${WORD_END}(?:\\s*(${OBSERVERS.join('|')})${WORD_END})?`,
+          captures: {
+            1: { name: 'keyword.other.declaration.opq' },
+            2: { name: 'constant.language.observer.opq' },
+          },
+        },
+      ],
+    },
     keywords: {
       patterns: [
+        { name: 'storage.modifier.silent.opq', match: words(MODIFIERS) },
         {
           name: 'keyword.other.declaration.opq',
           match: words(DECLARATION.filter((k) => !SPECIAL.has(k))),
