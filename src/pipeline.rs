@@ -362,7 +362,8 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
         }
         let value = match objective {
             Objective::Opacity => ev.opacity,
-            Objective::Transparency => 1.0 - ev.opacity,
+            // Rounding may leave `1 − PH` a hair below 0 (every play opaque): print 0, not -0.
+            Objective::Transparency => (1.0 - ev.opacity).max(0.0),
         };
         Ok(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol })
     };

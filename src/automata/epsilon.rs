@@ -113,22 +113,7 @@ pub fn determinize_closed(nfa: &Nfa, eps: u32, accept: impl Fn(&[u32]) -> bool) 
         i += 1;
     }
     // Letters with no successor lead to the empty subset (closed, and its own ε-successor).
-    if delta.contains(&u32::MAX) {
-        let sink = *index.entry(Box::from([])).or_insert_with(|| {
-            subsets.push(Box::from([]));
-            (subsets.len() - 1) as u32
-        });
-        if sink as usize * k >= delta.len() {
-            delta.resize(delta.len() + k, sink);
-        }
-        for d in delta.iter_mut() {
-            if *d == u32::MAX {
-                *d = sink;
-            }
-        }
-    }
-    let accepting = subsets.iter().map(|s| !s.is_empty() && accept(s)).collect();
-    Dfa { n_letters: nfa.n_letters, initial: 0, accepting, delta }
+    super::powerset::finish(nfa.n_letters, subsets, index, delta, accept)
 }
 
 /// Ordinary acceptance with ε-closure: some member of the closed subset accepts.

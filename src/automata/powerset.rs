@@ -48,7 +48,20 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
         }
         i += 1;
     }
-    // Letters with no successor lead to the empty subset.
+    finish(nfa.n_letters, subsets, index, delta, accept)
+}
+
+/// The end of a subset construction: letters with no successor (`u32::MAX` in `delta`)
+/// lead to the empty subset, the rejecting sink (its row, if new, loops on itself); then
+/// `accept` decides the other subsets.
+pub(super) fn finish(
+    n_letters: u32,
+    mut subsets: Vec<Box<[u32]>>,
+    mut index: FxMap<Box<[u32]>, u32>,
+    mut delta: Vec<u32>,
+    accept: impl Fn(&[u32]) -> bool,
+) -> Dfa {
+    let k = n_letters as usize;
     if delta.contains(&u32::MAX) {
         let sink = *index.entry(Box::from([])).or_insert_with(|| {
             subsets.push(Box::from([]));
@@ -64,7 +77,7 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
         }
     }
     let accepting = subsets.iter().map(|s| !s.is_empty() && accept(s)).collect();
-    Dfa { n_letters: nfa.n_letters, initial: 0, accepting, delta }
+    Dfa { n_letters, initial: 0, accepting, delta }
 }
 
 /// Ordinary NFA acceptance: some member accepts.

@@ -4,26 +4,45 @@
 use super::Nfa;
 use crate::hash::FxMap;
 
-pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
-    assert_eq!(a.n_letters, b.n_letters, "intersect: alphabets differ");
-    let mut index: FxMap<(u32, u32), u32> = FxMap::default();
-    let mut pairs: Vec<(u32, u32)> = Vec::new();
-    let mut id = |p: (u32, u32), pairs: &mut Vec<(u32, u32)>| -> u32 {
-        *index.entry(p).or_insert_with(|| {
+/// Pairs of states met so far, numbered densely, with the initial pairs.
+struct Pairs {
+    index: FxMap<(u32, u32), u32>,
+    pairs: Vec<(u32, u32)>,
+    initial: Vec<u32>,
+}
+
+impl Pairs {
+    fn new(a: &Nfa, b: &Nfa) -> Pairs {
+        assert_eq!(a.n_letters, b.n_letters, "intersect: alphabets differ");
+        let mut p = Pairs { index: FxMap::default(), pairs: Vec::new(), initial: Vec::new() };
+        for &x in &a.initial {
+            for &y in &b.initial {
+                let i = p.id((x, y));
+                p.initial.push(i);
+            }
+        }
+        p
+    }
+    fn id(&mut self, p: (u32, u32)) -> u32 {
+        let pairs = &mut self.pairs;
+        *self.index.entry(p).or_insert_with(|| {
             pairs.push(p);
             (pairs.len() - 1) as u32
         })
-    };
-    let mut initial = Vec::new();
-    for &x in &a.initial {
-        for &y in &b.initial {
-            initial.push(id((x, y), &mut pairs));
-        }
     }
+    /// The NFA on the pairs, accepting where both sides accept.
+    fn finish(self, a: &Nfa, b: &Nfa, lists: Vec<Vec<(u32, u32)>>) -> Nfa {
+        let accepting = self.pairs.iter().map(|&(x, y)| a.accepting[x as usize] && b.accepting[y as usize]).collect();
+        Nfa::from_lists(a.n_letters, self.initial, accepting, lists)
+    }
+}
+
+pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
+    let mut ps = Pairs::new(a, b);
     let mut lists: Vec<Vec<(u32, u32)>> = Vec::new();
     let mut i = 0;
-    while i < pairs.len() {
-        let (x, y) = pairs[i];
+    while i < ps.pairs.len() {
+        let (x, y) = ps.pairs[i];
         let (ex, ey) = (a.edges(x), b.edges(y));
         let mut out = Vec::new();
         // Both edge lists are sorted by letter: merge them.
@@ -39,7 +58,7 @@ pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
                 let qe = ey[q..].iter().take_while(|e| e.0 == la).count();
                 for e1 in &ex[p..p + pe] {
                     for e2 in &ey[q..q + qe] {
-                        out.push((la, id((e1.1, e2.1), &mut pairs)));
+                        out.push((la, ps.id((e1.1, e2.1))));
                     }
                 }
                 p += pe;
@@ -49,8 +68,7 @@ pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
         lists.push(out);
         i += 1;
     }
-    let accepting = pairs.iter().map(|&(x, y)| a.accepting[x as usize] && b.accepting[y as usize]).collect();
-    Nfa::from_lists(a.n_letters, initial, accepting, lists)
+    ps.finish(a, b, lists)
 }
 
 /// The intersection of two NFAs whose letter `eps` is the empty word: the letters other
@@ -58,47 +76,32 @@ pub fn intersect(a: &Nfa, b: &Nfa) -> Nfa {
 /// alone (and stays an `eps` edge). Accepts the intersection of the two languages, ε
 /// erased. For cross-checks only (the pipeline never builds pairs).
 pub fn intersect_with_epsilon(a: &Nfa, b: &Nfa, eps: u32) -> Nfa {
-    assert_eq!(a.n_letters, b.n_letters, "intersect: alphabets differ");
-    let mut index: FxMap<(u32, u32), u32> = FxMap::default();
-    let mut pairs: Vec<(u32, u32)> = Vec::new();
-    let mut id = |p: (u32, u32), pairs: &mut Vec<(u32, u32)>| -> u32 {
-        *index.entry(p).or_insert_with(|| {
-            pairs.push(p);
-            (pairs.len() - 1) as u32
-        })
-    };
-    let mut initial = Vec::new();
-    for &x in &a.initial {
-        for &y in &b.initial {
-            initial.push(id((x, y), &mut pairs));
-        }
-    }
+    let mut ps = Pairs::new(a, b);
     let mut lists: Vec<Vec<(u32, u32)>> = Vec::new();
     let mut i = 0;
-    while i < pairs.len() {
-        let (x, y) = pairs[i];
+    while i < ps.pairs.len() {
+        let (x, y) = ps.pairs[i];
         let mut out = Vec::new();
         for &(la, tx) in a.edges(x) {
             if la == eps {
-                out.push((eps, id((tx, y), &mut pairs)));
+                out.push((eps, ps.id((tx, y))));
                 continue;
             }
             for &(lb, ty) in b.edges(y) {
                 if lb == la {
-                    out.push((la, id((tx, ty), &mut pairs)));
+                    out.push((la, ps.id((tx, ty))));
                 }
             }
         }
         for &(lb, ty) in b.edges(y) {
             if lb == eps {
-                out.push((eps, id((x, ty), &mut pairs)));
+                out.push((eps, ps.id((x, ty))));
             }
         }
         lists.push(out);
         i += 1;
     }
-    let accepting = pairs.iter().map(|&(x, y)| a.accepting[x as usize] && b.accepting[y as usize]).collect();
-    Nfa::from_lists(a.n_letters, initial, accepting, lists)
+    ps.finish(a, b, lists)
 }
 
 #[cfg(test)]

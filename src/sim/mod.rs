@@ -618,6 +618,8 @@ impl<'a> Simulator<'a> {
         let mut states: Vec<u32> = Vec::new();
         let mut word: Vec<u32> = Vec::new();
         let nq = estimates.n_secret;
+        // No observation symbol is `u32::MAX`: without silent moves this never matches.
+        let silent_symbol = mdp.silent.unwrap_or(u32::MAX);
         let lookup = |s: u32, qt: u32, qo: u32| {
             self.product_index.get(&ProductState { mdp: s, task: qt, opaque: qo }).copied().ok_or_else(|| {
                 format!(
@@ -660,7 +662,7 @@ impl<'a> Simulator<'a> {
                 let j = rng.pick_by(row, |x| x.cum);
                 let Succ { target: s2, obs: o, .. } = row[j];
                 qs = sdfa.next(qs, self.secret_letters[s2 as usize]);
-                let silent = mdp.silent == Some(o);
+                let silent = o == silent_symbol;
                 if !silent {
                     est = estimates.step(est, o, mdp, m.secret, &self.secret_letters);
                 }
