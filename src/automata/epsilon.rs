@@ -11,6 +11,7 @@
 //! The clock observer never comes here: without silent moves the pipeline calls
 //! [`super::powerset::determinize`], so the closure costs nothing in the common case.
 
+use super::powerset::letter_run_end;
 use super::{Dfa, Nfa};
 use crate::hash::FxMap;
 
@@ -89,10 +90,7 @@ pub fn determinize_closed(nfa: &Nfa, eps: u32, accept: impl Fn(&[u32]) -> bool) 
         let mut j = 0;
         while j < scratch.len() {
             let letter = scratch[j].0;
-            let mut e = j;
-            while e < scratch.len() && scratch[e].0 == letter {
-                e += 1;
-            }
+            let e = letter_run_end(&scratch, j);
             target.clear();
             target.extend(scratch[j..e].iter().map(|x| x.1));
             let st = fresh(&mut mark);

@@ -33,10 +33,7 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
         let mut j = 0;
         while j < scratch.len() {
             let letter = scratch[j].0;
-            let mut e = j;
-            while e < scratch.len() && scratch[e].0 == letter {
-                e += 1;
-            }
+            let e = letter_run_end(&scratch, j);
             let target: Box<[u32]> = scratch[j..e].iter().map(|x| x.1).collect();
             let n = subsets.len() as u32;
             let id = *index.entry(target).or_insert_with_key(|t| {
@@ -49,6 +46,13 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
         i += 1;
     }
     finish(nfa.n_letters, subsets, index, delta, accept)
+}
+
+/// The end of the run of edges with the letter of `edges[j]` (edges sorted by letter).
+#[inline]
+pub(super) fn letter_run_end(edges: &[(u32, u32)], j: usize) -> usize {
+    let letter = edges[j].0;
+    j + edges[j..].iter().take_while(|e| e.0 == letter).count()
 }
 
 /// The end of a subset construction: letters with no successor (`u32::MAX` in `delta`)
