@@ -8,127 +8,86 @@
 //! the state unchanged on a silent move without a special case. Minimization preserves
 //! an identity column, so the minimized DFA has it too.
 //!
-//! The clock observer never comes here: without silent moves the pipeline calls
-//! [`super::powerset::determinize`], so the closure costs nothing in the common case.
+//! The subset construction itself is the one of [`super::powerset`] (with its size
+//! limits); this file holds the closure it applies to each subset. The clock observer
+//! never closes anything, so the closure costs nothing in the common case.
 
+use super::powerset::subset_construction;
 use super::{Dfa, Nfa};
-use crate::hash::FxMap;
+use crate::limit::{Exceeded, Limits};
 
-/// The ε-successors of `q`: its edges labelled `eps` (edges are sorted by letter).
-fn eps_edges(nfa: &Nfa, q: u32, eps: u32) -> &[(u32, u32)] {
-    let e = nfa.edges(q);
-    let lo = e.partition_point(|x| x.0 < eps);
-    let hi = lo + e[lo..].partition_point(|x| x.0 == eps);
-    &e[lo..hi]
+/// The ε-closure of subsets of one NFA: a scratch array of one stamp per NFA state, so
+/// that each closure is linear in what it visits. Iterative, so a long ε-chain cannot
+/// overflow the stack.
+pub(super) struct Closure<'a> {
+    nfa: &'a Nfa,
+    eps: u32,
+    mark: Vec<u32>,
+    stamp: u32,
+    stack: Vec<u32>,
 }
 
-/// Closes `set` under ε-moves in place (then sorts it). `mark` is a scratch array of one
-/// stamp per NFA state, `stamp` this call's fresh value; iterative, so a long ε-chain
-/// cannot overflow the stack.
-fn close(nfa: &Nfa, eps: u32, set: &mut Vec<u32>, mark: &mut [u32], stamp: u32) {
-    let mut stack: Vec<u32> = Vec::new();
-    let mut kept = 0;
-    for i in 0..set.len() {
-        let q = set[i];
-        if mark[q as usize] != stamp {
-            mark[q as usize] = stamp;
-            set[kept] = q;
-            kept += 1;
-            stack.push(q);
-        }
+impl<'a> Closure<'a> {
+    pub(super) fn new(nfa: &'a Nfa, eps: u32) -> Self {
+        Closure { nfa, eps, mark: vec![0; nfa.n_states()], stamp: 0, stack: Vec::new() }
     }
-    set.truncate(kept);
-    while let Some(q) = stack.pop() {
-        for &(_, t) in eps_edges(nfa, q, eps) {
-            if mark[t as usize] != stamp {
-                mark[t as usize] = stamp;
-                set.push(t);
-                stack.push(t);
+
+    /// The ε-successors of `q`: its edges labelled `eps` (edges are sorted by letter).
+    fn eps_edges(&self, q: u32) -> &'a [(u32, u32)] {
+        let e = self.nfa.edges(q);
+        let lo = e.partition_point(|x| x.0 < self.eps);
+        let hi = lo + e[lo..].partition_point(|x| x.0 == self.eps);
+        &e[lo..hi]
+    }
+
+    /// Closes `set` under ε-moves in place, then sorts it (duplicates removed).
+    pub(super) fn close(&mut self, set: &mut Vec<u32>) {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.mark.iter_mut().for_each(|m| *m = 0);
+            self.stamp = 1;
+        }
+        let stamp = self.stamp;
+        self.stack.clear();
+        let mut kept = 0;
+        for i in 0..set.len() {
+            let q = set[i];
+            if self.mark[q as usize] != stamp {
+                self.mark[q as usize] = stamp;
+                set[kept] = q;
+                kept += 1;
+                self.stack.push(q);
             }
         }
+        set.truncate(kept);
+        while let Some(q) = self.stack.pop() {
+            for &(_, t) in self.eps_edges(q) {
+                if self.mark[t as usize] != stamp {
+                    self.mark[t as usize] = stamp;
+                    set.push(t);
+                    self.stack.push(t);
+                }
+            }
+        }
+        set.sort_unstable();
     }
-    set.sort_unstable();
 }
 
 /// Determinizes `nfa` whose letter `eps` is the empty word; `accept(subset)` decides
 /// which (ε-closed) subsets accept. The empty subset, if reachable, is the rejecting sink.
 pub fn determinize_closed(nfa: &Nfa, eps: u32, accept: impl Fn(&[u32]) -> bool) -> Dfa {
-    let k = nfa.n_letters as usize;
-    let mut mark = vec![0u32; nfa.n_states()];
-    let mut stamp = 0u32;
-    let mut fresh = |mark: &mut Vec<u32>| {
-        stamp = stamp.wrapping_add(1);
-        if stamp == 0 {
-            mark.iter_mut().for_each(|m| *m = 0);
-            stamp = 1;
-        }
-        stamp
-    };
-    let mut index: FxMap<Box<[u32]>, u32> = FxMap::default();
-    let mut subsets: Vec<Box<[u32]>> = Vec::new();
-    let mut init = nfa.initial.clone();
-    let st = fresh(&mut mark);
-    close(nfa, eps, &mut init, &mut mark, st);
-    let init: Box<[u32]> = init.into();
-    index.insert(init.clone(), 0);
-    subsets.push(init);
-    let mut delta: Vec<u32> = Vec::new();
-    let mut scratch: Vec<(u32, u32)> = Vec::new();
-    let mut target: Vec<u32> = Vec::new();
-    let mut i = 0;
-    while i < subsets.len() {
-        scratch.clear();
-        for &q in subsets[i].iter() {
-            scratch.extend(nfa.edges(q).iter().filter(|e| e.0 != eps));
-        }
-        scratch.sort_unstable();
-        scratch.dedup();
-        let row = delta.len();
-        delta.resize(row + k, u32::MAX);
-        delta[row + eps as usize] = i as u32;
-        let mut j = 0;
-        while j < scratch.len() {
-            let letter = scratch[j].0;
-            let mut e = j;
-            while e < scratch.len() && scratch[e].0 == letter {
-                e += 1;
-            }
-            target.clear();
-            target.extend(scratch[j..e].iter().map(|x| x.1));
-            let st = fresh(&mut mark);
-            close(nfa, eps, &mut target, &mut mark, st);
-            let n = subsets.len() as u32;
-            let id = match index.get(target.as_slice()) {
-                Some(&id) => id,
-                None => {
-                    let b: Box<[u32]> = target.as_slice().into();
-                    subsets.push(b.clone());
-                    index.insert(b, n);
-                    n
-                }
-            };
-            delta[row + letter as usize] = id;
-            j = e;
-        }
-        i += 1;
-    }
-    // Letters with no successor lead to the empty subset (closed, and its own ε-successor).
-    if delta.contains(&u32::MAX) {
-        let sink = *index.entry(Box::from([])).or_insert_with(|| {
-            subsets.push(Box::from([]));
-            (subsets.len() - 1) as u32
-        });
-        if sink as usize * k >= delta.len() {
-            delta.resize(delta.len() + k, sink);
-        }
-        for d in delta.iter_mut() {
-            if *d == u32::MAX {
-                *d = sink;
-            }
-        }
-    }
-    let accepting = subsets.iter().map(|s| !s.is_empty() && accept(s)).collect();
-    Dfa { n_letters: nfa.n_letters, initial: 0, accepting, delta }
+    // Without limits only a failed allocation can stop it, and std aborts on those too.
+    determinize_closed_within(nfa, eps, accept, Limits::NONE).unwrap_or_else(|e| panic!("{}", e.what))
+}
+
+/// [`determinize_closed`], stopped at the size limits as [`super::powerset::determinize_within`] is.
+pub fn determinize_closed_within(
+    nfa: &Nfa,
+    eps: u32,
+    accept: impl Fn(&[u32]) -> bool,
+    limits: Limits,
+) -> Result<Dfa, Exceeded> {
+    subset_construction(nfa, Some(eps), accept, limits)
 }
 
 /// Ordinary acceptance with ε-closure: some member of the closed subset accepts.

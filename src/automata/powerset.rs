@@ -18,25 +18,47 @@ pub fn determinize(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool) -> Dfa {
 /// or the transition table or the subsets' members more than `limits.max_entries()`
 /// (its size cannot be known before it is built). Tables grow by fallible reservation.
 pub fn determinize_within(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool, limits: Limits) -> Result<Dfa, Exceeded> {
+    subset_construction(nfa, None, accept, limits)
+}
+
+/// The subset construction, with ε-closure when `eps` names the letter that is the empty
+/// word (semantics.md §3b; see [`super::epsilon`]): every subset is then closed under
+/// ε-moves and the ε column of each row is the identity. One routine for both, so the
+/// size limits hold for every observer.
+pub(super) fn subset_construction(
+    nfa: &Nfa,
+    eps: Option<u32>,
+    accept: impl Fn(&[u32]) -> bool,
+    limits: Limits,
+) -> Result<Dfa, Exceeded> {
     const WHAT: &str = "the subset construction of the opaque-observation DFA";
     let k = nfa.n_letters as usize;
     let (max_states, max_entries) = (limits.max_states, limits.max_entries());
+    let mut closure = eps.map(|e| super::epsilon::Closure::new(nfa, e));
     let mut members = 0usize;
     let mut index: FxMap<Box<[u32]>, u32> = FxMap::default();
     let mut subsets: Vec<Box<[u32]>> = Vec::new();
     let mut init = nfa.initial.clone();
     init.sort_unstable();
     init.dedup();
+    if let Some(c) = closure.as_mut() {
+        c.close(&mut init);
+    }
     let init: Box<[u32]> = init.into();
     index.insert(init.clone(), 0);
     subsets.push(init);
     let mut delta: Vec<u32> = Vec::new();
     let mut scratch: Vec<(u32, u32)> = Vec::new();
+    let mut target: Vec<u32> = Vec::new();
     let mut i = 0;
     while i < subsets.len() {
         scratch.clear();
         for &q in subsets[i].iter() {
-            scratch.extend_from_slice(nfa.edges(q));
+            let edges = nfa.edges(q);
+            match eps {
+                None => scratch.extend_from_slice(edges),
+                Some(e) => scratch.extend(edges.iter().filter(|x| x.0 != e)),
+            }
         }
         scratch.sort_unstable();
         scratch.dedup();
@@ -46,16 +68,20 @@ pub fn determinize_within(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool, limits: Li
         }
         reserve(&mut delta, k, WHAT)?;
         delta.resize(row + k, u32::MAX);
+        if let Some(e) = eps {
+            delta[row + e as usize] = i as u32;
+        }
         let mut j = 0;
         while j < scratch.len() {
             let letter = scratch[j].0;
-            let mut e = j;
-            while e < scratch.len() && scratch[e].0 == letter {
-                e += 1;
+            let e = letter_run_end(&scratch, j);
+            target.clear();
+            target.extend(scratch[j..e].iter().map(|x| x.1));
+            if let Some(c) = closure.as_mut() {
+                c.close(&mut target);
             }
-            let target: Box<[u32]> = scratch[j..e].iter().map(|x| x.1).collect();
             let n = subsets.len() as u32;
-            let id = match index.get(&target) {
+            let id = match index.get(target.as_slice()) {
                 Some(&id) => id,
                 None => {
                     if subsets.len() >= max_states {
@@ -70,8 +96,9 @@ pub fn determinize_within(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool, limits: Li
                         ));
                     }
                     reserve(&mut subsets, 1, WHAT)?;
-                    subsets.push(target.clone());
-                    index.insert(target, n);
+                    let b: Box<[u32]> = target.as_slice().into();
+                    subsets.push(b.clone());
+                    index.insert(b, n);
                     n
                 }
             };
@@ -80,7 +107,27 @@ pub fn determinize_within(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool, limits: Li
         }
         i += 1;
     }
-    // Letters with no successor lead to the empty subset.
+    Ok(finish(nfa.n_letters, subsets, index, delta, accept))
+}
+
+/// The end of the run of edges with the letter of `edges[j]` (edges sorted by letter).
+#[inline]
+pub(super) fn letter_run_end(edges: &[(u32, u32)], j: usize) -> usize {
+    let letter = edges[j].0;
+    j + edges[j..].iter().take_while(|e| e.0 == letter).count()
+}
+
+/// The end of a subset construction: letters with no successor (`u32::MAX` in `delta`)
+/// lead to the empty subset, the rejecting sink (its row, if new, loops on itself); then
+/// `accept` decides the other subsets.
+fn finish(
+    n_letters: u32,
+    mut subsets: Vec<Box<[u32]>>,
+    mut index: FxMap<Box<[u32]>, u32>,
+    mut delta: Vec<u32>,
+    accept: impl Fn(&[u32]) -> bool,
+) -> Dfa {
+    let k = n_letters as usize;
     if delta.contains(&u32::MAX) {
         let sink = *index.entry(Box::from([])).or_insert_with(|| {
             subsets.push(Box::from([]));
@@ -96,7 +143,7 @@ pub fn determinize_within(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool, limits: Li
         }
     }
     let accepting = subsets.iter().map(|s| !s.is_empty() && accept(s)).collect();
-    Ok(Dfa { n_letters: nfa.n_letters, initial: 0, accepting, delta })
+    Dfa { n_letters, initial: 0, accepting, delta }
 }
 
 /// Ordinary NFA acceptance: some member accepts.

@@ -16,13 +16,13 @@
 //!
 //! Observers that are not a clock (semantics.md §3b): a move that emits nothing is an
 //! ε-output of `A_o`, the MDP's observation symbol [`Mdp::silent`]. The subset
-//! construction then closes every subset under ε-moves ([`determinize_closed`]); the
+//! construction then closes every subset under ε-moves ([`determinize_closed_within`]); the
 //! resulting DFA keeps the ε letter with the identity as its column, so the product MDP,
 //! which feeds it every move's symbol, leaves the opaque state unchanged on a silent move.
 //! The shortcut above still holds: the ε-closed pair-subset after `w` is `S_w × S_w`
 //! with `S_w` ε-closed, since either side of a pair moves alone on ε.
 
-use crate::automata::epsilon::{determinize_closed, determinize_closed_nfa};
+use crate::automata::epsilon::{determinize_closed_nfa, determinize_closed_within};
 use crate::automata::{Dfa, Nfa, minimize::minimize, powerset::determinize_within};
 use crate::hash::FxMap;
 use crate::limit::{Exceeded, Limits};
@@ -203,7 +203,7 @@ pub fn build_within(mdp: &Mdp, secret: &LtlfDfa, limits: Limits) -> Result<Opaqu
     let accept = |subset: &[u32]| subset.iter().any(|&q| sat[q as usize]) && subset.iter().any(|&q| viol[q as usize]);
     let raw = match mdp.silent {
         None => determinize_within(&h.graph, accept, limits)?,
-        Some(eps) => determinize_closed(&h.graph, eps, accept),
+        Some(eps) => determinize_closed_within(&h.graph, eps, accept, limits)?,
     };
     Ok(OpaqueDfa {
         dfa: minimize(&raw),
