@@ -32,6 +32,10 @@ use crate::syntax::ast::{Formula, FormulaKind};
 /// The most atoms a formula may mention: its alphabet has `2^atoms` letters.
 pub const MAX_ATOMS: usize = 16;
 
+/// The most transitions (states × letters) of a formula's unminimized DFA: sixteen
+/// atoms and many temporal subformulas could otherwise ask for billions.
+pub const MAX_DFA_ENTRIES: usize = 1 << 22;
+
 /// A formula's minimal DFA over the valuations of its atoms.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LtlfDfa {
@@ -74,7 +78,19 @@ pub fn compile(f: &Formula) -> Result<LtlfDfa, Diagnostic> {
     }
     let mut b = Builder::new(aps.len() as u32);
     let root = b.lower(f, &aps);
-    let dfa = b.build_dfa(root);
+    let Some(dfa) = b.build_dfa(root) else {
+        let letters = 1u64 << aps.len();
+        return Err(Diagnostic::error(
+            Code::Limit,
+            format!(
+                "the formula's automaton passed the limit of {} transitions ({} letters per state) while being built",
+                crate::limit::group(MAX_DFA_ENTRIES as u64),
+                crate::limit::group(letters)
+            ),
+        )
+        .at(f.span, "its automaton is too large")
+        .help("split the formula, or mention fewer propositions: each one doubles the letters of every state"));
+    };
     Ok(LtlfDfa { aps, dfa: minimize(&dfa) })
 }
 
@@ -354,8 +370,9 @@ impl Builder {
         r
     }
 
-    /// The (unminimized) DFA of the reachable (obligation, may-end) pairs.
-    fn build_dfa(&mut self, root: Bdd) -> Dfa {
+    /// The (unminimized) DFA of the reachable (obligation, may-end) pairs; `None` past
+    /// [`MAX_DFA_ENTRIES`] transitions.
+    fn build_dfa(&mut self, root: Bdd) -> Option<Dfa> {
         let k = self.n_letters;
         let mut index: Map<(Bdd, bool), u32> = Map::default();
         let mut states: Vec<(Bdd, bool)> = vec![(root, false)];
@@ -364,6 +381,9 @@ impl Builder {
         let mut i = 0;
         while i < states.len() {
             let (x, _) = states[i];
+            if delta.len() + k as usize > MAX_DFA_ENTRIES {
+                return None;
+            }
             for letter in 0..k {
                 let target = (self.prog(x, letter), self.end(x, letter));
                 let n = states.len() as u32;
@@ -375,7 +395,7 @@ impl Builder {
             }
             i += 1;
         }
-        Dfa { n_letters: k, initial: 0, accepting: states.iter().map(|s| s.1).collect(), delta }
+        Some(Dfa { n_letters: k, initial: 0, accepting: states.iter().map(|s| s.1).collect(), delta })
     }
 }
 
