@@ -197,3 +197,16 @@ fn every_stage_stops_at_its_limit_with_the_size_in_the_message() {
         assert!(err[0].primary.is_some(), "points at a declaration");
     }
 }
+
+#[test]
+fn the_limit_is_documented_and_progress_stays_off_a_pipe() {
+    let o = opq(&["explain", "limit"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("--max-states") && text.contains("2000000"), "{text}");
+    let o = opq_on("progress", &["compile", "--max-states", "100000"], &scenario_with_task("F b"));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("opq: "), "no progress line when stderr is not a terminal: {}", stderr(&o));
+    let o = opq(&["compile", "--max-states", "0", "x.opq"]);
+    assert_eq!(o.status.code(), Some(2), "a zero limit is a usage error");
+}
