@@ -51,6 +51,11 @@ fn tree_error(what: &str, at: Span) -> Diagnostic {
 /// Parses with pest. A failure is parsed again with pest's parse attempts tracked (three
 /// times slower, so only then), so that the error can name the punctuation it expected.
 fn parse_rule(rule: Rule, source: &str) -> Result<pest::iterators::Pairs<'_, Rule>, Diagnostic> {
+    if let Some(at) = unclosed_block_comment(source) {
+        return Err(Diagnostic::error(Code::Syntax, "this block comment is never closed")
+            .at(Span::new(at, at + 2), "`/*` opens a comment that runs to the end of the file")
+            .help("close it with `*/` (block comments do not nest), or use `//` line comments"));
+    }
     OpqParser::parse(rule, source).or_else(|_| {
         // The flag is global: it is only set under this lock, and only for this parse.
         static DETAIL: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -60,6 +65,37 @@ fn parse_rule(rule: Rule, source: &str) -> Result<pest::iterators::Pairs<'_, Rul
         pest::set_error_detail(false);
         again.map_err(|e| syntax_error(source, e))
     })
+}
+
+/// The offset of a `/*` that no `*/` closes (outside `//` comments), if any.
+pub fn unclosed_block_comment(source: &str) -> Option<usize> {
+    let b = source.as_bytes();
+    let mut i = 0;
+    while i + 1 < b.len() {
+        match (b[i], b[i + 1]) {
+            (b'/', b'/') => i = source[i..].find('\n').map_or(b.len(), |n| i + n),
+            (b'/', b'*') => match source[i + 2..].find("*/") {
+                Some(n) => i += 2 + n + 2,
+                None => return Some(i),
+            },
+            _ => i += 1,
+        }
+    }
+    None
+}
+
+/// The pest parse tree of a scenario flattened to (rule, text of leaves): two texts with
+/// the same sequence mean the same scenario (whitespace and comments are not in it).
+/// Used by `opq fmt` to prove that a layout change kept the meaning.
+pub fn tree_fingerprint(source: &str) -> Result<Vec<(String, Option<String>)>, Diagnostic> {
+    let pairs = parse_rule(Rule::file, source)?;
+    Ok(pairs
+        .flatten()
+        .map(|p| {
+            let leaf = p.clone().into_inner().next().is_none();
+            (format!("{:?}", p.as_rule()), leaf.then(|| p.as_str().to_string()))
+        })
+        .collect())
 }
 
 fn span(p: &Pair<Rule>) -> Span {
@@ -74,12 +110,13 @@ fn tight_span(p: &Pair<Rule>) -> Span {
     loop {
         let trimmed = text.trim_end();
         let line_start = trimmed.rfind('\n').map_or(0, |i| i + 1);
-        match trimmed[line_start..].find("//") {
-            Some(c) => text = &trimmed[..line_start + c],
-            None => {
-                text = trimmed;
-                break;
-            }
+        if let Some(c) = trimmed[line_start..].find("//") {
+            text = &trimmed[..line_start + c];
+        } else if let Some(open) = trimmed.strip_suffix("*/").and_then(|t| t.rfind("/*")) {
+            text = &trimmed[..open];
+        } else {
+            text = trimmed;
+            break;
         }
     }
     let start = p.as_span().start();
@@ -358,6 +395,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         | kw_stop_action | kw_task | kw_secret | kw_objective | kw_thresholds | kw_threshold | kw_grid | kw_walls
         | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant => "a declaration",
         kw_without => "`without`",
+        kw_none => "`none` (a label that holds nowhere) or state names",
         kw_opacity | kw_transparency | objective => "`opacity` or `transparency`",
         kw_binary | kw_precise | sensor_kind => "`binary` or `precise`",
         kw_covers => "`covers`",
@@ -411,6 +449,7 @@ const KEYWORDS: &[&str] = &[
     "west",
     "variant",
     "without",
+    "none",
     "true",
     "false",
     "last",
@@ -464,7 +503,7 @@ const FORMS: &[(&str, &str)] = &[
     ("actions", "`actions A1 A2 ...`"),
     ("initial", "`initial S` or `initial S1: P, S2: P`"),
     ("transitions", "`transitions { STATE ACTION ... -> SUCCESSOR: P, SUCCESSOR: P }`, one row per line"),
-    ("label", "`label NAME = S1 S2 ...`"),
+    ("label", "`label NAME = S1 S2 ...` or `label NAME = none`"),
     ("observe", "`observe { S1 | S2 S3 | ... }`"),
     ("start_state", "`start_state NAME`"),
     ("stop_action", "`stop_action NAME`"),
@@ -539,7 +578,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
         // Punctuation, and the `x` of `grid W x H`: not whitespace, comments, character
         // ranges (shown as `a..z`) or the letters of names and keywords.
         let literal = |t: &String| {
-            let punctuation = t.chars().all(|c| c.is_ascii_punctuation()) && !["//", "_"].contains(&t.as_str());
+            let punctuation = t.chars().all(|c| c.is_ascii_punctuation()) && !["//", "/*", "_"].contains(&t.as_str());
             (punctuation && !(t.len() > 2 && t.contains(".."))) || t == "x"
         };
         let found: Vec<String> =
@@ -847,6 +886,20 @@ mod tests {
         let s = parse(src).unwrap();
         let sp = s.decls[0].span;
         assert_eq!(&src[sp.start..sp.end], "initial a: 0.5, b");
+    }
+
+    #[test]
+    fn a_label_may_hold_nowhere_and_comments_may_be_blocks() {
+        let s = parse("scenario x /* a\n // b */ states a /**/ label l = none\nlabel m = a /* end */").unwrap();
+        assert!(matches!(&s.decls[1].kind, DeclKind::Label { name, states } if name.name == "l" && states.is_empty()));
+        // A trailing block comment is not part of the declaration's span.
+        assert_eq!(s.decls[2].span.end - s.decls[2].span.start, "label m = a".len());
+        // `none` is reserved: it cannot name a state.
+        assert!(parse("scenario x states none").is_err());
+        let open = parse("scenario x states a /* b */ /* c").unwrap_err();
+        assert_eq!(open.message, "this block comment is never closed");
+        assert_eq!(unclosed_block_comment("// /* not a comment\n/* x */"), None);
+        assert_eq!(unclosed_block_comment("/* x */ a /* y"), Some(10));
     }
 
     #[test]
