@@ -157,6 +157,13 @@ enum Command {
     },
     /// Run the language server on stdin and stdout (what editors start).
     Lsp,
+    /// Format scenarios in place in the canonical layout (stdin to stdout without files).
+    Fmt {
+        files: Vec<PathBuf>,
+        /// Change nothing; print a diff and exit 1 when a file is not formatted.
+        #[arg(long)]
+        check: bool,
+    },
 }
 
 /// Diagnostics style for stderr: colour and Unicode only on a terminal.
@@ -357,6 +364,7 @@ fn run(cmd: Command) -> i32 {
             emit(None, &text)
         }
         Command::Lsp => crate::lsp::run(),
+        Command::Fmt { files, check } => crate::formatter::cli::run(&files, check),
         Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver } => {
             simulate_command(&file, objective, threshold, runs, seed, format, variant, solver)
         }

@@ -11,6 +11,7 @@ pub mod automata;
 pub mod check;
 pub mod cli;
 pub mod diag;
+pub mod formatter;
 pub mod hash;
 pub mod lp;
 pub mod lsp;

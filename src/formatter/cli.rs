@@ -1,0 +1,71 @@
+//! The body of `opq fmt [FILE...] [--check]` (the command line only dispatches here).
+
+use crate::diag::{self, Code, Diagnostic};
+use std::io::{Read, Write};
+use std::path::PathBuf;
+
+fn report(d: &Diagnostic, name: &str, source: &str) {
+    let s = diag::render(std::slice::from_ref(d), name, source, crate::cli::stderr_style());
+    let _ = std::io::stderr().write_all(s.as_bytes());
+}
+
+fn out(text: &str) -> bool {
+    let mut o = std::io::stdout().lock();
+    o.write_all(text.as_bytes()).and_then(|_| o.flush()).is_ok()
+}
+
+/// Formats the files in place (stdin to stdout when there are none). With `check`,
+/// changes nothing and prints a diff of each file that is not formatted. Exit code 0
+/// when all is well, 1 when a file is not formatted (`check`) or cannot be formatted.
+pub fn run(files: &[PathBuf], check: bool) -> i32 {
+    let mut status = 0;
+    let inputs: Vec<Option<&PathBuf>> = if files.is_empty() { vec![None] } else { files.iter().map(Some).collect() };
+    for path in inputs {
+        let name = path.map_or("<stdin>".to_string(), |p| p.display().to_string());
+        let source = match path {
+            Some(p) => std::fs::read_to_string(p),
+            None => {
+                let mut s = String::new();
+                std::io::stdin().read_to_string(&mut s).map(|_| s)
+            }
+        };
+        let source = match source {
+            Ok(s) => s,
+            Err(e) => {
+                let d = Diagnostic::error(Code::Io, format!("cannot read {name}: {e}"))
+                    .help("check the path and its permissions (and that the file is UTF-8)");
+                report(&d, &name, "");
+                status = 1;
+                continue;
+            }
+        };
+        let formatted = match super::format(&source) {
+            Ok(f) => f,
+            Err(d) => {
+                report(&d, &name, &source);
+                status = 1;
+                continue;
+            }
+        };
+        if check {
+            if formatted != source {
+                if !out(&super::diff::unified(&name, &source, &formatted)) {
+                    return 1;
+                }
+                status = 1;
+            }
+        } else if path.is_none() {
+            if !out(&formatted) {
+                return 1;
+            }
+        } else if let Some(p) = path.filter(|_| formatted != source) {
+            if let Err(e) = crate::cli::write_atomically(p, formatted.as_bytes()) {
+                let d = Diagnostic::error(Code::Io, format!("cannot write {name}: {e}"))
+                    .help("check that the folder is writable");
+                report(&d, &name, "");
+                status = 1;
+            }
+        }
+    }
+    status
+}
