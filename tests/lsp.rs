@@ -266,7 +266,7 @@ fn an_editor_session() {
     // Bad requests get errors, and the server keeps serving.
     let bad = c.request("textDocument/hover", json!(5));
     assert_eq!(bad["error"]["code"], -32602, "{bad}");
-    let unknown = c.request("textDocument/rename", json!({}));
+    let unknown = c.request("textDocument/typeDefinition", json!({}));
     assert_eq!(unknown["error"]["code"], -32601, "{unknown}");
     let h = c.call("textDocument/hover", at(&half, "transitions", 0, 0));
     assert!(h["contents"]["value"].as_str().unwrap().contains("(keyword)"));
@@ -285,4 +285,160 @@ fn exit_without_shutdown_is_an_error_exit() {
     c.notify("initialized", json!({}));
     c.notify("exit", Value::Null);
     assert_eq!(c.wait_for_exit(), 1);
+}
+
+/// The text after applying `edits` (LSP `TextEdit`s, on ASCII text) to `text`.
+fn apply(text: &str, edits: &Value) -> String {
+    let offset = |p: &Value| {
+        let line = p["line"].as_u64().unwrap() as usize;
+        let start: usize = text.split_inclusive('\n').take(line).map(str::len).sum();
+        start + p["character"].as_u64().unwrap() as usize
+    };
+    let mut es: Vec<(usize, usize, String)> = edits
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (offset(&e["range"]["start"]), offset(&e["range"]["end"]), e["newText"].as_str().unwrap().to_string()))
+        .collect();
+    es.sort_by_key(|e| std::cmp::Reverse(e.0));
+    let mut out = text.to_string();
+    for (a, b, t) in es {
+        out.replace_range(a..b, &t);
+    }
+    out
+}
+
+fn open(c: &mut Client, text: &str, version: i64) {
+    if version == 1 {
+        c.notify(
+            "textDocument/didOpen",
+            json!({ "textDocument": { "uri": URI, "languageId": "opq", "version": 1, "text": text } }),
+        );
+    } else {
+        c.notify(
+            "textDocument/didChange",
+            json!({ "textDocument": { "uri": URI, "version": version }, "contentChanges": [ { "text": text } ] }),
+        );
+    }
+    c.diagnostics(version);
+}
+
+/// The code actions offered at the `nth` `needle`, by title, with their edits.
+fn actions(c: &mut Client, text: &str, needle: &str) -> Vec<(String, Value)> {
+    let p = pos(text, needle, 0, 0);
+    let r = c.call(
+        "textDocument/codeAction",
+        json!({ "textDocument": { "uri": URI }, "range": { "start": p, "end": p }, "context": { "diagnostics": [] } }),
+    );
+    r.as_array()
+        .unwrap()
+        .iter()
+        .map(|a| (a["title"].as_str().unwrap().to_string(), a["edit"]["changes"][URI].clone()))
+        .collect()
+}
+
+const EDIT: &str = "scenario edit\nstates  s1 s2 s3\nactions go\ninitial s1\ntransitions {\n  s1 go -> s2: 0.5, s3\n  s2 go -> s2\n  s3 go -> s3\n}\nlabel extra = s3\nobserve {s1|s2 s3}\ntask   F s2\nsecret F s3\nthresholds 0.9\n";
+
+#[test]
+fn editing_features() {
+    let mut c = Client::start();
+    let init = c.call("initialize", json!({ "processId": null, "rootUri": null, "capabilities": {} }));
+    let caps = &init["capabilities"];
+    for cap in ["documentFormattingProvider", "referencesProvider", "renameProvider", "inlayHintProvider"] {
+        assert_eq!(caps[cap], true, "{cap}");
+    }
+    assert_eq!(caps["codeActionProvider"], true);
+    let legend = &caps["semanticTokensProvider"]["legend"];
+    assert_eq!(legend["tokenTypes"][0], "enumMember", "states first");
+    c.notify("initialized", json!({}));
+    open(&mut c, EDIT, 1);
+    let doc = json!({ "textDocument": { "uri": URI } });
+
+    // Formatting: the same text as `opq fmt`.
+    let edits = c.call(
+        "textDocument/formatting",
+        json!({ "textDocument": { "uri": URI }, "options": { "tabSize": 2, "insertSpaces": true } }),
+    );
+    let formatted = apply(EDIT, &edits);
+    assert_eq!(formatted, opq::formatter::format(EDIT).unwrap());
+    assert!(formatted.contains("observe { s1 | s2 s3 }\n"), "{formatted}");
+
+    // References of `s2`: its declaration, three uses in rows, the observation class, the task.
+    let refs = c.call("textDocument/references", json!({ "textDocument": { "uri": URI }, "position": pos(EDIT, "s2", 0, 1), "context": { "includeDeclaration": true } }));
+    assert_eq!(refs.as_array().unwrap().len(), 6, "{refs}");
+    let refs = c.call("textDocument/references", json!({ "textDocument": { "uri": URI }, "position": pos(EDIT, "s2\nsecret", 0, 0), "context": { "includeDeclaration": false } }));
+    assert_eq!(refs.as_array().unwrap().len(), 5, "{refs}");
+
+    // Rename `s3` (from its use in the secret) everywhere; bad names are refused.
+    let rename = |c: &mut Client, name: &str| {
+        c.request(
+            "textDocument/rename",
+            json!({ "textDocument": { "uri": URI }, "position": pos(EDIT, "s3\nthresholds", 0, 1), "newName": name }),
+        )
+    };
+    let r = rename(&mut c, "goal");
+    let renamed = apply(EDIT, &r["result"]["changes"][URI]);
+    assert_eq!(renamed, EDIT.replace("s3", "goal"));
+    assert_eq!(opq::pipeline::front_end(&renamed, None).1.len(), opq::pipeline::front_end(EDIT, None).1.len());
+    for (bad, why) in
+        [("s1", "already names a state"), ("extra", "already names a label"), ("task", "keyword"), ("2x", "not a name")]
+    {
+        let r = rename(&mut c, bad);
+        assert!(r["error"]["message"].as_str().unwrap().contains(why), "{bad}: {r}");
+    }
+
+    // Semantic tokens: the first is `s1` in `states`, a state's declaration.
+    let t = c.call("textDocument/semanticTokens/full", doc.clone());
+    let data: Vec<u64> = t["data"].as_array().unwrap().iter().map(|v| v.as_u64().unwrap()).collect();
+    assert_eq!(&data[..5], &[1, 8, 2, 0, 1]);
+    // States, the action, the label: 3 + 1 + 1 declarations, and 17 uses (initial 1, rows
+    // 10, label 1, observe 3, task and secret 2).
+    assert_eq!(data.len() / 5, 22, "{data:?}");
+
+    // Inlay hints: the weight the omitted entry `s3` takes.
+    let h = c.call("textDocument/inlayHint", json!({ "textDocument": { "uri": URI }, "range": { "start": { "line": 0, "character": 0 }, "end": { "line": 20, "character": 0 } } }));
+    let h = h.as_array().unwrap();
+    assert_eq!(h.len(), 1, "{h:?}");
+    assert_eq!(h[0]["label"], ": 0.5");
+    assert_eq!(h[0]["position"], pos(EDIT, "s3\n  s2", 0, 2));
+
+    // Quick fixes: lower the infeasible threshold (the task holds with at most 0.5) ...
+    let a = actions(&mut c, EDIT, "0.9");
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert_eq!(a[0].0, "Lower the threshold to 0.5, the largest achievable task probability");
+    assert!(apply(EDIT, &a[0].1).ends_with("thresholds 0.5\n"));
+    // ... and remove the unused label.
+    let a = actions(&mut c, EDIT, "extra");
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert_eq!(apply(EDIT, &a[0].1), EDIT.replace("label extra = s3\n", ""));
+
+    // A row that does not sum to 1, then an undeclared state in the secret.
+    let bad = EDIT.replace("s2 go -> s2\n", "s2 go -> s2: 0.5, s3: 0.2\n");
+    open(&mut c, &bad, 2);
+    let a = actions(&mut c, &bad, "s3: 0.2");
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert_eq!(a[0].0, "Complete the row: `s3` takes the rest (0.5)");
+    assert!(apply(&bad, &a[0].1).contains("s2 go -> s2: 0.5, s3\n"));
+    // (The checker reports unknown propositions once the model itself is sound.)
+    let bad = EDIT.replace("secret F s3", "secret F s4");
+    open(&mut c, &bad, 3);
+    let a = actions(&mut c, &bad, "s4");
+    let titles: Vec<&str> = a.iter().map(|(t, _)| t.as_str()).collect();
+    assert_eq!(titles, ["Declare state `s4`", "Declare label `s4` (holding nowhere: `label s4 = none`)"]);
+    assert!(apply(&bad, &a[0].1).contains("states  s1 s2 s3 s4\n"));
+    let fixed = apply(&bad, &a[1].1);
+    assert!(fixed.contains("states  s1 s2 s3\nlabel s4 = none\n"), "{fixed}");
+    assert!(!opq::pipeline::front_end(&fixed, None).1.iter().any(|d| d.code == opq::diag::Code::UnknownProposition));
+
+    // A grid: each numbered cell shows its (row, col).
+    let grid = "scenario g\ngrid 3 x 2\nregion goal = 5 (0, 1)\nstart 0\ntask F goal\nsecret F goal\n";
+    open(&mut c, grid, 4);
+    let h = c.call("textDocument/inlayHint", json!({ "textDocument": { "uri": URI }, "range": { "start": { "line": 0, "character": 0 }, "end": { "line": 9, "character": 0 } } }));
+    let labels: Vec<&str> = h.as_array().unwrap().iter().map(|h| h["label"].as_str().unwrap()).collect();
+    assert_eq!(labels, ["(1, 2)", "(0, 0)"]);
+
+    let r = c.request("shutdown", Value::Null);
+    assert!(r.get("error").is_none());
+    c.notify("exit", Value::Null);
+    assert_eq!(c.wait_for_exit(), 0);
 }

@@ -9,6 +9,7 @@
 //! request id, answered with an error).
 
 mod convert;
+mod edits;
 mod features;
 pub mod position;
 
@@ -148,7 +149,7 @@ pub fn read_messages(mut input: impl BufRead, mut send: impl FnMut(Message) -> b
 }
 
 fn capabilities() -> ServerCapabilities {
-    ServerCapabilities {
+    let mut c = ServerCapabilities {
         position_encoding: Some(PositionEncodingKind::UTF16),
         text_document_sync: Some(TextDocumentSyncCapability::Options(TextDocumentSyncOptions {
             open_close: Some(true),
@@ -160,7 +161,9 @@ fn capabilities() -> ServerCapabilities {
         completion_provider: Some(CompletionOptions::default()),
         document_symbol_provider: Some(OneOf::Left(true)),
         ..ServerCapabilities::default()
-    }
+    };
+    edits::capabilities(&mut c);
+    c
 }
 
 /// The handshake, then messages until `exit`. `Ok(true)` when `shutdown` came first.
@@ -238,6 +241,9 @@ impl Server<'_> {
     }
 
     fn request(&mut self, req: &Request) -> Response {
+        if let Some(r) = edits::request(&self.docs, req) {
+            return r;
+        }
         match req.method.as_str() {
             request::HoverRequest::METHOD => self.reply(req, |s, p: HoverParams| {
                 let at = p.text_document_position_params;
