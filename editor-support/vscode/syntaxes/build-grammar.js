@@ -27,6 +27,8 @@ const DIRECTIONS = ['north', 'south', 'east', 'west'];
 const TEMPORAL = ['WX', 'X', 'F', 'G', 'U', 'R'];
 const BOOLEANS = ['true', 'false'];
 const LAST = ['last'];
+// `label NAME = none`: a label that holds nowhere.
+const NONE = ['none'];
 // Declarations whose keyword is followed by the name they declare, and the scope
 // of that name (under entity.name).
 const NAMED = [
@@ -39,7 +41,7 @@ const NAMED = [
 ];
 
 const ALL_KEYWORDS = [
-  ...DECLARATION, ...OBJECTIVES, ...SENSOR_KINDS, ...DIRECTIONS, ...TEMPORAL, ...BOOLEANS, ...LAST,
+  ...DECLARATION, ...OBJECTIVES, ...SENSOR_KINDS, ...DIRECTIONS, ...TEMPORAL, ...BOOLEANS, ...LAST, ...NONE,
 ];
 
 // ---------------------------------------------------------------- regex pieces
@@ -118,6 +120,13 @@ const grammar = {
           match: '(//).*$',
           captures: { 1: { name: 'punctuation.definition.comment.opq' } },
         },
+        {
+          comment: '`/* ... */` (no nesting, as in grammar/opq.pest)',
+          name: 'comment.block.opq',
+          begin: '/\\*',
+          end: '\\*/',
+          captures: { 0: { name: 'punctuation.definition.comment.opq' } },
+        },
       ],
     },
     'named-declarations': {
@@ -177,6 +186,7 @@ const grammar = {
         { name: 'keyword.operator.temporal.opq', match: words(TEMPORAL) },
         { name: 'constant.language.boolean.opq', match: words(BOOLEANS) },
         { name: 'constant.language.last.opq', match: words(LAST) },
+        { name: 'constant.language.none.opq', match: words(NONE) },
         { name: 'keyword.operator.logical.iff.opq', match: '<->' },
         { name: 'keyword.operator.logical.implies.opq', match: '->' },
         { name: 'keyword.operator.logical.not.opq', match: '!' },
