@@ -46,33 +46,10 @@ impl Tok<'_> {
     }
 }
 
-/// The keywords that begin a declaration (or a `without` inside a variant).
-const DECL_KEYWORDS: &[&str] = &[
-    "scenario",
-    "states",
-    "actions",
-    "initial",
-    "transitions",
-    "label",
-    "observe",
-    "start_state",
-    "stop_action",
-    "task",
-    "secret",
-    "objective",
-    "thresholds",
-    "threshold",
-    "grid",
-    "walls",
-    "alarms",
-    "slip",
-    "start",
-    "region",
-    "sensor",
-    "drone",
-    "variant",
-    "without",
-];
+/// Whether `word` begins a declaration (or is a `without` inside a variant).
+fn declaration_keyword(word: &str) -> bool {
+    word == "without" || crate::syntax::declaration_form(word).is_some()
+}
 
 fn lex(src: &str) -> Vec<Tok<'_>> {
     let b = src.as_bytes();
@@ -330,7 +307,7 @@ pub fn layout(source: &str) -> String {
                 vec![join(&cur[..2]), cur[2].text.to_string(), join(&cur[3..])]
             } else if cur.len() >= 2
                 && cur[0].kind == Kind::Ident
-                && DECL_KEYWORDS.contains(&cur[0].text)
+                && declaration_keyword(cur[0].text)
                 && !cur[0].is("scenario")
                 && !cur.iter().any(|t| t.is("{") || t.comment())
             {
@@ -369,7 +346,7 @@ pub fn layout(source: &str) -> String {
             } else if t.is("{") {
                 false
             } else if t.kind == Kind::Ident
-                && DECL_KEYWORDS.contains(&t.text)
+                && declaration_keyword(t.text)
                 && inner_multi
                 && p.kind != Kind::BlockComment
             {
@@ -387,7 +364,7 @@ pub fn layout(source: &str) -> String {
             line_depth = depth;
             cur_row = row_at[i];
             cur_start = i;
-            let first_is_decl = t.kind == Kind::Ident && DECL_KEYWORDS.contains(&t.text);
+            let first_is_decl = t.kind == Kind::Ident && declaration_keyword(t.text);
             let cont = !first_is_decl
                 && !t.comment()
                 && !t.is("}")
@@ -561,13 +538,21 @@ mod tests {
         let out = format(src).unwrap();
         assert_eq!(
             out,
-            "scenario x\nstates a bb\nactions go\ninitial a\ntransitions {\n  a  go    -> bb: 0.5, a\n  bb go go -> bb  // sink\n}\n"
+            "scenario x\nstates  a bb\nactions go\ninitial a\ntransitions {\n  a  go    -> bb: 0.5, a\n  bb go go -> bb  // sink\n}\n"
         );
         let g = "scenario g\ngrid 3 x 3\nsensor s1 binary covers 1 2\nsensor long precise covers (0,1)..(1,2)\n";
         assert_eq!(
             format(g).unwrap(),
             "scenario g\ngrid 3 x 3\nsensor s1   binary  covers 1 2\nsensor long precise covers (0, 1)..(1, 2)\n"
         );
+    }
+
+    #[test]
+    fn declarations_start_lines_and_blank_lines_collapse() {
+        let src = "scenario x\n\n\n\nstates a b task F a secret F (a &\nb)\nvariant v {\n\n without a\n\n}\n/* c */ actions go\n\n\n";
+        let out = "scenario x\n\nstates a b\ntask   F a\nsecret F (a &\n    b)\nvariant v {\n  without a\n}\n/* c */ actions go\n";
+        assert_eq!(format(src).unwrap(), out);
+        assert_eq!(format(out).unwrap(), out);
     }
 
     #[test]

@@ -523,6 +523,12 @@ const FORMS: &[(&str, &str)] = &[
     ("variant", "`variant NAME { without NAME ... DECLARATIONS }`"),
 ];
 
+/// How the declaration that `keyword` begins is written, if it begins one (`opq fmt`
+/// starts a line at each).
+pub fn declaration_form(keyword: &str) -> Option<&'static str> {
+    FORMS.iter().find(|(k, _)| *k == keyword).map(|(_, f)| *f)
+}
+
 /// The code of each line before `pos` (comments cut off), with the offset it starts at.
 fn code_before(source: &str, pos: usize) -> impl Iterator<Item = (usize, &str)> {
     let before = &source[..pos];
