@@ -9,24 +9,27 @@ use opq::pipeline::{Options, compile};
 use opq::sim::Rng;
 use std::path::{Path, PathBuf};
 
-/// What a compilation says, without positions (formatting moves text).
-fn outcome(src: &str, variant: Option<&str>) -> String {
+/// The diagnostics, without positions (formatting moves text) but with the text under
+/// each primary span, whitespace removed.
+fn said(ds: &[Diagnostic], at: &str) -> String {
+    ds.iter()
+        .map(|d| {
+            let under: String =
+                d.primary.as_ref().and_then(|(s, _)| at.get(s.start..s.end)).unwrap_or("").split_whitespace().collect();
+            format!("{:?} {:?} {} [{under}] {:?}\n", d.severity, d.code, d.message, d.help)
+        })
+        .collect()
+}
+
+/// What a compilation says. `quick`: the front end's verdict and the lowered MDP only, without solving (the
+/// power-plant examples take seconds to solve in a debug build; the ignored test
+/// `examples_compile_identically` solves them).
+fn outcome(src: &str, variant: Option<&str>, quick: bool) -> String {
     let opts = Options { variant: variant.map(str::to_string), ..Options::default() };
-    let said = |ds: &[Diagnostic], at: &str| {
-        ds.iter()
-            .map(|d| {
-                // The text under the primary span, without its whitespace.
-                let under: String = d
-                    .primary
-                    .as_ref()
-                    .and_then(|(s, _)| at.get(s.start..s.end))
-                    .unwrap_or("")
-                    .split_whitespace()
-                    .collect();
-                format!("{:?} {:?} {} [{under}] {:?}\n", d.severity, d.code, d.message, d.help)
-            })
-            .collect::<String>()
-    };
+    if quick {
+        let (checked, ds) = opq::pipeline::front_end(src, variant);
+        return format!("{}{:?}", said(&ds, src), checked.as_ref().map(opq::model::lower));
+    }
     match compile(src, &opts) {
         Ok((c, warnings)) => format!(
             "{}max {:?}\n{:?}\n{:?}\n",
@@ -40,7 +43,7 @@ fn outcome(src: &str, variant: Option<&str>) -> String {
 }
 
 /// Formats `src` and checks the claims; returns the formatted text.
-fn check_file(name: &str, src: &str, variants: &[String]) -> Option<String> {
+fn check_file(name: &str, src: &str, variants: &[String], quick: bool) -> Option<String> {
     let out = match format(src) {
         Ok(out) => out,
         Err(d) => {
@@ -53,7 +56,11 @@ fn check_file(name: &str, src: &str, variants: &[String]) -> Option<String> {
     assert_eq!(format(&out).as_deref(), Ok(out.as_str()), "{name}: a second format changed it:\n{out}");
     assert_eq!(layout(&out), out, "{name}");
     for v in std::iter::once(None).chain(variants.iter().map(|v| Some(v.as_str()))) {
-        assert_eq!(outcome(src, v), outcome(&out, v), "{name} (variant {v:?}) means something else formatted:\n{out}");
+        assert_eq!(
+            outcome(src, v, quick),
+            outcome(&out, v, quick),
+            "{name} (variant {v:?}) means something else formatted:\n{out}"
+        );
     }
     Some(out)
 }
@@ -94,12 +101,25 @@ fn every_example_and_test_file_keeps_its_meaning() {
     let mut formatted = 0;
     for f in &files {
         let src = std::fs::read_to_string(f).unwrap();
-        if check_file(&f.display().to_string(), &src, &variants(&src)).is_some() {
+        let quick = f.starts_with(root.join("examples"));
+        if check_file(&f.display().to_string(), &src, &variants(&src), quick).is_some() {
             formatted += 1;
         }
     }
     // Most of the diagnostics suite parses (only its syntax-* files do not).
     assert!(formatted >= 25, "{formatted} of {} files formatted", files.len());
+}
+
+#[test]
+#[ignore = "solves the power-plant examples twice: a minute in a debug build"]
+fn examples_compile_identically() {
+    for f in opq_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("examples")) {
+        let src = std::fs::read_to_string(&f).unwrap();
+        let out = format(&std::fs::read_to_string(&f).unwrap().replace("\n", "\n\n  ")).unwrap();
+        for v in std::iter::once(None).chain(variants(&src).iter().map(|v| Some(v.clone()))) {
+            assert_eq!(outcome(&src, v.as_deref(), false), outcome(&out, v.as_deref(), false), "{}", f.display());
+        }
+    }
 }
 
 #[test]
@@ -230,9 +250,9 @@ fn generated_scenarios_keep_their_meaning() {
     for case in 0..300 {
         let src = if case % 3 == 2 { grid(&mut rng, case) } else { explicit(&mut rng, case) };
         let vs = variants(&src);
-        if let Some(out) = check_file(&format!("case {case}"), &src, &vs) {
+        if let Some(out) = check_file(&format!("case {case}"), &src, &vs, false) {
             formatted += 1;
-            compiled += usize::from(!outcome(&out, None).contains("Error"));
+            compiled += usize::from(!outcome(&out, None, false).contains("Error"));
         }
     }
     assert_eq!(formatted, 300);
