@@ -453,3 +453,29 @@ fn whole_lines(text: &str, span: Span) -> Span {
         span
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rename_reaches_regions_sensors_and_drones_in_variants() {
+        let text = include_str!("../../examples/power_plant.opq");
+        let doc = Doc::new(text.to_string(), 1);
+        let p = Parsed::new(&doc).unwrap();
+        let at = |needle: &str| doc.lines.position(text, text.find(needle).unwrap());
+        let renamed = |needle: &str, new: &str| {
+            let edits = p.rename(at(needle), new).unwrap();
+            assert!(edits.iter().all(|e| e.new_text == new));
+            edits.len()
+        };
+        // The sensor's declaration and `without s3`.
+        assert_eq!(renamed("s3 binary", "north_watch"), 2);
+        // The drone's declaration, its redeclaration in `long_route` and `without d1`.
+        assert_eq!(renamed("d1 route 34 28 22 move", "patrol"), 3);
+        // The region and the secret's use of it.
+        assert_eq!(renamed("B = 16", "data_center"), 2);
+        assert!(p.rename(at("B = 16"), "A").unwrap_err().contains("already names a region"));
+        assert!(p.rename(at("B = 16"), "alarm").unwrap_err().contains("alarm cells"));
+    }
+}
