@@ -20,6 +20,7 @@
 //!   an error response, otherwise a log message, and the server keeps serving.
 
 mod convert;
+mod edits;
 mod features;
 pub mod position;
 
@@ -486,7 +487,7 @@ fn diagnostics_within(doc: &Doc, stop: &dyn Fn() -> bool) -> (Vec<diag::Diagnost
 // ------------------------------------------------------------------ the request loop
 
 fn capabilities() -> ServerCapabilities {
-    ServerCapabilities {
+    let mut c = ServerCapabilities {
         position_encoding: Some(PositionEncodingKind::UTF16),
         text_document_sync: Some(TextDocumentSyncCapability::Options(TextDocumentSyncOptions {
             open_close: Some(true),
@@ -498,7 +499,9 @@ fn capabilities() -> ServerCapabilities {
         completion_provider: Some(CompletionOptions::default()),
         document_symbol_provider: Some(OneOf::Left(true)),
         ..ServerCapabilities::default()
-    }
+    };
+    edits::capabilities(&mut c);
+    c
 }
 
 /// Runs `f`, turning a panic into its message.
@@ -652,6 +655,9 @@ impl Server {
     }
 
     fn request(&mut self, req: &Request) -> Response {
+        if let Some(r) = edits::request(&self.docs, req) {
+            return r;
+        }
         match req.method.as_str() {
             request::HoverRequest::METHOD => self.reply(req, |s, p: HoverParams| {
                 let at = p.text_document_position_params;
