@@ -157,6 +157,26 @@ enum Command {
     },
     /// Run the language server on stdin and stdout (what editors start).
     Lsp,
+    /// Export the product, the MDP, the policy's chain, the automata or the LP for other tools.
+    Export {
+        file: PathBuf,
+        /// The format: PRISM explicit files, a PRISM module, Storm DRN, the induced DTMC, DOT, MPS or CPLEX LP.
+        #[arg(long, value_enum)]
+        to: crate::export::cli::TargetArg,
+        /// The folder to write the files into (created if missing).
+        dir: PathBuf,
+        /// Override the file's thresholds (repeatable; `prism-dtmc`, `mps` and `lp` take one).
+        #[arg(long)]
+        threshold: Option<Vec<f64>>,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        #[arg(long)]
+        variant: Option<String>,
+        /// The largest graph `--to dot` draws, in states.
+        #[arg(long, default_value_t = crate::export::MAX_DOT_STATES)]
+        max_dot_states: usize,
+    },
 }
 
 /// Diagnostics style for stderr: colour and Unicode only on a terminal.
@@ -166,7 +186,7 @@ pub fn stderr_style() -> Style {
     Style { color, unicode: tty, width: 100 }
 }
 
-fn report(diags: &[Diagnostic], name: &str, source: &str) {
+pub(crate) fn report(diags: &[Diagnostic], name: &str, source: &str) {
     if diags.is_empty() {
         return;
     }
@@ -174,7 +194,7 @@ fn report(diags: &[Diagnostic], name: &str, source: &str) {
     let _ = std::io::stderr().write_all(s.as_bytes());
 }
 
-fn read(path: &Path) -> Result<String, i32> {
+pub(crate) fn read(path: &Path) -> Result<String, i32> {
     std::fs::read_to_string(path).map_err(|e| {
         let d = Diagnostic::error(Code::Io, format!("cannot read {}: {e}", path.display()))
             .help("check the path and its permissions");
@@ -269,7 +289,7 @@ fn run(cmd: Command) -> i32 {
             let mut compiled = Vec::new();
             for v in variants {
                 let opts = Options { objective, thresholds: threshold.clone(), variant: v, solver: solver.into() };
-                match pipeline::compile(&src, &opts) {
+                match pipeline::compile_with(&src, &opts, &crate::import::read_imports(&src, &file)) {
                     Ok((c, warnings)) => {
                         report(&warnings, &name, &src);
                         compiled.push(c);
@@ -325,7 +345,8 @@ fn run(cmd: Command) -> i32 {
                 Err(code) => return code,
             };
             let name = file.display().to_string();
-            let (checked, diags) = pipeline::front_end(&src, variant.as_deref());
+            let files = crate::import::read_imports(&src, &file);
+            let (checked, diags) = pipeline::front_end_with(&src, variant.as_deref(), &files);
             report(&diags, &name, &src);
             if checked.is_some() {
                 eprintln!("{name}: no errors");
@@ -357,6 +378,13 @@ fn run(cmd: Command) -> i32 {
             emit(None, &text)
         }
         Command::Lsp => crate::lsp::run(),
+        Command::Export { file, to, dir, threshold, objective, variant, max_dot_states } => {
+            let objective = objective.map(|o| match o {
+                ObjectiveArg::Opacity => Objective::Opacity,
+                ObjectiveArg::Transparency => Objective::Transparency,
+            });
+            crate::export::cli::run(&file, to, &dir, threshold, objective, variant, max_dot_states)
+        }
         Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver } => {
             simulate_command(&file, objective, threshold, runs, seed, format, variant, solver)
         }
@@ -412,7 +440,7 @@ fn simulate_command(
         variant,
         solver: solver.into(),
     };
-    let (compiled, warnings) = match pipeline::compile(&src, &opts) {
+    let (compiled, warnings) = match pipeline::compile_with(&src, &opts, &crate::import::read_imports(&src, file)) {
         Ok(x) => x,
         Err(diags) => {
             report(&diags, &name, &src);
@@ -457,13 +485,14 @@ fn evaluate_command(
         Err(code) => return code,
     };
     let name = file.display().to_string();
-    let (built, warnings) = match pipeline::build(&src, variant.as_deref()) {
-        Ok(x) => x,
-        Err(diags) => {
-            report(&diags, &name, &src);
-            return 1;
-        }
-    };
+    let (built, warnings) =
+        match pipeline::build_with(&src, variant.as_deref(), &crate::import::read_imports(&src, file)) {
+            Ok(x) => x,
+            Err(diags) => {
+                report(&diags, &name, &src);
+                return 1;
+            }
+        };
     report(&warnings, &name, &src);
     let (label, text, mut policies) = match (uniform, policy) {
         (true, _) | (false, None) => {

@@ -112,6 +112,10 @@ codes! {
         "Warning: a task that every play satisfies. Its automaton accepts every non-empty trace over the propositions that actually hold, so every threshold is met by every policy; the thresholds then constrain nothing. Check the formula (for example `G true` or `F a | !a`).";
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
+    Import => "opq::import",
+        "An imported model file is malformed. `model prism \"m.tra\" labels \"m.lab\"` reads PRISM's explicit files: the message gives the file, line and column and what was expected there (the manual's appendix \"Explicit Model Files\" defines the formats). Also: an unknown format or file kind, no or several states labelled `init` without an `initial` file, two choices of a state with the same action.";
+    Export => "opq::export",
+        "An export cannot be written as asked. A drawing (`--to dot`) is refused past its size cap (`--max-dot-states`), and the LP and the induced chain are written for exactly one threshold (`--threshold EPS`).";
 }
 
 impl fmt::Display for Code {

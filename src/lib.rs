@@ -3,7 +3,7 @@
 //! The stages, in the order data flows through them: [`syntax`] → [`check`] →
 //! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
-//! [`cli`], [`lsp`] and [`sim`] sit on top. Each stage has its own data type and one
+//! [`cli`], [`lsp`], [`sim`], [`export`] and [`import`] sit on top. Each stage has its own data type and one
 //! entry function. Shared by the stages: [`sparse`] (sparse LU and Markov-chain
 //! solves), [`hash`], [`parallel`] and [`diag`].
 
@@ -11,7 +11,9 @@ pub mod automata;
 pub mod check;
 pub mod cli;
 pub mod diag;
+pub mod export;
 pub mod hash;
+pub mod import;
 pub mod lp;
 pub mod lsp;
 pub mod ltlf;

@@ -86,8 +86,16 @@ fn ms(t: Instant) -> f64 {
 /// large for its automaton is an error here and an unsatisfiable secret or a certain
 /// task is a warning.
 pub fn front_end(source: &str, variant: Option<&str>) -> (Option<Checked>, Vec<Diagnostic>) {
+    front_end_with(source, variant, &Files::default())
+}
+
+/// The text of the files a scenario imports (`model prism ...`), read by the caller.
+pub use crate::check::Files;
+
+/// [`front_end`] with the files the scenario imports.
+pub fn front_end_with(source: &str, variant: Option<&str>, files: &Files) -> (Option<Checked>, Vec<Diagnostic>) {
     let (checked, mut diags) = match syntax::parse(source) {
-        Ok(ast) => check::check_variant(&ast, variant),
+        Ok(ast) => check::check_variant_with(&ast, variant, files),
         Err(d) => return (None, vec![d]),
     };
     let Some(checked) = checked else {
@@ -194,8 +202,17 @@ pub struct Built {
 
 /// Runs every stage up to the product MDP.
 pub fn build(source: &str, variant: Option<&str>) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
+    build_with(source, variant, &Files::default())
+}
+
+/// [`build`] with the files the scenario imports.
+pub fn build_with(
+    source: &str,
+    variant: Option<&str>,
+    files: &Files,
+) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
-    let (checked, warnings) = front_end(source, variant);
+    let (checked, warnings) = front_end_with(source, variant, files);
     let Some(checked) = checked else {
         return Err(warnings);
     };
@@ -229,7 +246,16 @@ fn solver_error(msg: impl Into<String>) -> Diagnostic {
 
 /// Compiles a scenario to verified policies, one per threshold.
 pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (built, warnings) = build(source, opts.variant.as_deref())?;
+    compile_with(source, opts, &Files::default())
+}
+
+/// [`compile`] with the files the scenario imports.
+pub fn compile_with(
+    source: &str,
+    opts: &Options,
+    files: &Files,
+) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (built, warnings) = build_with(source, opts.variant.as_deref(), files)?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
     let objective = match opts.objective.or(checked.objective) {

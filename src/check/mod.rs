@@ -4,6 +4,7 @@
 
 mod explicit;
 pub mod grid;
+pub mod prism;
 
 use crate::diag::{Code, Diagnostic, Span, suggest};
 use crate::syntax::ast::*;
@@ -11,6 +12,7 @@ use std::collections::HashMap;
 
 pub use explicit::ExplicitSpec;
 pub use grid::GridSpec;
+pub use prism::Files;
 
 /// The model part of a scenario, validated.
 #[derive(Clone, Debug)]
@@ -45,8 +47,17 @@ pub fn check(scenario: &Scenario) -> (Option<Checked>, Vec<Diagnostic>) {
 
 /// Checks the scenario with a variant applied (`None`: the base scenario).
 pub fn check_variant(scenario: &Scenario, variant: Option<&str>) -> (Option<Checked>, Vec<Diagnostic>) {
+    check_variant_with(scenario, variant, &Files::default())
+}
+
+/// [`check_variant`] with the text of the files the scenario imports (`model prism`).
+pub fn check_variant_with(
+    scenario: &Scenario,
+    variant: Option<&str>,
+    files: &Files,
+) -> (Option<Checked>, Vec<Diagnostic>) {
     let mut cx = Cx::default();
-    let checked = check_inner(scenario, variant, &mut cx);
+    let checked = check_inner(scenario, variant, files, &mut cx);
     let mut diags = cx.diags;
     crate::diag::sort(&mut diags);
     let ok = !crate::diag::has_errors(&diags);
@@ -288,10 +299,11 @@ fn is_explicit_decl(k: &DeclKind) -> bool {
             | DeclKind::Transitions(_)
             | DeclKind::Label { .. }
             | DeclKind::Observe(_)
+            | DeclKind::Model { .. }
     )
 }
 
-fn check_inner(scenario: &Scenario, variant: Option<&str>, cx: &mut Cx) -> Option<Checked> {
+fn check_inner(scenario: &Scenario, variant: Option<&str>, files: &Files, cx: &mut Cx) -> Option<Checked> {
     let grid = scenario.decls.iter().any(|d| matches!(d.kind, DeclKind::Grid { .. }));
     let decls: Vec<Decl> = if grid {
         grid::apply_variant(scenario, variant, cx)?
@@ -337,8 +349,31 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, cx: &mut Cx) -> Optio
         }
     }
 
+    let import: Vec<&Decl> = decls.iter().filter(|d| matches!(d.kind, DeclKind::Model { .. })).collect();
     let model = if grid {
         grid::check(&decls, cx).map(ModelSpec::Grid)
+    } else if let Some(&m) = import.first() {
+        // The imported files replace the written-out model.
+        for d in import.iter().skip(1) {
+            cx.push(
+                Diagnostic::error(Code::DuplicateDecl, "`model` is declared twice")
+                    .at(d.keyword, "declared again here")
+                    .also(m.keyword, "first declared here")
+                    .help("keep a single `model` declaration"),
+            );
+        }
+        for d in decls.iter().filter(|d| is_explicit_decl(&d.kind) && !matches!(d.kind, DeclKind::Model { .. })) {
+            cx.push(
+                Diagnostic::error(
+                    Code::MixedScenario,
+                    "this declaration describes the model, which is imported from files here",
+                )
+                .at(d.keyword, "the model comes from the files")
+                .also(prism::span(m), "imported here")
+                .help("remove it, or write the model out and drop the `model` declaration"),
+            );
+        }
+        prism::check(m, files, cx).map(ModelSpec::Explicit)
     } else {
         explicit::check(&decls, scenario, cx).map(ModelSpec::Explicit)
     };

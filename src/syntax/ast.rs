@@ -94,23 +94,57 @@ pub enum DeclKind {
     Actions(Vec<Ident>),
     Initial(Vec<Weighted<Ident>>),
     Transitions(Vec<TransitionRow>),
-    Label { name: Ident, states: Vec<Ident> },
+    Label {
+        name: Ident,
+        states: Vec<Ident>,
+    },
     Observe(Vec<Vec<Ident>>),
     StartState(Ident),
     StopAction(Ident),
-    Grid { width: u64, height: u64 },
+    Grid {
+        width: u64,
+        height: u64,
+    },
     Walls(Vec<CellItem>),
     Alarms(Vec<CellItem>),
     Slip(Prob),
     Start(Vec<Weighted<Cell>>),
-    Region { name: Ident, cells: Vec<CellItem> },
-    Sensor { name: Ident, kind: SensorKind, cells: Vec<CellItem> },
-    Drone { name: Ident, route: Vec<Cell>, move_prob: Prob, camera: Vec<(Direction, Span)> },
-    Variant { name: Ident, items: Vec<VariantItem> },
+    Region {
+        name: Ident,
+        cells: Vec<CellItem>,
+    },
+    Sensor {
+        name: Ident,
+        kind: SensorKind,
+        cells: Vec<CellItem>,
+    },
+    Drone {
+        name: Ident,
+        route: Vec<Cell>,
+        move_prob: Prob,
+        camera: Vec<(Direction, Span)>,
+    },
+    Variant {
+        name: Ident,
+        items: Vec<VariantItem>,
+    },
     Task(Formula),
     Secret(Formula),
     Objective(Objective),
     Thresholds(Vec<Prob>),
+    /// `model FORMAT "PATH" KIND "PATH" ...`: the MDP read from files (issue 14).
+    Model {
+        format: Ident,
+        path: PathLit,
+        files: Vec<(Ident, PathLit)>,
+    },
+}
+
+/// A quoted file name; the span covers the quotes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathLit {
+    pub value: String,
+    pub span: Span,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -177,7 +177,8 @@ impl Index {
             | DeclKind::Slip(_)
             | DeclKind::Start(_)
             | DeclKind::Objective(_)
-            | DeclKind::Thresholds(_) => {}
+            | DeclKind::Thresholds(_)
+            | DeclKind::Model { .. } => {}
         }
     }
 

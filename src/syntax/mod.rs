@@ -90,6 +90,12 @@ fn ident(p: Pair<Rule>) -> Ident {
     Ident { name: p.as_str().to_string(), span: span(&p) }
 }
 
+fn path_lit(p: Pair<Rule>) -> PathLit {
+    let sp = span(&p);
+    let value = p.into_inner().next().map(|t| t.as_str().to_string()).unwrap_or_default();
+    PathLit { value, span: sp }
+}
+
 fn idents<'i>(pairs: impl Iterator<Item = Pair<'i, Rule>>) -> Vec<Ident> {
     pairs.filter(|p| p.as_rule() == Rule::ident).map(ident).collect()
 }
@@ -269,6 +275,19 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
             })
         }
         Rule::threshold_decl => DeclKind::Thresholds(it.map(prob).collect()),
+        Rule::model_decl => {
+            let format = ident(next("model format")?);
+            let path = path_lit(next("file name")?);
+            let mut files = Vec::new();
+            for f in it {
+                let fsp = span(&f);
+                let mut parts = f.into_inner();
+                let key = need(parts.next(), "file kind", fsp)?;
+                let key = Ident { name: key.as_str().to_string(), span: span(&key) };
+                files.push((key, path_lit(need(parts.next(), "file name", fsp)?)));
+            }
+            DeclKind::Model { format, path, files }
+        }
         _ => return Err(tree_error("declaration", sp)),
     };
     Ok(Decl { kind, span: sp, keyword })
@@ -356,7 +375,9 @@ fn describe(rule: Rule) -> Option<&'static str> {
         kw_scenario => "`scenario NAME` (every file starts with it)",
         kw_states | kw_actions | kw_initial | kw_transitions | kw_label | kw_observe | kw_start_state
         | kw_stop_action | kw_task | kw_secret | kw_objective | kw_thresholds | kw_threshold | kw_grid | kw_walls
-        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant => "a declaration",
+        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_model => "a declaration",
+        path | path_text => "a file name in double quotes",
+        model_file => "a file kind and name (`labels \"m.lab\"`)",
         kw_without => "`without`",
         kw_opacity | kw_transparency | objective => "`opacity` or `transparency`",
         kw_binary | kw_precise | sensor_kind => "`binary` or `precise`",
@@ -411,6 +432,7 @@ const KEYWORDS: &[&str] = &[
     "west",
     "variant",
     "without",
+    "model",
     "true",
     "false",
     "last",

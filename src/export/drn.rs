@@ -1,0 +1,45 @@
+//! Storm's explicit DRN format (`storm --explicit-drn product.drn --prop product.props`):
+//! a header (`@type: MDP`, `@parameters`, `@reward_models`, `@nr_states`,
+//! `@nr_choices`), then `@model` with one `state ID LABELS` block per state, one
+//! `action NAME` block per choice, and `TARGET : PROBABILITY` lines. The same product
+//! as the PRISM export, with the same labels; the readable names lead as comments.
+
+use super::explicit::{self, OPAQUE, TASK};
+use super::num;
+use crate::pipeline::Built;
+use std::fmt::Write;
+
+pub fn product(b: &Built) -> String {
+    let e = explicit::build(explicit::View::of_built(b));
+    let mut s =
+        format!("// Exported by opq: the product MDP of scenario {}\n// Original model type: MDP\n", b.checked.name);
+    for (v, n) in e.names.iter().enumerate() {
+        let _ = writeln!(s, "// state {v} is {n}");
+    }
+    let _ = write!(
+        s,
+        "@type: MDP\n@parameters\n\n@reward_models\n\n@nr_states\n{}\n@nr_choices\n{}\n@model\n",
+        e.n_states(),
+        e.n_choices()
+    );
+    for v in 0..e.n_states() {
+        let _ = write!(s, "state {v}");
+        if v == 0 {
+            s.push_str(" init");
+        }
+        if let Some(o) = e.outcome[v] {
+            if o & TASK != 0 {
+                s.push_str(" task");
+            }
+            s.push_str(if o & OPAQUE != 0 { " opaque" } else { " transparent" });
+        }
+        s.push('\n');
+        for c in e.choices(v) {
+            let _ = writeln!(s, "\taction {}", e.action[c].as_deref().unwrap_or("done"));
+            for &(t, p) in &e.succ[c] {
+                let _ = writeln!(s, "\t\t{t} : {}", num(p));
+            }
+        }
+    }
+    s
+}

@@ -1,0 +1,174 @@
+//! Exports for the tools users already trust (issue 14): the product MDP in PRISM's
+//! explicit format and Storm's DRN with the property that states opq's problem, the
+//! scenario's MDP as a PRISM-language module and as explicit files opq imports back,
+//! the induced Markov chain and the scheduler of a policy, Graphviz DOT of every
+//! automaton, and the occupancy LP as MPS and CPLEX LP files.
+//!
+//! Like the pipeline, this module does no IO: [`export`] turns a source into named file
+//! contents; the command line writes them with [`write_file`]. One file per format.
+
+pub mod cli;
+pub mod dot;
+pub mod drn;
+pub mod explicit;
+pub mod lp_file;
+pub mod mps;
+pub mod prism;
+pub mod prism_model;
+
+use crate::diag::{Code, Diagnostic};
+use crate::pipeline::{self, Built, Options};
+use crate::syntax::ast::Objective;
+use std::path::Path;
+
+/// What to export.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Target {
+    /// The product MDP as PRISM explicit files, its property file, and the scenario's MDP
+    /// as explicit files that `model prism` imports back.
+    Prism,
+    /// The scenario's MDP as a PRISM-language module.
+    PrismModel,
+    /// The product MDP in Storm's DRN format, with the same property file.
+    Storm,
+    /// The Markov chain a policy induces on the product, and the policy as a scheduler.
+    PrismDtmc,
+    /// Graphviz DOT of the task DFA, secret DFA, `A_H`, opaque DFA and product MDP.
+    Dot,
+    /// The occupancy LP (of the quotient) at one threshold, free MPS.
+    Mps,
+    /// The same LP in CPLEX LP format.
+    Lp,
+}
+
+/// What the command line adds to the file.
+#[derive(Clone, Debug, Default)]
+pub struct Request {
+    pub objective: Option<Objective>,
+    pub thresholds: Option<Vec<f64>>,
+    pub variant: Option<String>,
+    /// Files the scenario imports (`model prism ...`), read by the caller.
+    pub files: pipeline::Files,
+    /// The largest graph `--to dot` draws (states of the product MDP).
+    pub max_dot_states: usize,
+}
+
+/// The default cap on a drawn graph: beyond a few thousand nodes no layout is readable.
+pub const MAX_DOT_STATES: usize = 2000;
+
+/// One output file: its name inside the target directory and its contents.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct OutFile {
+    pub name: String,
+    pub text: String,
+}
+
+impl OutFile {
+    fn new(name: impl Into<String>, text: String) -> Self {
+        OutFile { name: name.into(), text }
+    }
+}
+
+/// Builds the requested files. Errors are diagnostics of the scenario or of the request.
+pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFile>, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (built, warnings) = pipeline::build_with(source, req.variant.as_deref(), &req.files)?;
+    let files = match target {
+        Target::Prism => {
+            let objective = objective(&built, req)?;
+            let ts = thresholds(&built, req)?;
+            let mut files = prism::product_files(&built, "product");
+            files.push(OutFile::new("product.props", prism::properties(objective, &ts, &built.checked.name)));
+            files.extend(prism::model_files(&built, "model"));
+            files
+        }
+        Target::Storm => {
+            let objective = objective(&built, req)?;
+            let ts = thresholds(&built, req)?;
+            vec![
+                OutFile::new("product.drn", drn::product(&built)),
+                OutFile::new("product.props", prism::properties(objective, &ts, &built.checked.name)),
+            ]
+        }
+        Target::PrismModel => vec![OutFile::new("model.prism", prism_model::module(&built))],
+        Target::Dot => dot::all(&built, req.max_dot_states.max(1))?,
+        Target::Mps | Target::Lp => {
+            let objective = objective(&built, req)?;
+            let eps = one_threshold(&built, req)?;
+            let lp = mps::QuotientLp::new(&built, objective, eps);
+            if target == Target::Mps {
+                vec![OutFile::new("occupancy.mps", mps::write(&lp))]
+            } else {
+                vec![OutFile::new("occupancy.lp", lp_file::write(&lp))]
+            }
+        }
+        Target::PrismDtmc => {
+            let objective = objective(&built, req)?;
+            let eps = one_threshold(&built, req)?;
+            drop(built);
+            let opts = Options {
+                objective: Some(objective),
+                thresholds: Some(vec![eps]),
+                variant: req.variant.clone(),
+                ..Options::default()
+            };
+            let (compiled, _) = pipeline::compile_with(source, &opts, &req.files)?;
+            prism::dtmc_files(&compiled, &compiled.results[0])
+        }
+    };
+    Ok((files, warnings))
+}
+
+fn objective(built: &Built, req: &Request) -> Result<Objective, Vec<Diagnostic>> {
+    req.objective.or(built.checked.objective).ok_or_else(|| {
+        vec![
+            Diagnostic::error(Code::Objective, "no objective: the file gives none and neither does the command line")
+                .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
+        ]
+    })
+}
+
+fn thresholds(built: &Built, req: &Request) -> Result<Vec<f64>, Vec<Diagnostic>> {
+    let ts = req.thresholds.clone().unwrap_or_else(|| built.checked.thresholds.clone());
+    if ts.is_empty() {
+        return Err(vec![
+            Diagnostic::error(
+                Code::Threshold,
+                "no task threshold: the file gives none and neither does the command line",
+            )
+            .help("add `thresholds 0.5` to the file, or pass `--threshold 0.5`"),
+        ]);
+    }
+    if let Some(t) = ts.iter().find(|t| !(0.0..=1.0).contains(*t)) {
+        return Err(vec![
+            Diagnostic::error(
+                Code::ProbabilityRange,
+                format!("threshold {} is outside [0, 1]", crate::check::fmt_num(*t)),
+            )
+            .help("a threshold is a probability, from 0 to 1"),
+        ]);
+    }
+    Ok(ts)
+}
+
+/// The LP and the induced chain are written for one threshold.
+fn one_threshold(built: &Built, req: &Request) -> Result<f64, Vec<Diagnostic>> {
+    match thresholds(built, req)?.as_slice() {
+        [one] => Ok(*one),
+        many => Err(vec![
+            Diagnostic::error(Code::Export, format!("this export is for one threshold, and {} are given", many.len()))
+                .help("pick one with `--threshold EPS`"),
+        ]),
+    }
+}
+
+/// Writes one exported file into `dir`. Every write of `opq export` goes through here,
+/// so the safe output of `src/output.rs` can take over in one place.
+pub fn write_file(dir: &Path, file: &OutFile) -> std::io::Result<()> {
+    crate::cli::write_atomically(&dir.join(&file.name), file.text.as_bytes())
+}
+
+/// Shortest decimal that reads back as the same `f64` (what every reader parses).
+pub(crate) fn num(x: f64) -> String {
+    let s = format!("{x:?}");
+    s.strip_suffix(".0").map(str::to_string).unwrap_or(s)
+}

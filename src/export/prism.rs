@@ -1,0 +1,247 @@
+//! PRISM's explicit files (the manual's appendix "Explicit Model Files"): `.tra`
+//! (`n c m` then `i k j x a`, or `n m` then `i j x` for a DTMC), `.lab`
+//! (`0="init" 1="deadlock" ...`, then `i: labels`), `.sta` (`(v1,...)`, then
+//! `i:(x1,...)`, integers only), and a property file.
+//!
+//! For the product: `prism -importtrans product.tra -importlabels product.lab
+//! -importstates product.sta -mdp -pf product.props` checks
+//! `multi(Pmax=? [ F "opaque" ], P>=ε [ F "task" ])`, opq's problem exactly. `.sta`
+//! holds integers only, so the readable names go to `product.names` beside it.
+
+use super::explicit::{self, ExplicitProduct, OPAQUE, TASK};
+use super::{OutFile, num};
+use crate::pipeline::{Built, Compiled, ThresholdResult};
+use crate::syntax::ast::Objective;
+use std::fmt::Write;
+
+/// The labels of the product files, after PRISM's two built-in ones.
+const LABELS: [&str; 3] = ["task", "opaque", "transparent"];
+
+fn tra_mdp(e: &ExplicitProduct) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{} {} {}", e.n_states(), e.n_choices(), e.n_transitions());
+    for v in 0..e.n_states() {
+        for (k, c) in e.choices(v).enumerate() {
+            for &(t, p) in &e.succ[c] {
+                let _ = write!(s, "{v} {k} {t} {}", num(p));
+                if let Some(a) = &e.action[c] {
+                    let _ = write!(s, " {a}");
+                }
+                s.push('\n');
+            }
+        }
+    }
+    s
+}
+
+fn lab(e: &ExplicitProduct) -> String {
+    let mut s = String::from("0=\"init\" 1=\"deadlock\"");
+    for (i, l) in LABELS.iter().enumerate() {
+        let _ = write!(s, " {}=\"{l}\"", i + 2);
+    }
+    s.push('\n');
+    for v in 0..e.n_states() {
+        let mut ls: Vec<usize> = Vec::new();
+        if v == 0 {
+            ls.push(0);
+        }
+        if let Some(o) = e.outcome[v] {
+            if o & TASK != 0 {
+                ls.push(2);
+            }
+            ls.push(if o & OPAQUE != 0 { 3 } else { 4 });
+        }
+        if !ls.is_empty() {
+            let _ = writeln!(s, "{v}: {}", ls.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" "));
+        }
+    }
+    s
+}
+
+fn sta(e: &ExplicitProduct) -> String {
+    let mut s = String::from("(s,q_task,q_opaque)\n");
+    for (v, x) in e.values.iter().enumerate() {
+        let _ = writeln!(s, "{v}:({},{},{})", x[0], x[1], x[2]);
+    }
+    s
+}
+
+fn names(e: &ExplicitProduct) -> String {
+    let mut s = String::from(
+        "# opq: the readable name of each state of the .tra file: (MDP state, task DFA state, opaque DFA state)\n",
+    );
+    for (v, n) in e.names.iter().enumerate() {
+        let _ = writeln!(s, "{v} {n}");
+    }
+    s
+}
+
+/// `product.tra`, `.lab`, `.sta`, `.names`.
+pub fn product_files(b: &Built, stem: &str) -> Vec<OutFile> {
+    let e = explicit::build(explicit::View::of_built(b));
+    vec![
+        OutFile::new(format!("{stem}.tra"), tra_mdp(&e)),
+        OutFile::new(format!("{stem}.lab"), lab(&e)),
+        OutFile::new(format!("{stem}.sta"), sta(&e)),
+        OutFile::new(format!("{stem}.names"), names(&e)),
+    ]
+}
+
+/// The property file, one query per threshold. For transparency the query maximizes
+/// reaching a transparent stop rather than minimizing `F "opaque"`: the latter would
+/// also count policies that never stop, which opq's problem excludes (semantics.md §1),
+/// and which can avoid every opaque stop by looping in an end component.
+pub fn properties(objective: Objective, thresholds: &[f64], scenario: &str) -> String {
+    let goal = match objective {
+        Objective::Opacity => "opaque",
+        Objective::Transparency => "transparent",
+    };
+    let mut s = format!(
+        "// opq: scenario {scenario}, objective {}: the largest probability of an {goal} play\n// subject to the task's probability, one query per threshold.\n",
+        match objective {
+            Objective::Opacity => "opacity",
+            Objective::Transparency => "transparency",
+        }
+    );
+    for &t in thresholds {
+        let _ = writeln!(s, "multi(Pmax=? [ F \"{goal}\" ], P>={} [ F \"task\" ])", num(t));
+    }
+    s
+}
+
+/// The scenario's MDP as explicit files that `model prism` imports back: `model.tra`
+/// (choices named by their actions), `model.lab` (every proposition of every state:
+/// state names, labels, regions, `alarm`), `model.sta` (one variable, the state's
+/// index) and `model.obs`, the observation class of each state.
+///
+/// The observation of a move is a function of its target state in both kinds of
+/// scenarios (semantics.md §3, §4), so a class per state says it all. A state no move
+/// enters is never observed; it gets a class of its own. The initial distribution goes
+/// to `model.init` (PRISM's `init` label marks its support).
+pub fn model_files(b: &Built, stem: &str) -> Vec<OutFile> {
+    let m = &b.mdp;
+    let n = m.n_states();
+    let mut class = vec![u32::MAX; n];
+    for i in 0..m.n_transitions() {
+        class[m.succ_target[i] as usize] = m.succ_obs[i];
+    }
+    let mut tra = String::new();
+    let n_choices = m.row_action.len();
+    let _ = writeln!(tra, "{n} {n_choices} {}", m.n_transitions());
+    for s in 0..n as u32 {
+        for (k, r) in m.rows(s).enumerate() {
+            for i in m.succs(r) {
+                let _ = writeln!(
+                    tra,
+                    "{s} {k} {} {} {}",
+                    m.succ_target[i],
+                    num(m.succ_prob[i]),
+                    m.action_names[m.row_action[r] as usize]
+                );
+            }
+        }
+    }
+    let mut lab = String::from("0=\"init\" 1=\"deadlock\"");
+    for (j, a) in m.ap_names.iter().enumerate() {
+        let _ = write!(lab, " {}=\"{a}\"", j + 2);
+    }
+    lab.push('\n');
+    for s in 0..n as u32 {
+        let mut ls: Vec<String> = Vec::new();
+        if m.initial.iter().any(|&(t, _)| t == s) {
+            ls.push("0".into());
+        }
+        ls.extend(m.label(s).iter().map(|&a| (a + 2).to_string()));
+        if !ls.is_empty() {
+            let _ = writeln!(lab, "{s}: {}", ls.join(" "));
+        }
+    }
+    let mut sta = String::from("(state)\n");
+    for s in 0..n {
+        let _ = writeln!(sta, "{s}:({s})");
+    }
+    let mut obs = String::from("# opq: the observation class of each state (state index, class name)\n");
+    let mut unseen = 0;
+    for s in 0..n {
+        let name = if class[s] == u32::MAX {
+            unseen += 1;
+            format!("unobserved_{unseen}")
+        } else {
+            format!("c{}", class[s])
+        };
+        let _ = writeln!(obs, "{s} {name}");
+    }
+    let mut init = String::from("# opq: the initial distribution (state index, probability)\n");
+    for &(s, p) in &m.initial {
+        let _ = writeln!(init, "{s} {}", num(p));
+    }
+    vec![
+        OutFile::new(format!("{stem}.tra"), tra),
+        OutFile::new(format!("{stem}.lab"), lab),
+        OutFile::new(format!("{stem}.sta"), sta),
+        OutFile::new(format!("{stem}.obs"), obs),
+        OutFile::new(format!("{stem}.init"), init),
+    ]
+}
+
+/// The Markov chain the policy induces on the explicit product (states the policy
+/// never reaches loop on themselves), as `chain.tra`/`.lab`/`.sta`, a property file
+/// with `P=? [ F "opaque" ]`, and the policy as `policy.sched`.
+pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
+    let e = explicit::build(explicit::View::of_compiled(c));
+    let mut dist = r.policy.distributions(c.product.n_states());
+    dist.resize(e.n_states(), Vec::new());
+    // Choice ids of the explicit product equal the product's (sinks come after).
+    let mut rows: Vec<Vec<(u32, f64)>> = Vec::with_capacity(e.n_states());
+    for (v, d) in dist.iter().enumerate() {
+        let mut row: Vec<(u32, f64)> = Vec::new();
+        if d.is_empty() {
+            row.push((v as u32, 1.0));
+        } else {
+            for &(ch, pr) in d {
+                row.extend(e.succ[ch as usize].iter().map(|&(t, p)| (t, p * pr)));
+            }
+            crate::sparse::sum_duplicates(&mut row);
+        }
+        rows.push(row);
+    }
+    let mut tra = String::new();
+    let _ = writeln!(tra, "{} {}", e.n_states(), rows.iter().map(Vec::len).sum::<usize>());
+    for (v, row) in rows.iter().enumerate() {
+        for &(t, p) in row {
+            let _ = writeln!(tra, "{v} {t} {}", num(p));
+        }
+    }
+    let value = match c.objective {
+        Objective::Opacity => "opacity PH",
+        Objective::Transparency => "transparency PT",
+    };
+    let props = format!(
+        "// opq: scenario {}, threshold {}: the policy's PH (its {value} is {}), then its task probability ({})\nP=? [ F \"opaque\" ]\nP=? [ F \"task\" ]\n",
+        c.scenario,
+        num(r.threshold),
+        num(r.value),
+        num(r.task_probability)
+    );
+    let mut sched = format!(
+        "# opq: the policy for threshold {} of scenario {} as a memoryless randomized scheduler\n# state index, state name, {{probability: action, ...}}; states the policy never reaches are left out\n",
+        num(r.threshold),
+        c.scenario
+    );
+    for row in &r.policy.rows {
+        let acts: Vec<String> = row
+            .actions
+            .iter()
+            .map(|&(ch, p)| format!("{}: {}", num(p), e.action[ch as usize].as_deref().unwrap_or("")))
+            .collect();
+        let _ = writeln!(sched, "{} {} {{{}}}", row.state, e.names[row.state as usize], acts.join(", "));
+    }
+    vec![
+        OutFile::new("chain.tra", tra),
+        OutFile::new("chain.lab", lab(&e)),
+        OutFile::new("chain.sta", sta(&e)),
+        OutFile::new("chain.names", names(&e)),
+        OutFile::new("chain.props", props),
+        OutFile::new("policy.sched", sched),
+    ]
+}

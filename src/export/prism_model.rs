@@ -1,0 +1,82 @@
+//! The scenario's MDP (before any product) as a PRISM-language module, to explore in
+//! PRISM: one variable `s` for the state, one command per state and action, a label per
+//! proposition, and the observation as formulas, one Boolean formula `obs_K` per class
+//! (the class of the state just entered: semantics.md §3, §4). The stop move and the
+//! markers are opq's, not the model's, so they are left out; a state with no action is
+//! a deadlock, which PRISM fixes with a self-loop by default.
+
+use super::num;
+use crate::pipeline::Built;
+use std::fmt::Write;
+
+/// PRISM identifiers: letters, digits, `_`, not starting with a digit.
+fn ident(name: &str) -> String {
+    let mut s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+    if !s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+        s.insert(0, '_');
+    }
+    s
+}
+
+pub fn module(b: &Built) -> String {
+    let m = &b.mdp;
+    let n = m.n_states();
+    let mut s = format!("// opq: the MDP of scenario {}; states:\n", b.checked.name);
+    for (i, name) in m.state_names.iter().enumerate() {
+        let _ = writeln!(s, "//   s={i} is {name}");
+    }
+    s.push_str("mdp\n\n");
+    let point = match m.initial.as_slice() {
+        [(s0, _)] => Some(*s0),
+        _ => None,
+    };
+    let _ = writeln!(s, "module {}", ident(&b.checked.name));
+    match point {
+        Some(s0) => {
+            let _ = writeln!(s, "  s : [0..{}] init {s0};", n.saturating_sub(1));
+        }
+        None => {
+            // PRISM's language has no initial distribution: start in `s=-1` and draw it.
+            let _ = writeln!(s, "  s : [-1..{}] init -1;", n.saturating_sub(1));
+            let d: Vec<String> = m.initial.iter().map(|&(t, p)| format!("{}:(s'={t})", num(p))).collect();
+            let _ = writeln!(s, "  [{}] s=-1 -> {};", ident(&b.checked.start_name), d.join(" + "));
+        }
+    }
+    for st in 0..n as u32 {
+        for r in m.rows(st) {
+            let d: Vec<String> =
+                m.succs(r).map(|i| format!("{}:(s'={})", num(m.succ_prob[i]), m.succ_target[i])).collect();
+            let _ =
+                writeln!(s, "  [{}] s={st} -> {};", ident(&m.action_names[m.row_action[r] as usize]), d.join(" + "));
+        }
+    }
+    s.push_str("endmodule\n\n");
+    for (j, a) in m.ap_names.iter().enumerate() {
+        let states: Vec<String> = (0..n as u32)
+            .filter(|&st| m.label(st).binary_search(&(j as u32)).is_ok())
+            .map(|st| format!("s={st}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "label \"{}\" = {};",
+            ident(a),
+            if states.is_empty() { "false".into() } else { states.join(" | ") }
+        );
+    }
+    // The class of each state, from the observations of the moves into it.
+    let mut class: Vec<Option<u32>> = vec![None; n];
+    for i in 0..m.n_transitions() {
+        class[m.succ_target[i] as usize] = Some(m.succ_obs[i]);
+    }
+    s.push('\n');
+    for (k, name) in m.obs_names.iter().enumerate() {
+        let states: Vec<String> =
+            (0..n).filter(|&st| class[st] == Some(k as u32)).map(|st| format!("s={st}")).collect();
+        let _ = writeln!(
+            s,
+            "// observation {k}: {name}\nformula obs_{k} = {};",
+            if states.is_empty() { "false".into() } else { states.join(" | ") }
+        );
+    }
+    s
+}
