@@ -17,7 +17,12 @@ fn files(src: &str, target: Target, req: &Request) -> HashMap<String, String> {
 }
 
 fn with(objective: Objective, thresholds: &[f64]) -> Request {
-    Request { objective: Some(objective), thresholds: Some(thresholds.to_vec()), max_dot_states: 2000, ..Request::default() }
+    Request {
+        objective: Some(objective),
+        thresholds: Some(thresholds.to_vec()),
+        max_dot_states: 2000,
+        ..Request::default()
+    }
 }
 
 fn values(src: &str, objective: Objective, ts: &[f64], files: &Files) -> Vec<f64> {
@@ -45,7 +50,12 @@ fn read_explicit(tra: &str, lab: &str) -> Explicit {
     for l in lines {
         let f: Vec<&str> = l.split_whitespace().collect();
         let (s, k, t, p) = if mdp {
-            (f[0].parse::<usize>().unwrap(), f[1].parse::<usize>().unwrap(), f[2].parse().unwrap(), f[3].parse().unwrap())
+            (
+                f[0].parse::<usize>().unwrap(),
+                f[1].parse::<usize>().unwrap(),
+                f[2].parse().unwrap(),
+                f[3].parse().unwrap(),
+            )
         } else {
             (f[0].parse::<usize>().unwrap(), 0, f[1].parse().unwrap(), f[2].parse().unwrap())
         };
@@ -106,7 +116,20 @@ fn pmax_reach(m: &Explicit, label: &str) -> f64 {
 
 #[test]
 fn the_product_in_prism_explicit_form_has_opq_values() {
-    for (src, ts) in [(RUNNING, [0.4, 0.6, 0.8]), (PLANT, [0.4, 0.6, 0.7])] {
+    product_values(RUNNING, [0.4, 0.6, 0.8]);
+    let f = files(RUNNING, Target::Prism, &with(Objective::Transparency, &[0.5]));
+    assert!(f["product.props"].contains("multi(Pmax=? [ F \"transparent\" ], P>=0.5 [ F \"task\" ])"));
+}
+
+/// Slow in debug builds (value iteration on 15,000 states): `cargo test --test export -- --ignored`.
+#[test]
+#[ignore]
+fn the_power_plant_product_in_prism_explicit_form_has_opq_values() {
+    product_values(PLANT, [0.4, 0.6, 0.7]);
+}
+
+fn product_values(src: &str, ts: [f64; 3]) {
+    {
         let f = files(src, Target::Prism, &with(Objective::Opacity, &ts));
         let m = read_explicit(&f["product.tra"], &f["product.lab"]);
         let opts = |o| Options { objective: Some(o), thresholds: Some(vec![0.0]), ..Options::default() };
@@ -129,8 +152,6 @@ fn the_product_in_prism_explicit_form_has_opq_values() {
             assert!(props.contains(&format!("multi(Pmax=? [ F \"opaque\" ], P>={t} [ F \"task\" ])")), "{props}");
         }
     }
-    let f = files(RUNNING, Target::Prism, &with(Objective::Transparency, &[0.5]));
-    assert!(f["product.props"].contains("multi(Pmax=? [ F \"transparent\" ], P>=0.5 [ F \"task\" ])"));
 }
 
 #[test]
@@ -167,12 +188,9 @@ fn the_induced_chain_gives_the_policy_values() {
         assert!(chain.choices.iter().all(|c| c.len() == 1), "a DTMC has one distribution per state");
         let ph = pmax_reach(&chain, "opaque");
         let task = pmax_reach(&chain, "task");
-        let (c, _) = compile(src, &Options {
-            objective: Some(objective),
-            thresholds: Some(vec![eps]),
-            ..Options::default()
-        })
-        .unwrap();
+        let (c, _) =
+            compile(src, &Options { objective: Some(objective), thresholds: Some(vec![eps]), ..Options::default() })
+                .unwrap();
         let r = &c.results[0];
         let value = if objective == Objective::Opacity { ph } else { 1.0 - ph };
         assert!((value - r.value).abs() < 1e-7, "{value} vs {}", r.value);
@@ -283,7 +301,8 @@ fn solve_mps(m: &Mps) -> f64 {
     }
     let a = CscMatrix::new(n_rows, nv, colptr, rowval, nzval);
     let cones = [SupportedConeT::ZeroConeT(eq.len()), SupportedConeT::NonnegativeConeT(ge.len() + nv)];
-    let settings = DefaultSettingsBuilder::default().verbose(false).tol_gap_abs(1e-10).tol_gap_rel(1e-10).build().unwrap();
+    let settings =
+        DefaultSettingsBuilder::default().verbose(false).tol_gap_abs(1e-10).tol_gap_rel(1e-10).build().unwrap();
     let p = CscMatrix::zeros((nv, nv));
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
     solver.solve();
@@ -294,12 +313,18 @@ fn solve_mps(m: &Mps) -> f64 {
 
 #[test]
 fn the_mps_file_solves_to_opq_value() {
-    for (src, objective, eps) in [
-        (RUNNING, Objective::Opacity, 0.6),
-        (RUNNING, Objective::Transparency, 0.4),
-        (PLANT, Objective::Opacity, 0.7),
-        (PLANT, Objective::Transparency, 0.6),
-    ] {
+    mps_values(&[(RUNNING, Objective::Opacity, 0.6), (RUNNING, Objective::Transparency, 0.4)]);
+}
+
+/// Slow in debug builds (clarabel on 15,633 variables): `cargo test --test export -- --ignored`.
+#[test]
+#[ignore]
+fn the_power_plant_mps_file_solves_to_opq_value() {
+    mps_values(&[(PLANT, Objective::Opacity, 0.7), (PLANT, Objective::Transparency, 0.6)]);
+}
+
+fn mps_values(cases: &[(&str, Objective, f64)]) {
+    for &(src, objective, eps) in cases {
         let f = files(src, Target::Mps, &with(objective, &[eps]));
         let ph = solve_mps(&read_mps(&f["occupancy.mps"]));
         let value = if objective == Objective::Opacity { ph } else { 1.0 - ph };
@@ -413,7 +438,9 @@ fn random_scenarios_survive_the_round_trip() {
         s += &tail;
         for objective in [Objective::Opacity, Objective::Transparency] {
             let ts = [0.0];
-            if compile(&s, &Options { objective: Some(objective), thresholds: Some(ts.to_vec()), ..Options::default() }).is_ok() {
+            if compile(&s, &Options { objective: Some(objective), thresholds: Some(ts.to_vec()), ..Options::default() })
+                .is_ok()
+            {
                 round_trip(&s, &tail, objective, &ts);
                 compared += 1;
             }
@@ -441,7 +468,10 @@ fn malformed_lines_name_file_line_and_column() {
     assert!(errs.contains(&"opq::import: m.tra:3:7: expected a probability, found `x`".to_string()), "{errs:?}");
     assert!(errs.iter().any(|e| e.starts_with("opq::import: m.tra:4:5: a target state 7 is out of range")), "{errs:?}");
     let errs = import_errors("2 1 2\n0 0 1 0.5 go\n0 0 0 0.4 go\n", lab);
-    assert!(errs.iter().any(|e| e.contains("m.tra:2:1: the probabilities of choice `go` of state 0 sum to 0.9")), "{errs:?}");
+    assert!(
+        errs.iter().any(|e| e.contains("m.tra:2:1: the probabilities of choice `go` of state 0 sum to 0.9")),
+        "{errs:?}"
+    );
     let errs = import_errors(good, "0=\"init\" 2=goal\n0: 0\n1: 9\n");
     assert!(errs.iter().any(|e| e.contains("m.lab:1:10: expected `INDEX=\"NAME\"`, found `2=goal`")), "{errs:?}");
     assert!(errs.iter().any(|e| e.contains("m.lab:3:4: `9` is not a label index")), "{errs:?}");
@@ -449,6 +479,10 @@ fn malformed_lines_name_file_line_and_column() {
     assert!(errs.iter().any(|e| e.contains("2 states carry the label \"init\"")), "{errs:?}");
     // A file that could not be read is reported at its name in the scenario.
     let files = Files { files: vec![("m.tra".into(), Err("No such file".into()))] };
-    let (_, d) = opq::pipeline::front_end_with("scenario x\nmodel prism \"m.tra\" labels \"m.lab\"\ntask F a\nsecret F a\n", None, &files);
+    let (_, d) = opq::pipeline::front_end_with(
+        "scenario x\nmodel prism \"m.tra\" labels \"m.lab\"\ntask F a\nsecret F a\n",
+        None,
+        &files,
+    );
     assert!(d.iter().any(|d| d.message == "cannot read m.tra: No such file"), "{:?}", d[0].message);
 }
