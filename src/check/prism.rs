@@ -103,25 +103,29 @@ fn lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
         .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
 }
 
-/// Whitespace-separated fields with their 1-based columns.
+/// Whitespace-separated fields with their 1-based columns (counted in characters).
 fn fields(line: &str) -> Vec<(usize, &str)> {
     let mut out = Vec::new();
-    let mut start = None;
-    for (i, c) in line.char_indices() {
+    let mut start: Option<(usize, usize)> = None;
+    for (col, (i, c)) in line.char_indices().enumerate() {
         match (c.is_whitespace(), start) {
-            (false, None) => start = Some(i),
-            (true, Some(s)) => {
-                out.push((line[..s].chars().count() + 1, &line[s..i]));
+            (false, None) => start = Some((i, col + 1)),
+            (true, Some((s, sc))) => {
+                out.push((sc, &line[s..i]));
                 start = None;
             }
             _ => {}
         }
     }
-    if let Some(s) = start {
-        out.push((line[..s].chars().count() + 1, &line[s..]));
+    if let Some((s, sc)) = start {
+        out.push((sc, &line[s..]));
     }
     out
 }
+
+/// The most states an imported model may declare: the header's count sizes arrays
+/// before any line is read, so it is bounded first.
+pub const MAX_STATES: usize = 20_000_000;
 
 fn index(r: &mut Reader, line: usize, (col, f): (usize, &str), what: &str, below: Option<usize>) -> Option<u32> {
     match f.parse::<u32>() {
@@ -217,6 +221,15 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
             return None;
         }
     };
+    if n > MAX_STATES {
+        r.error(
+            hl,
+            1,
+            format!("the header announces {n} states, more than the {MAX_STATES} opq imports"),
+            "a model this large does not fit the product construction; reduce it first",
+        );
+        return None;
+    }
     let mut choices: Vec<Choice> = Vec::new();
     let mut count = 0usize;
     // (state, choice index) of the choice being read.

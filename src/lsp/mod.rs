@@ -319,7 +319,15 @@ impl Server<'_> {
 
     fn publish(&self, uri: &Uri) {
         let Some(doc) = self.docs.get(uri) else { return };
-        let diagnostics = diagnostics(doc).iter().map(|d| convert::diagnostic(d, uri, &doc.text, &doc.lines)).collect();
+        // A scenario that imports its model (`model prism ...`) is checked with the files
+        // beside it, as `opq check` would.
+        let files = uri
+            .as_str()
+            .strip_prefix("file://")
+            .map(|p| crate::import::read_imports(&doc.text, std::path::Path::new(p)))
+            .unwrap_or_default();
+        let diagnostics =
+            diagnostics(doc, &files).iter().map(|d| convert::diagnostic(d, uri, &doc.text, &doc.lines)).collect();
         let params = PublishDiagnosticsParams { uri: uri.clone(), diagnostics, version: Some(doc.version) };
         self.send(Notification::new(notification::PublishDiagnostics::METHOD.into(), params).into());
     }
@@ -327,11 +335,11 @@ impl Server<'_> {
 
 /// What `opq check` reports for the base scenario, and besides, each variant's own
 /// problems (prefixed with the variant's name).
-fn diagnostics(doc: &Doc) -> Vec<diag::Diagnostic> {
-    let (_, mut diags) = crate::pipeline::front_end(&doc.text, None);
+fn diagnostics(doc: &Doc, files: &crate::pipeline::Files) -> Vec<diag::Diagnostic> {
+    let (_, mut diags) = crate::pipeline::front_end_with(&doc.text, None, files);
     let mut seen = diags.clone();
     for v in doc.variants() {
-        for mut d in crate::pipeline::front_end(&doc.text, Some(&v)).1 {
+        for mut d in crate::pipeline::front_end_with(&doc.text, Some(&v), files).1 {
             if !seen.contains(&d) {
                 seen.push(d.clone());
                 d.message = format!("in variant `{v}`: {}", d.message);
@@ -375,7 +383,7 @@ mod tests {
     #[test]
     fn variants_add_their_own_problems() {
         let src = "scenario g\ngrid 2 x 1\nstart 0\nregion A = 1\nsensor s binary covers 1\ntask F A\nsecret F A\nvariant v { without nothing }\n";
-        let d = diagnostics(&Doc::new(src.to_string(), 1));
+        let d = diagnostics(&Doc::new(src.to_string(), 1), &Default::default());
         assert!(d.iter().any(|d| d.message.starts_with("in variant `v`: ") && d.code == diag::Code::Variant), "{d:?}");
     }
 }
