@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 /// Codes no scenario file can produce: IO errors come from the command line, solver
 /// errors are bugs, policy files are not read by the compiler, and simulations run
 /// after it.
-const NOT_FROM_A_SCENARIO: &[Code] = &[Code::Io, Code::Solver, Code::Policy, Code::Simulation];
+const NOT_FROM_A_SCENARIO: &[Code] = &[Code::Io, Code::Solver, Code::Policy, Code::Simulation, Code::Export];
 
 #[derive(Debug)]
 struct Expected {
@@ -80,15 +80,17 @@ fn line_of(source: &str, d: &Diagnostic) -> Option<usize> {
     d.primary.as_ref().map(|(s, _)| source[..s.start.min(source.len())].matches('\n').count() + 1)
 }
 
-fn run(source: &str, dir: &Directives) -> Vec<Diagnostic> {
+fn run(source: &str, dir: &Directives, path: &Path) -> Vec<Diagnostic> {
+    // Files a scenario imports (`model prism ...`) lie beside it.
+    let files = opq::import::read_imports(source, path);
     if dir.compile {
         let opts = Options { variant: dir.variant.clone(), ..Options::default() };
-        match pipeline::compile(source, &opts) {
+        match pipeline::compile_with(source, &opts, &files) {
             Ok((_, warnings)) => warnings,
             Err(errors) => errors,
         }
     } else {
-        pipeline::front_end(source, dir.variant.as_deref()).1
+        pipeline::front_end_with(source, dir.variant.as_deref(), &files).1
     }
 }
 
@@ -111,7 +113,7 @@ fn check_file(path: &Path, update: bool) -> (Vec<String>, Vec<Code>) {
     if expected.is_empty() {
         problems.push(format!("{name}: no `//~` annotation; every file shows at least one diagnostic"));
     }
-    let diags = run(&source, &dir);
+    let diags = run(&source, &dir, path);
     let mut matched = vec![false; diags.len()];
     for e in &expected {
         let hit = diags.iter().enumerate().position(|(i, d)| {

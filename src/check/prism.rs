@@ -318,7 +318,9 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
             "fix the count in the first line",
         );
     }
-    for (s, a, succ, ln) in &choices {
+    // A dropped line would make its choice's sum wrong too: report the line alone.
+    let clean = r.errors.is_empty();
+    for (s, a, succ, ln) in choices.iter().filter(|_| clean) {
         let sum: f64 = succ.iter().map(|e| e.1).sum();
         if (sum - 1.0).abs() > 1e-9 {
             r.error(

@@ -54,6 +54,7 @@ pub const KEYWORD_DOCS: &[(&str, &str)] = &[
     ("west", "`west`: the camera also sees the cell to the left of the drone."),
     ("variant", "`variant NAME { ... }`: a named change of the gridworld (`opq compile --variant NAME`); its declarations replace those of the same name or kind."),
     ("without", "`without NAME ...`: inside a variant, removes regions, sensors or drones of the base scenario."),
+    ("model", "`model prism \"m.tra\" labels \"m.lab\" [states \"m.sta\"] [observe \"m.obs\"] [initial \"m.init\"]`: the explicit MDP read from PRISM's explicit files (paths relative to the scenario) instead of `states`, `transitions` and `observe`."),
     ("true", "`true`: the formula that holds at every position."),
     ("false", "`false`: the formula that holds nowhere."),
     ("last", "`last`: holds at the last position of the trace."),
