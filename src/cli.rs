@@ -162,7 +162,7 @@ enum Command {
         file: PathBuf,
         /// The format: PRISM explicit files, a PRISM module, Storm DRN, the induced DTMC, DOT, MPS or CPLEX LP.
         #[arg(long, value_enum)]
-        to: crate::export::cli::TargetArg,
+        to: crate::export::Target,
         /// The folder to write the files into (created if missing).
         dir: PathBuf,
         /// Override the file's thresholds (repeatable; `prism-dtmc`, `mps` and `lp` take one).

@@ -486,3 +486,43 @@ fn malformed_lines_name_file_line_and_column() {
     );
     assert!(d.iter().any(|d| d.message == "cannot read m.tra: No such file"), "{:?}", d[0].message);
 }
+
+#[test]
+fn a_header_too_large_is_refused_before_anything_is_allocated() {
+    let lab = "0=\"init\" 1=\"deadlock\" 2=\"goal\"\n0: 0\n";
+    let errs = import_errors("4000000000 1 1\n0 0 0 1 go\n", lab);
+    assert!(errs.iter().any(|e| e.contains("m.tra:1:1: the header announces 4000000000 states")), "{errs:?}");
+}
+
+#[test]
+fn the_command_writes_the_files_into_the_folder() {
+    let dir = std::env::temp_dir().join(format!("opq-export-test-{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_opq"))
+        .args(["export", concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq"), "--to", "prism"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.stdout.is_empty(), "stdout carries results only");
+    let expected = files(RUNNING, Target::Prism, &Request::default());
+    for (name, text) in &expected {
+        assert_eq!(&std::fs::read_to_string(dir.join(name)).unwrap(), text, "{name}");
+    }
+    // The files import back from the folder, relative to a scenario written beside them.
+    let scenario = dir.join("back.opq");
+    std::fs::write(
+        &scenario,
+        "scenario back\nmodel prism \"model.tra\" labels \"model.lab\" observe \"model.obs\" initial \"model.init\"\ntask F s4\nsecret F s6\nobjective opacity\nthresholds 0.6\n",
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_opq"))
+        .args(["compile", "--format", "csv"])
+        .arg(&scenario)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = String::from_utf8(out.stdout).unwrap();
+    let value: f64 = csv.lines().nth(1).unwrap().split(',').nth(1).unwrap().parse().unwrap();
+    assert!((value - 0.6).abs() < 1e-9, "{csv}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -6,41 +6,9 @@ use crate::diag::{Code, Diagnostic};
 use crate::syntax::ast::Objective;
 use std::path::{Path, PathBuf};
 
-#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum TargetArg {
-    /// The product MDP as PRISM explicit files (.tra .lab .sta) with its property file, and the MDP as files `model prism` imports.
-    Prism,
-    /// The scenario's MDP as a PRISM-language module.
-    PrismModel,
-    /// The product MDP in Storm's DRN format, with the property file.
-    Storm,
-    /// The Markov chain the policy of one threshold induces, and the policy as a scheduler.
-    PrismDtmc,
-    /// Graphviz DOT of the task and secret DFAs, A_H, the opaque DFA and the product MDP.
-    Dot,
-    /// The occupancy LP at one threshold in free MPS.
-    Mps,
-    /// The occupancy LP at one threshold in CPLEX LP format.
-    Lp,
-}
-
-impl From<TargetArg> for Target {
-    fn from(t: TargetArg) -> Self {
-        match t {
-            TargetArg::Prism => Target::Prism,
-            TargetArg::PrismModel => Target::PrismModel,
-            TargetArg::Storm => Target::Storm,
-            TargetArg::PrismDtmc => Target::PrismDtmc,
-            TargetArg::Dot => Target::Dot,
-            TargetArg::Mps => Target::Mps,
-            TargetArg::Lp => Target::Lp,
-        }
-    }
-}
-
 pub fn run(
     file: &Path,
-    to: TargetArg,
+    to: Target,
     dir: &PathBuf,
     thresholds: Option<Vec<f64>>,
     objective: Option<Objective>,
@@ -54,7 +22,7 @@ pub fn run(
     let name = file.display().to_string();
     let req =
         Request { objective, thresholds, variant, files: crate::import::read_imports(&src, file), max_dot_states };
-    let (files, warnings) = match super::export(&src, to.into(), &req) {
+    let (files, warnings) = match super::export(&src, to, &req) {
         Ok(x) => x,
         Err(diags) => {
             crate::cli::report(&diags, &name, &src);

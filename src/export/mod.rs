@@ -21,8 +21,8 @@ use crate::pipeline::{self, Built, Options};
 use crate::syntax::ast::Objective;
 use std::path::Path;
 
-/// What to export.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// What to export (`opq export --to`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Target {
     /// The product MDP as PRISM explicit files, its property file, and the scenario's MDP
     /// as explicit files that `model prism` imports back.
