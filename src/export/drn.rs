@@ -2,7 +2,8 @@
 //! a header (`@type: MDP`, `@parameters`, `@reward_models`, `@nr_states`,
 //! `@nr_choices`), then `@model` with one `state ID LABELS` block per state, one
 //! `action NAME` block per choice, and `TARGET : PROBABILITY` lines. The same product
-//! as the PRISM export, with the same labels; the readable names lead as comments.
+//! as the PRISM export, with the same labels (a sink's self-loop is Storm's unlabelled
+//! `__NOLABEL__` action); the readable names lead as comments.
 
 use super::explicit::{self, OPAQUE, TASK};
 use super::num;
@@ -35,7 +36,7 @@ pub fn product(b: &Built) -> String {
         }
         s.push('\n');
         for c in e.choices(v) {
-            let _ = writeln!(s, "\taction {}", e.action[c].as_deref().unwrap_or("done"));
+            let _ = writeln!(s, "\taction {}", e.action[c].as_deref().unwrap_or("__NOLABEL__"));
             for &(t, p) in &e.succ[c] {
                 let _ = writeln!(s, "\t\t{t} : {}", num(p));
             }
