@@ -71,14 +71,29 @@ impl OutFile {
 
 /// Builds the requested files. Errors are diagnostics of the scenario or of the request.
 pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFile>, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (built, warnings) = pipeline::build_with(source, req.variant.as_deref(), &req.files)?;
+    let (built, mut warnings) = pipeline::build_with(source, req.variant.as_deref(), &req.files)?;
+    let per_state = || {
+        Diagnostic::error(
+            Code::Export,
+            "this observer's observation of a move is not the class of the state it enters, which the model files need",
+        )
+        .help("export the product instead (`--to prism` writes it, and `--to storm`); its observations are already folded into the opaque DFA")
+    };
     let files = match target {
         Target::Prism => {
             let objective = objective(&built, req)?;
             let ts = thresholds(&built, req)?;
             let mut files = prism::product_files(&built, "product");
             files.push(OutFile::new("product.props", prism::properties(objective, &ts, &built.checked.name)));
-            files.extend(prism::model_files(&built, "model"));
+            match prism::model_files(&built, "model") {
+                Some(m) => files.extend(m),
+                None => {
+                    let mut d = per_state();
+                    d.severity = crate::diag::Severity::Warning;
+                    d.message = format!("model.* not written: {}", d.message);
+                    warnings.push(d);
+                }
+            }
             files
         }
         Target::Storm => {
@@ -89,7 +104,9 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
                 OutFile::new("product.props", prism::properties(objective, &ts, &built.checked.name)),
             ]
         }
-        Target::PrismModel => vec![OutFile::new("model.prism", prism_model::module(&built))],
+        Target::PrismModel => {
+            vec![OutFile::new("model.prism", prism_model::module(&built).ok_or_else(|| vec![per_state()])?)]
+        }
         Target::Dot => dot::all(&built, req.max_dot_states.max(1))?,
         Target::Mps | Target::Lp => {
             let objective = objective(&built, req)?;

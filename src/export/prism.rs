@@ -118,13 +118,10 @@ pub fn properties(objective: Objective, thresholds: &[f64], scenario: &str) -> S
 /// scenarios (semantics.md §3, §4), so a class per state says it all. A state no move
 /// enters is never observed; it gets a class of its own. The initial distribution goes
 /// to `model.init` (PRISM's `init` label marks its support).
-pub fn model_files(b: &Built, stem: &str) -> Vec<OutFile> {
+pub fn model_files(b: &Built, stem: &str) -> Option<Vec<OutFile>> {
     let m = &b.mdp;
     let n = m.n_states();
-    let mut class = vec![u32::MAX; n];
-    for i in 0..m.n_transitions() {
-        class[m.succ_target[i] as usize] = m.succ_obs[i];
-    }
+    let class: Vec<u32> = class_of_target(m)?.into_iter().map(|c| c.unwrap_or(u32::MAX)).collect();
     let mut tra = String::new();
     let n_choices = m.row_action.len();
     let _ = writeln!(tra, "{n} {n_choices} {}", m.n_transitions());
@@ -175,13 +172,28 @@ pub fn model_files(b: &Built, stem: &str) -> Vec<OutFile> {
     for &(s, p) in &m.initial {
         let _ = writeln!(init, "{s} {}", num(p));
     }
-    vec![
+    Some(vec![
         OutFile::new(format!("{stem}.tra"), tra),
         OutFile::new(format!("{stem}.lab"), lab),
         OutFile::new(format!("{stem}.sta"), sta),
         OutFile::new(format!("{stem}.obs"), obs),
         OutFile::new(format!("{stem}.init"), init),
-    ]
+    ])
+}
+
+/// The observation class of each state, when the observation of every move is that of
+/// the state it enters (semantics.md §3, §4; `None` for a state no move enters), or
+/// `None` when it is not (an observer that also looks at where the move came from).
+pub(crate) fn class_of_target(m: &crate::model::Mdp) -> Option<Vec<Option<u32>>> {
+    let mut class: Vec<Option<u32>> = vec![None; m.n_states()];
+    for i in 0..m.n_transitions() {
+        let c = &mut class[m.succ_target[i] as usize];
+        if c.is_some_and(|c| c != m.succ_obs[i]) {
+            return None;
+        }
+        *c = Some(m.succ_obs[i]);
+    }
+    Some(class)
 }
 
 /// The Markov chain the policy induces on the explicit product (states the policy

@@ -18,7 +18,7 @@ fn ident(name: &str) -> String {
     s
 }
 
-pub fn module(b: &Built) -> String {
+pub fn module(b: &Built) -> Option<String> {
     let m = &b.mdp;
     let n = m.n_states();
     let mut s = format!("// opq: the MDP of scenario {}; states:\n", b.checked.name);
@@ -64,10 +64,7 @@ pub fn module(b: &Built) -> String {
         );
     }
     // The class of each state, from the observations of the moves into it.
-    let mut class: Vec<Option<u32>> = vec![None; n];
-    for i in 0..m.n_transitions() {
-        class[m.succ_target[i] as usize] = Some(m.succ_obs[i]);
-    }
+    let class = super::prism::class_of_target(m)?;
     s.push('\n');
     for (k, name) in m.obs_names.iter().enumerate() {
         let states: Vec<String> =
@@ -78,5 +75,5 @@ pub fn module(b: &Built) -> String {
             if states.is_empty() { "false".into() } else { states.join(" | ") }
         );
     }
-    s
+    Some(s)
 }
