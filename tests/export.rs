@@ -526,3 +526,19 @@ fn the_command_writes_the_files_into_the_folder() {
     assert!((value - 0.6).abs() < 1e-9, "{csv}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn action_names_avoid_prism_reserved_words() {
+    // PRISM 4.9 refused `S` ("invalid action name") in the power plant's product: the
+    // grid's `S`, `E`, `W` are reserved words of its language.
+    let f = files(PLANT, Target::Prism, &Request::default());
+    for file in ["product.tra", "model.tra"] {
+        let actions: std::collections::BTreeSet<&str> =
+            f[file].lines().skip(1).filter_map(|l| l.split_whitespace().nth(4)).collect();
+        assert_eq!(
+            actions.into_iter().collect::<Vec<_>>(),
+            ["E_", "N", "S_", "W_", "start", "stop"][..if file == "model.tra" { 4 } else { 6 }],
+            "{file}"
+        );
+    }
+}

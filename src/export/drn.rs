@@ -36,7 +36,11 @@ pub fn product(b: &Built) -> String {
         }
         s.push('\n');
         for c in e.choices(v) {
-            let _ = writeln!(s, "\taction {}", e.action[c].as_deref().unwrap_or("__NOLABEL__"));
+            let _ = writeln!(
+                s,
+                "\taction {}",
+                e.action[c].as_deref().map_or("__NOLABEL__".to_string(), super::prism_model::ident)
+            );
             for &(t, p) in &e.succ[c] {
                 let _ = writeln!(s, "\t\t{t} : {}", num(p));
             }

@@ -6,7 +6,8 @@
 //! For the product: `prism -importtrans product.tra -importlabels product.lab
 //! -importstates product.sta -mdp -pf product.props` checks
 //! `multi(Pmax=? [ F "opaque" ], P>=ε [ F "task" ])`, opq's problem exactly. `.sta`
-//! holds integers only, so the readable names go to `product.names` beside it.
+//! holds integers only, so the readable names go to `product.names` beside it. Action
+//! names are PRISM identifiers: a reserved word gets a trailing `_` (`S` is `S_`).
 
 use super::explicit::{self, ExplicitProduct, OPAQUE, TASK};
 use super::{OutFile, num};
@@ -25,7 +26,7 @@ fn tra_mdp(e: &ExplicitProduct) -> String {
             for &(t, p) in &e.succ[c] {
                 let _ = write!(s, "{v} {k} {t} {}", num(p));
                 if let Some(a) = &e.action[c] {
-                    let _ = write!(s, " {a}");
+                    let _ = write!(s, " {}", super::prism_model::ident(a));
                 }
                 s.push('\n');
             }
@@ -133,7 +134,7 @@ pub fn model_files(b: &Built, stem: &str) -> Option<Vec<OutFile>> {
                     "{s} {k} {} {} {}",
                     m.succ_target[i],
                     num(m.succ_prob[i]),
-                    m.action_names[m.row_action[r] as usize]
+                    super::prism_model::ident(&m.action_names[m.row_action[r] as usize])
                 );
             }
         }
@@ -244,7 +245,9 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
         let acts: Vec<String> = row
             .actions
             .iter()
-            .map(|&(ch, p)| format!("{}: {}", num(p), e.action[ch as usize].as_deref().unwrap_or("")))
+            .map(|&(ch, p)| {
+                format!("{}: {}", num(p), super::prism_model::ident(e.action[ch as usize].as_deref().unwrap_or("")))
+            })
             .collect();
         let _ = writeln!(sched, "{} {} {{{}}}", row.state, e.names[row.state as usize], acts.join(", "));
     }
