@@ -174,6 +174,26 @@ enum Command {
         #[arg(long)]
         check: bool,
     },
+    /// Export the product, the MDP, the policy's chain, the automata or the LP for other tools.
+    Export {
+        file: PathBuf,
+        /// The format: PRISM explicit files, a PRISM module, Storm DRN, the induced DTMC, DOT, MPS or CPLEX LP.
+        #[arg(long, value_enum)]
+        to: crate::export::Target,
+        /// The folder to write the files into (created if missing).
+        dir: PathBuf,
+        /// Override the file's thresholds (repeatable; `prism-dtmc`, `mps` and `lp` take one).
+        #[arg(long)]
+        threshold: Option<Vec<f64>>,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        #[arg(long)]
+        variant: Option<String>,
+        /// The largest graph `--to dot` draws, in states.
+        #[arg(long, default_value_t = crate::export::MAX_DOT_STATES)]
+        max_dot_states: usize,
+    },
 }
 
 pub use crate::output::stderr_style;
@@ -196,14 +216,14 @@ fn clear_progress() {
     }
 }
 
-fn report(diags: &[Diagnostic], name: &str, source: &str) {
+pub(crate) fn report(diags: &[Diagnostic], name: &str, source: &str) {
     clear_progress();
     output::report(diags, name, source);
 }
 
 /// Reads a scenario (or policy) file as UTF-8. Invalid UTF-8 is an `opq::io` error at the
 /// first bad byte, with its offset.
-fn read(path: &Path) -> Result<String, i32> {
+pub(crate) fn read(path: &Path) -> Result<String, i32> {
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| {
         let d = Diagnostic::error(Code::Io, format!("cannot read {}: {e}", diag::escape_controls(&name)))
@@ -327,7 +347,7 @@ fn run(cmd: Command) -> i32 {
                     limits: crate::limit::Limits { max_states: max_states as usize },
                     progress: progress(),
                 };
-                match pipeline::compile(&src, &opts) {
+                match pipeline::compile_with(&src, &opts, &crate::import::read_imports(&src, &file)) {
                     Ok((c, warnings)) => {
                         report(&warnings, &name, &src);
                         compiled.push(c);
@@ -375,7 +395,8 @@ fn run(cmd: Command) -> i32 {
                 Err(code) => return code,
             };
             let name = file.display().to_string();
-            let (checked, diags) = pipeline::front_end(&src, variant.as_deref());
+            let files = crate::import::read_imports(&src, &file);
+            let (checked, diags) = pipeline::front_end_with(&src, variant.as_deref(), &files);
             report(&diags, &name, &src);
             if checked.is_some() {
                 output::message(&format!("{}: no errors\n", diag::escape_controls(&name)));
@@ -408,6 +429,13 @@ fn run(cmd: Command) -> i32 {
         }
         Command::Lsp => crate::lsp::run(),
         Command::Fmt { files, check } => crate::formatter::cli::run(&files, check),
+        Command::Export { file, to, dir, threshold, objective, variant, max_dot_states } => {
+            let objective = objective.map(|o| match o {
+                ObjectiveArg::Opacity => Objective::Opacity,
+                ObjectiveArg::Transparency => Objective::Transparency,
+            });
+            crate::export::cli::run(&file, to, &dir, threshold, objective, variant, max_dot_states)
+        }
         Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
             simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits)
@@ -488,7 +516,7 @@ fn simulate_command(
         limits,
         progress: progress(),
     };
-    let (compiled, warnings) = match pipeline::compile(&src, &opts) {
+    let (compiled, warnings) = match pipeline::compile_with(&src, &opts, &crate::import::read_imports(&src, file)) {
         Ok(x) => x,
         Err(diags) => {
             report(&diags, &name, &src);
@@ -536,13 +564,14 @@ fn evaluate_command(
         Err(code) => return code,
     };
     let name = file.display().to_string();
-    let (built, warnings) = match pipeline::build_within(&src, variant.as_deref(), limits) {
-        Ok(x) => x,
-        Err(diags) => {
-            report(&diags, &name, &src);
-            return 1;
-        }
-    };
+    let (built, warnings) =
+        match pipeline::build_with(&src, variant.as_deref(), &crate::import::read_imports(&src, file), limits) {
+            Ok(x) => x,
+            Err(diags) => {
+                report(&diags, &name, &src);
+                return 1;
+            }
+        };
     report(&warnings, &name, &src);
     let (label, text, mut policies) = match (uniform, policy) {
         (true, _) | (false, None) => {

@@ -124,6 +124,10 @@ codes! {
         "A stage of the compiler would build more than its size limit. Before lowering a grid with drones, during the subset construction of the opaque-observation DFA, while building the product MDP and before the LP, opq estimates or counts what it builds and stops at `--max-states N` states (default 2000000), with at most 64 entries per state in its largest tables (a formula's own DFA stops at 4194304 transitions); it also stops, with this code, when the memory for a table cannot be allocated. The message gives the estimate, the limit and the declarations that drive the size. Shrink those (fewer precise sensors, shorter drone routes, a smaller grid or secret region), or raise the limit with `--max-states N` if the machine has the memory.";
     SolverFallback => "opq::solver-fallback",
         "Warning: the default exact solver (policy iteration) failed on this LP, so clarabel's interior-point method solved it instead, and its answer passed the same checks (flow residuals, task bound, the policy evaluated on the full product). The result is right, only slower and more randomized; please report the scenario, since the exact route should not fail.";
+    Import => "opq::import",
+        "An imported model file is malformed. `model prism \"m.tra\" labels \"m.lab\"` reads PRISM's explicit files: the message gives the file, line and column and what was expected there (the manual's appendix \"Explicit Model Files\" defines the formats). Also: an unknown format or file kind, no or several states labelled `init` without an `initial` file, two choices of a state with the same action.";
+    Export => "opq::export",
+        "An export cannot be written as asked. A drawing (`--to dot`) is refused past its size cap (`--max-dot-states`), and the LP and the induced chain are written for exactly one threshold (`--threshold EPS`).";
 }
 
 impl fmt::Display for Code {

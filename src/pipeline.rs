@@ -98,8 +98,16 @@ fn ms(t: Instant) -> f64 {
 /// large for its automaton is an error here and an unsatisfiable secret or a certain
 /// task is a warning.
 pub fn front_end(source: &str, variant: Option<&str>) -> (Option<Checked>, Vec<Diagnostic>) {
+    front_end_with(source, variant, &Files::default())
+}
+
+/// The text of the files a scenario imports (`model prism ...`), read by the caller.
+pub use crate::check::Files;
+
+/// [`front_end`] with the files the scenario imports.
+pub fn front_end_with(source: &str, variant: Option<&str>, files: &Files) -> (Option<Checked>, Vec<Diagnostic>) {
     let (checked, mut diags) = match syntax::parse(source) {
-        Ok(ast) => check::check_variant(&ast, variant),
+        Ok(ast) => check::check_variant_with(&ast, variant, files),
         Err(d) => return (None, vec![d]),
     };
     let Some(checked) = checked else {
@@ -216,8 +224,18 @@ pub fn build_within(
     variant: Option<&str>,
     limits: Limits,
 ) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
+    build_with(source, variant, &Files::default(), limits)
+}
+
+/// [`build_within`] with the files the scenario imports.
+pub fn build_with(
+    source: &str,
+    variant: Option<&str>,
+    files: &Files,
+    limits: Limits,
+) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
-    let (checked, warnings) = front_end(source, variant);
+    let (checked, warnings) = front_end_with(source, variant, files);
     let Some(checked) = checked else {
         return Err(warnings);
     };
@@ -320,8 +338,17 @@ fn fallback_warning(what: &str, why: &str) -> Diagnostic {
 
 /// Compiles a scenario to verified policies, one per threshold.
 pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    compile_with(source, opts, &Files::default())
+}
+
+/// [`compile`] with the files the scenario imports.
+pub fn compile_with(
+    source: &str,
+    opts: &Options,
+    files: &Files,
+) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
-    let (checked, warnings) = front_end(source, opts.variant.as_deref());
+    let (checked, warnings) = front_end_with(source, opts.variant.as_deref(), files);
     let Some(checked) = checked else {
         return Err(warnings);
     };

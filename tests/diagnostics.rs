@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 // `opq::limit` comes from building (compile), not from `opq check`: tests/limits.rs and
 // tests/hostile/ cover it.
 const NOT_FROM_A_SCENARIO: &[Code] =
-    &[Code::Io, Code::Solver, Code::Policy, Code::Simulation, Code::Limit, Code::SolverFallback];
+    &[Code::Io, Code::Solver, Code::Policy, Code::Simulation, Code::Limit, Code::SolverFallback, Code::Export];
 
 #[derive(Debug)]
 struct Expected {
@@ -83,15 +83,17 @@ fn line_of(source: &str, d: &Diagnostic) -> Option<usize> {
     d.primary.as_ref().map(|(s, _)| source[..s.start.min(source.len())].matches('\n').count() + 1)
 }
 
-fn run(source: &str, dir: &Directives) -> Vec<Diagnostic> {
+fn run(source: &str, dir: &Directives, path: &Path) -> Vec<Diagnostic> {
+    // Files a scenario imports (`model prism ...`) lie beside it.
+    let files = opq::import::read_imports(source, path);
     if dir.compile {
         let opts = Options { variant: dir.variant.clone(), ..Options::default() };
-        match pipeline::compile(source, &opts) {
+        match pipeline::compile_with(source, &opts, &files) {
             Ok((_, warnings)) => warnings,
             Err(errors) => errors,
         }
     } else {
-        pipeline::front_end(source, dir.variant.as_deref()).1
+        pipeline::front_end_with(source, dir.variant.as_deref(), &files).1
     }
 }
 
@@ -114,7 +116,7 @@ fn check_file(path: &Path, update: bool) -> (Vec<String>, Vec<Code>) {
     if expected.is_empty() {
         problems.push(format!("{name}: no `//~` annotation; every file shows at least one diagnostic"));
     }
-    let diags = run(&source, &dir);
+    let diags = run(&source, &dir, path);
     let mut matched = vec![false; diags.len()];
     for e in &expected {
         let hit = diags.iter().enumerate().position(|(i, d)| {

@@ -426,13 +426,11 @@ fn analyse(
     if text.len() > MAX_ANALYSED {
         docs.remove(uri);
         let d = diag::Diagnostic::error(
-            diag::Code::Io,
+            diag::Code::Limit,
             format!("this document is {} bytes; opq lsp analyses documents of up to {MAX_ANALYSED} bytes", text.len()),
         )
         .help("split the scenario, or check it on the command line with `opq check`");
-        let mut l = convert::diagnostic(&d, uri, "", &position::LineIndex::new(""));
-        l.code = Some(lsp_types::NumberOrString::String("opq::limit".into()));
-        return (None, vec![l]);
+        return (None, vec![convert::diagnostic(&d, uri, "", &position::LineIndex::new(""))]);
     }
     let doc = match docs.get_mut(uri) {
         Some(d) => {
@@ -441,8 +439,15 @@ fn analyse(
         }
         None => docs.entry(uri.clone()).or_insert_with(|| Doc::new(text, version)),
     };
+    // A scenario that imports its model (`model prism ...`) is checked with the files
+    // beside it, as `opq check` would.
+    let files = uri
+        .as_str()
+        .strip_prefix("file://")
+        .map(|p| crate::import::read_imports(&doc.text, std::path::Path::new(p)))
+        .unwrap_or_default();
     let deadline = Instant::now() + VARIANT_BUDGET;
-    let (diags, unchecked) = diagnostics_within(doc, &|| Instant::now() > deadline || stale());
+    let (diags, unchecked) = diagnostics_within(doc, &files, &|| Instant::now() > deadline || stale());
     let mut out: Vec<lsp_types::Diagnostic> =
         diags.iter().map(|d| convert::diagnostic(d, uri, &doc.text, &doc.lines)).collect();
     if unchecked > 0 && !stale() {
@@ -460,20 +465,24 @@ fn analyse(
 /// problems (prefixed with the variant's name).
 #[cfg(test)]
 fn diagnostics(doc: &Doc) -> Vec<diag::Diagnostic> {
-    diagnostics_within(doc, &|| false).0
+    diagnostics_within(doc, &crate::pipeline::Files::default(), &|| false).0
 }
 
 /// [`diagnostics`], checking variants only until `stop` says so; also the number of
 /// variants left unchecked.
-fn diagnostics_within(doc: &Doc, stop: &dyn Fn() -> bool) -> (Vec<diag::Diagnostic>, usize) {
-    let (_, mut diags) = crate::pipeline::front_end(&doc.text, None);
+fn diagnostics_within(
+    doc: &Doc,
+    files: &crate::pipeline::Files,
+    stop: &dyn Fn() -> bool,
+) -> (Vec<diag::Diagnostic>, usize) {
+    let (_, mut diags) = crate::pipeline::front_end_with(&doc.text, None, files);
     let mut seen = diags.clone();
     let variants = doc.variants();
     for (i, v) in variants.iter().enumerate() {
         if stop() {
             return (diags, variants.len() - i);
         }
-        for mut d in crate::pipeline::front_end(&doc.text, Some(v)).1 {
+        for mut d in crate::pipeline::front_end_with(&doc.text, Some(v), files).1 {
             if !seen.contains(&d) {
                 seen.push(d.clone());
                 d.message = format!("in variant `{v}`: {}", d.message);
@@ -857,7 +866,7 @@ mod tests {
     #[test]
     fn variants_add_their_own_problems() {
         let src = "scenario g\ngrid 2 x 1\nstart 0\nregion A = 1\nsensor s binary covers 1\ntask F A\nsecret F A\nvariant v { without nothing }\n";
-        let d = diagnostics(&Doc::new(src.to_string(), 1));
+        let d = diagnostics(&Doc::new(src.to_string(), 1), &Default::default());
         assert!(d.iter().any(|d| d.message.starts_with("in variant `v`: ") && d.code == diag::Code::Variant), "{d:?}");
     }
 

@@ -180,7 +180,8 @@ impl Index {
             | DeclKind::Start(_)
             | DeclKind::Objective(_)
             | DeclKind::Observer(_)
-            | DeclKind::Thresholds(_) => {}
+            | DeclKind::Thresholds(_)
+            | DeclKind::Model { .. } => {}
         }
     }
 

@@ -17,7 +17,7 @@ const DECLARATION = [
   'scenario', 'states', 'actions', 'initial', 'transitions', 'label', 'observe',
   'start_state', 'stop_action', 'task', 'secret', 'objective', 'thresholds', 'threshold',
   'grid', 'walls', 'alarms', 'slip', 'start', 'region', 'sensor', 'covers', 'drone',
-  'route', 'move', 'camera', 'variant', 'without', 'observer',
+  'route', 'move', 'camera', 'variant', 'without', 'observer', 'model',
 ];
 // `silent` marks an observation class; `observer` takes one of OBSERVERS, which are not
 // reserved (they are keywords only right after `observer`).

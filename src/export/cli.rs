@@ -1,0 +1,55 @@
+//! The body of `opq export FILE --to FORMAT DIR` (the command line's enum variant
+//! calls [`run`]): read the scenario and its imports, export, write the files.
+
+use super::{Request, Target};
+use crate::diag::{Code, Diagnostic};
+use crate::syntax::ast::Objective;
+use std::path::{Path, PathBuf};
+
+pub fn run(
+    file: &Path,
+    to: Target,
+    dir: &PathBuf,
+    thresholds: Option<Vec<f64>>,
+    objective: Option<Objective>,
+    variant: Option<String>,
+    max_dot_states: usize,
+) -> i32 {
+    let src = match crate::cli::read(file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let name = file.display().to_string();
+    let req =
+        Request { objective, thresholds, variant, files: crate::import::read_imports(&src, file), max_dot_states };
+    let (files, warnings) = match super::export(&src, to, &req) {
+        Ok(x) => x,
+        Err(diags) => {
+            crate::cli::report(&diags, &name, &src);
+            return 1;
+        }
+    };
+    crate::cli::report(&warnings, &name, &src);
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        let d = Diagnostic::error(Code::Io, format!("cannot create {}: {e}", dir.display()))
+            .help("check the path and its permissions");
+        crate::cli::report(&[d], &name, "");
+        return 1;
+    }
+    for f in &files {
+        if let Err(e) = super::write_file(dir, f) {
+            let d = Diagnostic::error(Code::Io, format!("cannot write {}: {e}", dir.join(&f.name).display()))
+                .help("check the folder and its permissions");
+            crate::cli::report(&[d], &name, "");
+            return 1;
+        }
+    }
+    // The list of files written goes to stderr: stdout carries results only.
+    eprintln!(
+        "{}: wrote {} to {}",
+        name,
+        files.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "),
+        dir.display()
+    );
+    0
+}

@@ -1,0 +1,143 @@
+//! The scenario's MDP (before any product) as a PRISM-language module, to explore in
+//! PRISM: one variable `s` for the state, one command per state and action, a label per
+//! proposition, and the observation as formulas, one Boolean formula `obs_K` per class
+//! (the class of the state just entered: semantics.md §3, §4). The stop move and the
+//! markers are opq's, not the model's, so they are left out; a state with no action is
+//! a deadlock, which PRISM fixes with a self-loop by default.
+
+use super::num;
+use crate::pipeline::Built;
+use std::fmt::Write;
+
+/// PRISM's reserved words (its manual, "Reserved keywords"): not usable as names, and
+/// several are common action names (`S`, `E`, `W` of a grid).
+const RESERVED: &[&str] = &[
+    "A",
+    "bool",
+    "clock",
+    "const",
+    "ctmc",
+    "C",
+    "double",
+    "dtmc",
+    "E",
+    "endinit",
+    "endinvariant",
+    "endmodule",
+    "endobservables",
+    "endrewards",
+    "endsystem",
+    "false",
+    "formula",
+    "filter",
+    "func",
+    "F",
+    "global",
+    "G",
+    "init",
+    "invariant",
+    "I",
+    "int",
+    "label",
+    "max",
+    "mdp",
+    "min",
+    "module",
+    "X",
+    "nondeterministic",
+    "observable",
+    "observables",
+    "of",
+    "Pmax",
+    "Pmin",
+    "P",
+    "pomdp",
+    "popta",
+    "probabilistic",
+    "prob",
+    "pta",
+    "rate",
+    "rewards",
+    "Rmax",
+    "Rmin",
+    "R",
+    "S",
+    "stochastic",
+    "system",
+    "true",
+    "U",
+    "W",
+];
+
+/// A PRISM identifier for a name: letters, digits, `_`, not starting with a digit, and
+/// not a reserved word (those get a trailing `_`: the grid's `S` is written `S_`).
+pub(crate) fn ident(name: &str) -> String {
+    let mut s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
+    if !s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
+        s.insert(0, '_');
+    }
+    if RESERVED.contains(&s.as_str()) {
+        s.push('_');
+    }
+    s
+}
+
+pub fn module(b: &Built) -> Option<String> {
+    let m = &b.mdp;
+    let n = m.n_states();
+    let mut s = format!("// opq: the MDP of scenario {}; states:\n", b.checked.name);
+    for (i, name) in m.state_names.iter().enumerate() {
+        let _ = writeln!(s, "//   s={i} is {name}");
+    }
+    s.push_str("mdp\n\n");
+    let point = match m.initial.as_slice() {
+        [(s0, _)] => Some(*s0),
+        _ => None,
+    };
+    let _ = writeln!(s, "module {}", ident(&b.checked.name));
+    match point {
+        Some(s0) => {
+            let _ = writeln!(s, "  s : [0..{}] init {s0};", n.saturating_sub(1));
+        }
+        None => {
+            // PRISM's language has no initial distribution: start in `s=-1` and draw it.
+            let _ = writeln!(s, "  s : [-1..{}] init -1;", n.saturating_sub(1));
+            let d: Vec<String> = m.initial.iter().map(|&(t, p)| format!("{}:(s'={t})", num(p))).collect();
+            let _ = writeln!(s, "  [{}] s=-1 -> {};", ident(&b.checked.start_name), d.join(" + "));
+        }
+    }
+    for st in 0..n as u32 {
+        for r in m.rows(st) {
+            let d: Vec<String> =
+                m.succs(r).map(|i| format!("{}:(s'={})", num(m.succ_prob[i]), m.succ_target[i])).collect();
+            let _ =
+                writeln!(s, "  [{}] s={st} -> {};", ident(&m.action_names[m.row_action[r] as usize]), d.join(" + "));
+        }
+    }
+    s.push_str("endmodule\n\n");
+    for (j, a) in m.ap_names.iter().enumerate() {
+        let states: Vec<String> = (0..n as u32)
+            .filter(|&st| m.label(st).binary_search(&(j as u32)).is_ok())
+            .map(|st| format!("s={st}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "label \"{}\" = {};",
+            ident(a),
+            if states.is_empty() { "false".into() } else { states.join(" | ") }
+        );
+    }
+    // The class of each state, from the observations of the moves into it.
+    let class = super::prism::class_of_target(m)?;
+    s.push('\n');
+    for (k, name) in m.obs_names.iter().enumerate() {
+        let states: Vec<String> =
+            (0..n).filter(|&st| class[st] == Some(k as u32)).map(|st| format!("s={st}")).collect();
+        let _ = writeln!(
+            s,
+            "// observation {k}: {name}\nformula obs_{k} = {};",
+            if states.is_empty() { "false".into() } else { states.join(" | ") }
+        );
+    }
+    Some(s)
+}
