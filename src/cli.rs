@@ -5,7 +5,7 @@
 use crate::diag::{self, Code, Diagnostic, Style};
 use crate::lp::Solver;
 use crate::pipeline::{self, Options};
-use crate::policy::format::{self as fmt, TableOptions};
+use crate::report::compile::{self as fmt, GivenThreshold, TableOptions, View};
 use crate::syntax::ast::Objective;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{IsTerminal, Write};
@@ -20,6 +20,21 @@ use std::path::{Path, PathBuf};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print no warnings (errors are still printed).
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+/// `--quiet`: warnings are not printed.
+static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// How `opq compile`'s table shows a policy.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+enum PolicyView {
+    /// One line per MDP state, summed over the policy's memory.
+    Compact,
+    /// One line per product state (MDP state, task state, opaque state), with what they mean.
+    Full,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -76,7 +91,7 @@ enum Command {
         objective: Option<ObjectiveArg>,
         /// Override the file's thresholds (one or more).
         #[arg(long, num_args = 1..)]
-        threshold: Option<Vec<f64>>,
+        threshold: Option<Vec<GivenThreshold>>,
         /// Output format (default: `table` on a terminal, `json` otherwise, or from the `-o` extension).
         #[arg(long, value_enum)]
         format: Option<Format>,
@@ -98,6 +113,21 @@ enum Command {
         /// The occupancy LP's solver.
         #[arg(long, value_enum, default_value = "policy-iteration")]
         solver: SolverArg,
+        /// How the table shows each policy.
+        #[arg(long, value_enum, default_value = "compact")]
+        policy: PolicyView,
+    },
+    /// The exact trade-off curve: the best objective for every task probability.
+    Frontier {
+        file: PathBuf,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        #[arg(long)]
+        variant: Option<String>,
+        /// Write to this file; `.svg`, `.json` and `.csv` choose the format (else a table).
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -167,6 +197,13 @@ pub fn stderr_style() -> Style {
 }
 
 fn report(diags: &[Diagnostic], name: &str, source: &str) {
+    let kept: Vec<Diagnostic>;
+    let diags = if QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        kept = diags.iter().filter(|d| d.severity != diag::Severity::Warning).cloned().collect();
+        &kept[..]
+    } else {
+        diags
+    };
     if diags.is_empty() {
         return;
     }
@@ -230,6 +267,7 @@ pub fn main() -> i32 {
             };
         }
     };
+    QUIET.store(cli.quiet, std::sync::atomic::Ordering::Relaxed);
     run(cli.command)
 }
 
@@ -246,7 +284,10 @@ fn run(cmd: Command) -> i32 {
             no_timings,
             all_variants,
             solver,
+            policy,
         } => {
+            let given: Option<Vec<String>> = threshold.as_ref().map(|ts| ts.iter().map(|t| t.text.clone()).collect());
+            let threshold: Option<Vec<f64>> = threshold.map(|ts| ts.iter().map(|t| t.value).collect());
             let src = match read(&file) {
                 Ok(s) => s,
                 Err(code) => return code,
@@ -288,15 +329,17 @@ fn run(cmd: Command) -> i32 {
                     None if std::io::stdout().is_terminal() => Format::Table,
                     None => Format::Json,
                 });
-            let text = match (format, compiled.as_slice()) {
-                (Format::Table, [one]) => fmt::table(one, TableOptions { timings }),
+            let views: Vec<View> = compiled.iter().map(|c| View::new(c, &src, given.as_deref())).collect();
+            let topts = TableOptions { timings, full: policy == PolicyView::Full };
+            let text = match (format, views.as_slice()) {
+                (Format::Table, [one]) => fmt::table(one, topts),
                 (Format::Json, [one]) => fmt::json(one, !no_timings),
                 (Format::Csv, [one]) => fmt::csv(one),
                 (Format::Table, many) => {
                     let mut t = fmt::comparison(many);
-                    for c in many {
+                    for v in many {
                         t.push_str("\n");
-                        t.push_str(&fmt::table(c, TableOptions { timings }));
+                        t.push_str(&fmt::table(v, topts));
                     }
                     t
                 }
@@ -310,6 +353,7 @@ fn run(cmd: Command) -> i32 {
                     .enumerate()
                     .map(|(i, c)| {
                         let body = fmt::csv(c);
+                        let c = c.c;
                         let mut lines = body.lines();
                         let header = lines.next().unwrap_or_default();
                         let rows: String = lines.map(|l| format!("{},{l}\n", c.scenario)).collect();
@@ -357,6 +401,27 @@ fn run(cmd: Command) -> i32 {
             emit(None, &text)
         }
         Command::Lsp => crate::lsp::run(),
+        Command::Frontier { file, objective, variant, output } => {
+            let src = match read(&file) {
+                Ok(s) => s,
+                Err(code) => return code,
+            };
+            let objective = objective.map(|o| match o {
+                ObjectiveArg::Opacity => Objective::Opacity,
+                ObjectiveArg::Transparency => Objective::Transparency,
+            });
+            let name = file.display().to_string();
+            match crate::report::frontier::command(&src, objective, variant.as_deref(), output.as_deref()) {
+                Ok((text, warnings)) => {
+                    report(&warnings, &name, &src);
+                    emit(output.as_deref(), &text)
+                }
+                Err(diags) => {
+                    report(&diags, &name, &src);
+                    1
+                }
+            }
+        }
         Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver } => {
             simulate_command(&file, objective, threshold, runs, seed, format, variant, solver)
         }

@@ -3,7 +3,7 @@
 //! The stages, in the order data flows through them: [`syntax`] → [`check`] →
 //! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
-//! [`cli`], [`lsp`] and [`sim`] sit on top. Each stage has its own data type and one
+//! [`cli`], [`report`], [`lsp`] and [`sim`] sit on top. Each stage has its own data type and one
 //! entry function. Shared by the stages: [`sparse`] (sparse LU and Markov-chain
 //! solves), [`hash`], [`parallel`] and [`diag`].
 
@@ -21,6 +21,7 @@ pub mod parallel;
 pub mod pipeline;
 pub mod policy;
 pub mod product;
+pub mod report;
 pub mod sim;
 pub mod sparse;
 pub mod syntax;

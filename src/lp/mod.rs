@@ -29,6 +29,7 @@
 //! within 1e-6.
 
 pub mod frontier;
+pub mod hull;
 pub mod interior;
 pub mod iterate;
 pub mod mec;
@@ -146,6 +147,12 @@ impl<'a> Lp<'a> {
             )));
         }
         Ok(occ)
+    }
+
+    /// Every vertex of the trade-off curve `ε ↦ max PH` (or min) s.t. `Pr(task) ≥ ε`
+    /// ([`hull`]), in increasing task probability.
+    pub fn hull(&self, goal: Goal) -> Result<Vec<hull::Breakpoint>, LpError> {
+        hull::hull(&self.q.mdp, goal.sign())
     }
 
     /// Solves for `goal` subject to `Pr(task) ≥ eps` for each `eps`, and verifies each

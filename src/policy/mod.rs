@@ -3,7 +3,6 @@
 //! independent of the LP.
 
 pub mod evaluate;
-pub mod format;
 pub mod visits;
 
 use crate::lp::Occupancy;

@@ -1,0 +1,270 @@
+//! `opq frontier`: the exact trade-off between the task probability and the objective.
+//!
+//! `ε ↦ max PH` (or `max PT`) subject to `Pr(task) ≥ ε` is concave and piecewise linear
+//! on `[0, max task]`; its breakpoints are deterministic policies, the vertices of the
+//! upper hull that [`crate::lp::hull`] finds. Below the first breakpoint (the objective's
+//! own optimum) the curve is flat. Printed as a table, JSON, CSV, or an SVG plot with the
+//! file's thresholds marked.
+
+use super::svg::{Svg, esc, num};
+use crate::diag::{Code, Diagnostic};
+use crate::lp::{Goal, Lp, Solver, hull};
+use crate::pipeline;
+use crate::syntax::ast::Objective;
+use serde::Serialize;
+use std::fmt::Write;
+
+/// One breakpoint, in the objective's terms.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    pub task_probability: f64,
+    /// `PH` for opacity, `PT = 1 − PH` for transparency.
+    pub value: f64,
+    pub lambda_lo: f64,
+    /// `null` in JSON where infinite (the last breakpoint).
+    pub lambda_hi: Option<f64>,
+}
+
+/// A threshold of the file, on the curve.
+#[derive(Clone, Debug, Serialize)]
+pub struct Mark {
+    pub threshold: f64,
+    pub text: String,
+    /// The curve's value there (`None`: above the largest task probability).
+    pub value: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Curve {
+    pub scenario: String,
+    pub objective: &'static str,
+    pub max_task_probability: f64,
+    pub breakpoints: Vec<Point>,
+    pub thresholds: Vec<Mark>,
+}
+
+impl Curve {
+    /// The value at task probability `eps` (flat below the first breakpoint, linear
+    /// between breakpoints, `None` above the last).
+    pub fn value_at(&self, eps: f64) -> Option<f64> {
+        let first = self.breakpoints.first()?;
+        if eps <= first.task_probability {
+            return Some(first.value);
+        }
+        for w in self.breakpoints.windows(2) {
+            let (a, b) = (&w[0], &w[1]);
+            if eps <= b.task_probability {
+                let f = (eps - a.task_probability) / (b.task_probability - a.task_probability);
+                return Some(a.value + f * (b.value - a.value));
+            }
+        }
+        let last = self.breakpoints.last()?;
+        (eps <= last.task_probability + 1e-9).then_some(last.value)
+    }
+}
+
+/// Builds the scenario and computes its whole curve.
+pub fn compute(
+    source: &str,
+    objective: Option<Objective>,
+    variant: Option<&str>,
+) -> Result<(Curve, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (built, warnings) = pipeline::build(source, variant)?;
+    let Some(objective) = objective.or(built.checked.objective) else {
+        return Err(vec![
+            Diagnostic::error(Code::Objective, "no objective: the file gives none and neither does the command line")
+                .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
+        ]);
+    };
+    let quotient = crate::product::bisim::quotient(&built.product);
+    let lp = Lp::new(&quotient.mdp, Solver::PolicyIteration);
+    let goal = match objective {
+        Objective::Opacity => Goal::MaxOpacity,
+        Objective::Transparency => Goal::MinOpacity,
+    };
+    let pts = lp.hull(goal).map_err(|e| {
+        vec![
+            Diagnostic::error(Code::Solver, format!("computing the trade-off curve: {e:?}"))
+                .help("this is a bug or a numerically hard instance; please report it together with the scenario file"),
+        ]
+    })?;
+    let breakpoints: Vec<Point> = pts
+        .iter()
+        .map(|b: &hull::Breakpoint| Point {
+            // Rounding may put a certain task a hair above 1, as `opq compile` caps it.
+            task_probability: b.task_probability.min(1.0),
+            value: match objective {
+                Objective::Opacity => b.opacity,
+                Objective::Transparency => 1.0 - b.opacity,
+            },
+            lambda_lo: b.lambda_lo,
+            lambda_hi: b.lambda_hi.is_finite().then_some(b.lambda_hi),
+        })
+        .collect();
+    let max_task = breakpoints.last().map(|p| p.task_probability).unwrap_or(0.0);
+    let c = &built.checked;
+    let scenario = match variant {
+        Some(v) => format!("{}/{v}", c.name),
+        None => c.name.clone(),
+    };
+    let mut curve = Curve {
+        scenario,
+        objective: objective.as_str(),
+        max_task_probability: max_task,
+        breakpoints,
+        thresholds: Vec::new(),
+    };
+    curve.thresholds = c
+        .thresholds
+        .iter()
+        .zip(&c.threshold_spans)
+        .map(|(&t, sp)| {
+            let text = source.get(sp.start..sp.end).map(str::trim).filter(|s| s.parse::<f64>().ok() == Some(t));
+            Mark {
+                threshold: t,
+                text: text.map(str::to_string).unwrap_or_else(|| crate::check::fmt_num(t)),
+                value: curve.value_at(t),
+            }
+        })
+        .collect();
+    Ok((curve, warnings))
+}
+
+fn value_name(c: &Curve) -> &'static str {
+    if c.objective == "opacity" { "opacity PH" } else { "transparency PT" }
+}
+
+fn fmt_lambda(l: Option<f64>) -> String {
+    l.map(|x| format!("{x:.6}")).unwrap_or_else(|| "inf".into())
+}
+
+pub fn table(c: &Curve) -> String {
+    let mut s = String::new();
+    let vn = value_name(c);
+    let _ = writeln!(s, "scenario {}: the largest {vn} for each task probability", c.scenario);
+    let _ = writeln!(s, "largest achievable task probability: {:.6}", c.max_task_probability);
+    let _ = writeln!(
+        s,
+        "{} breakpoints (concave, piecewise linear between them, flat below the first):",
+        c.breakpoints.len()
+    );
+    let _ = writeln!(s, "{:>16}  {:>16}  {:>23}", "task probability", vn, "multiplier range");
+    for p in &c.breakpoints {
+        let _ = writeln!(
+            s,
+            "{:>16.6}  {:>16.6}  {:>23}",
+            p.task_probability,
+            p.value,
+            format!("[{:.6}, {}]", p.lambda_lo, fmt_lambda(p.lambda_hi))
+        );
+    }
+    if !c.thresholds.is_empty() {
+        let _ = writeln!(s);
+        let _ = writeln!(s, "{:>10}  {:>16}", "threshold", vn);
+        for m in &c.thresholds {
+            let v = m.value.map(|v| format!("{v:.6}")).unwrap_or_else(|| "infeasible".into());
+            let _ = writeln!(s, "{:>10}  {:>16}", m.text, v);
+        }
+    }
+    s
+}
+
+pub fn json(c: &Curve) -> String {
+    let mut s = serde_json::to_string_pretty(c).expect("serializing plain data cannot fail");
+    s.push('\n');
+    s
+}
+
+pub fn csv(c: &Curve) -> String {
+    let mut s = String::from("task_probability,value,lambda_lo,lambda_hi\n");
+    for p in &c.breakpoints {
+        let hi = p.lambda_hi.map(|x| x.to_string()).unwrap_or_else(|| "inf".into());
+        let _ = writeln!(s, "{},{},{},{}", p.task_probability, p.value, p.lambda_lo, hi);
+    }
+    s
+}
+
+/// The curve as a plot: task probability across, the objective up, both on [0, 1].
+pub fn svg(c: &Curve) -> String {
+    let (w, h) = (640.0, 440.0);
+    let (left, right, top, bottom) = (70.0, 24.0, 48.0, 56.0);
+    let (pw, ph) = (w - left - right, h - top - bottom);
+    let x = |t: f64| left + t.clamp(0.0, 1.0) * pw;
+    let y = |v: f64| top + (1.0 - v.clamp(0.0, 1.0)) * ph;
+    let mut g = Svg::new(w, h);
+    let vn = value_name(c);
+    g.text(w / 2.0, 26.0, 15.0, "middle", r#"font-weight="bold""#, &format!("{}: the exact trade-off", c.scenario));
+    g.open_group("axes", r##"stroke="#444" stroke-width="1""##);
+    for i in 0..=10 {
+        let t = i as f64 / 10.0;
+        let (gx, gy) = (x(t), y(t));
+        let grid = r##"stroke="#e3e3e3""##;
+        g.line(gx, top, gx, top + ph, grid);
+        g.line(left, gy, left + pw, gy, grid);
+    }
+    g.rect(left, top, pw, ph, r#"fill="none""#);
+    g.close_group();
+    g.open_group("ticks", r##"fill="#333""##);
+    for i in 0..=5 {
+        let t = i as f64 / 5.0;
+        g.text(x(t), top + ph + 18.0, 11.0, "middle", "", &format!("{t:.1}"));
+        g.text(left - 8.0, y(t) + 4.0, 11.0, "end", "", &format!("{t:.1}"));
+    }
+    g.text(left + pw / 2.0, h - 14.0, 13.0, "middle", "", "task probability threshold ε");
+    g.raw(&format!(
+        r#"<text x="18" y="{}" font-size="13" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
+        num(top + ph / 2.0),
+        num(top + ph / 2.0),
+        esc(&format!("largest {vn}"))
+    ));
+    g.close_group();
+    // The feasible region under the curve, then the curve itself.
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    if let Some(first) = c.breakpoints.first() {
+        pts.push((x(0.0), y(first.value)));
+    }
+    pts.extend(c.breakpoints.iter().map(|p| (x(p.task_probability), y(p.value))));
+    if let (Some(&(x0, _)), Some(&(x1, _))) = (pts.first(), pts.last()) {
+        let mut area = pts.clone();
+        area.push((x1, y(0.0)));
+        area.push((x0, y(0.0)));
+        g.polygon(&area, r##"id="achievable" fill="#dbe8f6" stroke="none""##);
+    }
+    g.polyline(&pts, r##"id="curve" fill="none" stroke="#1f5fa8" stroke-width="2.5" stroke-linejoin="round""##);
+    g.open_group("breakpoints", r##"fill="#1f5fa8" stroke="white" stroke-width="1""##);
+    for p in &c.breakpoints {
+        g.circle(x(p.task_probability), y(p.value), 4.0, "");
+    }
+    g.close_group();
+    g.open_group("thresholds", r##"stroke="#c0392b" fill="#c0392b""##);
+    for m in &c.thresholds {
+        let tx = x(m.threshold);
+        g.line(tx, top, tx, top + ph, r#"stroke-dasharray="4 3" stroke-width="1""#);
+        if let Some(v) = m.value {
+            g.circle(tx, y(v), 4.5, r#"fill="white" stroke-width="2""#);
+            g.text(tx + 6.0, y(v) - 8.0, 11.0, "start", r#"stroke="none""#, &format!("ε={}: {:.3}", m.text, v));
+        } else {
+            g.text(tx + 4.0, top + 14.0, 11.0, "start", r#"stroke="none""#, &format!("ε={}: infeasible", m.text));
+        }
+    }
+    g.close_group();
+    g.finish()
+}
+
+/// `opq frontier`: the curve in the format the output file's extension asks for (a
+/// table on stdout or for any other extension), with the warnings of the scenario.
+pub fn command(
+    source: &str,
+    objective: Option<Objective>,
+    variant: Option<&str>,
+    output: Option<&std::path::Path>,
+) -> Result<(String, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (curve, warnings) = compute(source, objective, variant)?;
+    let text = match output.and_then(|p| p.extension()).and_then(|e| e.to_str()) {
+        Some("svg") => svg(&curve),
+        Some("json") => json(&curve),
+        Some("csv") => csv(&curve),
+        _ => table(&curve),
+    };
+    Ok((text, warnings))
+}

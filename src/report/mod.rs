@@ -1,0 +1,17 @@
+//! Output for people and programs, on top of the pipeline (next to [`crate::cli`]):
+//! the formats of `opq compile` ([`compile`]), the meaning of the policy's memory
+//! ([`knowledge`]) and the exact trade-off curve of `opq frontier` ([`frontier`]).
+//! The pipeline computes; this module only reads its results and prints them.
+
+pub mod compile;
+pub mod frontier;
+pub mod knowledge;
+pub mod svg;
+
+use std::path::Path;
+
+/// Every file the report commands write goes through this one function, so that it can
+/// be pointed at a shared safe-output module in one place.
+pub fn write_file(path: &Path, data: &[u8]) -> std::io::Result<()> {
+    crate::cli::write_atomically(path, data)
+}
