@@ -129,6 +129,21 @@ enum Command {
         #[arg(short = 'o', long = "output")]
         output: Option<PathBuf>,
     },
+    /// Draw a scenario, and with a threshold its plan (`.svg`, `.png`; `.dot` for explicit MDPs).
+    Render {
+        file: PathBuf,
+        /// Compile for this task threshold and draw the policy on top.
+        #[arg(long)]
+        threshold: Option<GivenThreshold>,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        #[arg(long)]
+        variant: Option<String>,
+        /// The picture: `.svg` or `.png` (gridworlds), `.dot`, `.svg` or `.png` (explicit, via Graphviz).
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
+    },
     /// Parse and check a scenario without solving it.
     Check {
         file: PathBuf,
@@ -252,6 +267,32 @@ fn emit(output: Option<&Path>, text: &str) -> i32 {
             let _ = out.write_all(text.as_bytes());
             let _ = out.flush();
             0
+        }
+    }
+}
+
+/// A picture or a text result: to its file through `report::write_file`, text alone
+/// to stdout.
+fn write_output(path: Option<&Path>, out: &crate::report::render::Output) -> i32 {
+    use crate::report::render::Output;
+    match (path, out) {
+        (None, Output::Text(t)) => emit(None, t),
+        (None, Output::Bytes(_)) => {
+            eprintln!("error: a picture needs an output file: pass `-o FILE`");
+            2
+        }
+        (Some(p), out) => {
+            let bytes = match out {
+                Output::Text(t) => t.as_bytes(),
+                Output::Bytes(b) => b.as_slice(),
+            };
+            match crate::report::write_file(p, bytes) {
+                Ok(()) => 0,
+                Err(e) => {
+                    report(&[Diagnostic::error(Code::Io, format!("cannot write {}: {e}", p.display()))], "", "");
+                    1
+                }
+            }
         }
     }
 }
@@ -401,6 +442,27 @@ fn run(cmd: Command) -> i32 {
             emit(None, &text)
         }
         Command::Lsp => crate::lsp::run(),
+        Command::Render { file, threshold, objective, variant, output } => {
+            let src = match read(&file) {
+                Ok(s) => s,
+                Err(code) => return code,
+            };
+            let name = file.display().to_string();
+            let objective = objective.map(|o| match o {
+                ObjectiveArg::Opacity => Objective::Opacity,
+                ObjectiveArg::Transparency => Objective::Transparency,
+            });
+            match crate::report::render::command(&src, threshold.as_ref(), objective, variant.as_deref(), &output) {
+                Ok((out, warnings)) => {
+                    report(&warnings, &name, &src);
+                    write_output(Some(&output), &out)
+                }
+                Err(diags) => {
+                    report(&diags, &name, &src);
+                    1
+                }
+            }
+        }
         Command::Frontier { file, objective, variant, output } => {
             let src = match read(&file) {
                 Ok(s) => s,
@@ -412,9 +474,9 @@ fn run(cmd: Command) -> i32 {
             });
             let name = file.display().to_string();
             match crate::report::frontier::command(&src, objective, variant.as_deref(), output.as_deref()) {
-                Ok((text, warnings)) => {
+                Ok((out, warnings)) => {
                     report(&warnings, &name, &src);
-                    emit(output.as_deref(), &text)
+                    write_output(output.as_deref(), &out)
                 }
                 Err(diags) => {
                     report(&diags, &name, &src);

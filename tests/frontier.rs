@@ -93,5 +93,5 @@ fn svg_of_the_curve_is_xml_with_curve_and_marks() {
     let marks = by_id("thresholds").unwrap();
     assert_eq!(marks.children().filter(|n| n.has_tag_name("line")).count(), 5, "the file's five thresholds");
     let labels: Vec<&str> = marks.children().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).collect();
-    assert!(labels.contains(&"ε=0.95: 0.125"), "{labels:?}");
+    assert!(labels.contains(&"ε=0.95: 0.125000") && labels.contains(&"0.95"), "{labels:?}");
 }

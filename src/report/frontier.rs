@@ -6,6 +6,7 @@
 //! own optimum) the curve is flat. Printed as a table, JSON, CSV, or an SVG plot with the
 //! file's thresholds marked.
 
+use super::render::Output;
 use super::svg::{Svg, esc, num};
 use crate::diag::{Code, Diagnostic};
 use crate::lp::{Goal, Lp, Solver, hull};
@@ -228,7 +229,7 @@ pub fn svg(c: &Curve) -> String {
         let mut area = pts.clone();
         area.push((x1, y(0.0)));
         area.push((x0, y(0.0)));
-        g.polygon(&area, r##"id="achievable" fill="#dbe8f6" stroke="none""##);
+        g.polygon(&area, r##"id="achievable" fill="#c6dbef" fill-opacity="0.55" stroke="none""##);
     }
     g.polyline(&pts, r##"id="curve" fill="none" stroke="#1f5fa8" stroke-width="2.5" stroke-linejoin="round""##);
     g.open_group("breakpoints", r##"fill="#1f5fa8" stroke="white" stroke-width="1""##);
@@ -237,14 +238,32 @@ pub fn svg(c: &Curve) -> String {
     }
     g.close_group();
     g.open_group("thresholds", r##"stroke="#c0392b" fill="#c0392b""##);
-    for m in &c.thresholds {
+    // Each mark names its threshold at the top of its line (staggered, so close ones do
+    // not collide); the values are listed in a box at the lower left.
+    let halo = r#"stroke="white" stroke-width="3" paint-order="stroke""#;
+    for (i, m) in c.thresholds.iter().enumerate() {
         let tx = x(m.threshold);
         g.line(tx, top, tx, top + ph, r#"stroke-dasharray="4 3" stroke-width="1""#);
         if let Some(v) = m.value {
             g.circle(tx, y(v), 4.5, r#"fill="white" stroke-width="2""#);
-            g.text(tx + 6.0, y(v) - 8.0, 11.0, "start", r#"stroke="none""#, &format!("ε={}: {:.3}", m.text, v));
-        } else {
-            g.text(tx + 4.0, top + 14.0, 11.0, "start", r#"stroke="none""#, &format!("ε={}: infeasible", m.text));
+        }
+        let (dx, anchor) = if m.threshold > 0.85 { (-4.0, "end") } else { (4.0, "start") };
+        g.text(tx + dx, top + 14.0 + 13.0 * (i % 4) as f64, 11.0, anchor, halo, &m.text);
+    }
+    if !c.thresholds.is_empty() {
+        let n = c.thresholds.len() as f64;
+        let (bx, by) = (left + 12.0, top + ph - 16.0 - 15.0 * n);
+        g.rect(
+            bx - 6.0,
+            by - 14.0,
+            200.0,
+            15.0 * n + 20.0,
+            r##"fill="white" fill-opacity="0.85" stroke="#c0392b" stroke-width="0.8""##,
+        );
+        g.text(bx, by, 11.0, "start", r##"stroke="none" fill="#333""##, &format!("the file's thresholds: {vn}"));
+        for (i, m) in c.thresholds.iter().enumerate() {
+            let v = m.value.map(|v| format!("{v:.6}")).unwrap_or_else(|| "infeasible".into());
+            g.text(bx, by + 15.0 * (i + 1) as f64, 11.0, "start", r#"stroke="none""#, &format!("ε={}: {v}", m.text));
         }
     }
     g.close_group();
@@ -258,13 +277,17 @@ pub fn command(
     objective: Option<Objective>,
     variant: Option<&str>,
     output: Option<&std::path::Path>,
-) -> Result<(String, Vec<Diagnostic>), Vec<Diagnostic>> {
+) -> Result<(Output, Vec<Diagnostic>), Vec<Diagnostic>> {
     let (curve, warnings) = compute(source, objective, variant)?;
-    let text = match output.and_then(|p| p.extension()).and_then(|e| e.to_str()) {
-        Some("svg") => svg(&curve),
-        Some("json") => json(&curve),
-        Some("csv") => csv(&curve),
-        _ => table(&curve),
+    let out = match output.and_then(|p| p.extension()).and_then(|e| e.to_str()) {
+        Some("svg") => Output::Text(svg(&curve)),
+        Some("png") => Output::Bytes(
+            super::render::png(&svg(&curve))
+                .map_err(|m| vec![Diagnostic::error(Code::Render, m).help("this is a bug; please report it")])?,
+        ),
+        Some("json") => Output::Text(json(&curve)),
+        Some("csv") => Output::Text(csv(&curve)),
+        _ => Output::Text(table(&curve)),
     };
-    Ok((text, warnings))
+    Ok((out, warnings))
 }

@@ -1,11 +1,13 @@
 //! Output for people and programs, on top of the pipeline (next to [`crate::cli`]):
 //! the formats of `opq compile` ([`compile`]), the meaning of the policy's memory
-//! ([`knowledge`]) and the exact trade-off curve of `opq frontier` ([`frontier`]).
+//! ([`knowledge`]), the exact trade-off curve of `opq frontier` ([`frontier`]) and
+//! the pictures of `opq render` ([`render`]).
 //! The pipeline computes; this module only reads its results and prints them.
 
 pub mod compile;
 pub mod frontier;
 pub mod knowledge;
+pub mod render;
 pub mod svg;
 
 use std::path::Path;
