@@ -22,6 +22,8 @@ pub struct SecretKnowledge {
     pub surely_violated: bool,
     /// Some estimate here allows both outcomes.
     pub open: bool,
+    /// No observation word from here is opaque: the opaque DFA state accepts nothing.
+    pub lost: bool,
 }
 
 impl SecretKnowledge {
@@ -38,7 +40,15 @@ impl SecretKnowledge {
         if self.open {
             v.push("still open");
         }
-        if v.is_empty() { "unreached".into() } else { v.join(" or ") }
+        let mut text = match v.len() {
+            0 => "unreached".to_string(),
+            1 => v[0].to_string(),
+            n => format!("{} or {}", v[..n - 1].join(", "), v[n - 1]),
+        };
+        if self.lost {
+            text.push_str(" (opacity lost: no continuation leaves the observer unsure)");
+        }
+        text
     }
 }
 
@@ -157,6 +167,27 @@ pub fn observer_knowledge(mdp: &Mdp, secret: &LtlfDfa, opaque: &OpaqueDfa) -> Ve
             index.insert(target.clone(), ());
             stack.push((target, opaque.dfa.next(qo, letter)));
         }
+    }
+    // Opacity is lost where no accepting opaque-DFA state can be reached.
+    let d = &opaque.dfa;
+    let mut back: Vec<Vec<u32>> = vec![Vec::new(); d.n_states()];
+    for q in 0..d.n_states() as u32 {
+        for l in 0..d.n_letters {
+            back[d.next(q, l) as usize].push(q);
+        }
+    }
+    let mut live = d.accepting.clone();
+    let mut stack: Vec<u32> = (0..d.n_states() as u32).filter(|&q| live[q as usize]).collect();
+    while let Some(q) = stack.pop() {
+        for &p in &back[q as usize] {
+            if !live[p as usize] {
+                live[p as usize] = true;
+                stack.push(p);
+            }
+        }
+    }
+    for (k, &l) in out.iter_mut().zip(&live) {
+        k.secret.lost = !l;
     }
     for (k, mut s) in out.iter_mut().zip(states_of) {
         s.sort_unstable();
