@@ -113,7 +113,7 @@ codes! {
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
     Render => "opq::render",
-        "A picture could not be made: the output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
+        "A picture could not be made. The output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
 }
 
 impl fmt::Display for Code {

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 /// Codes no scenario file can produce: IO errors come from the command line, solver
 /// errors are bugs, policy files are not read by the compiler, and simulations run
 /// after it.
-const NOT_FROM_A_SCENARIO: &[Code] = &[Code::Io, Code::Solver, Code::Policy, Code::Simulation];
+const NOT_FROM_A_SCENARIO: &[Code] = &[Code::Io, Code::Solver, Code::Policy, Code::Simulation, Code::Render];
 
 #[derive(Debug)]
 struct Expected {
