@@ -271,6 +271,38 @@ fn emit(output: Option<&Path>, text: &str) -> i32 {
     }
 }
 
+impl From<ObjectiveArg> for Objective {
+    fn from(o: ObjectiveArg) -> Self {
+        match o {
+            ObjectiveArg::Opacity => Objective::Opacity,
+            ObjectiveArg::Transparency => Objective::Transparency,
+        }
+    }
+}
+
+/// `opq render` and `opq frontier`: read the file, make the output, report, write.
+fn picture_command(
+    file: &Path,
+    output: Option<&Path>,
+    make: impl FnOnce(&str) -> Result<(crate::report::render::Output, Vec<Diagnostic>), Vec<Diagnostic>>,
+) -> i32 {
+    let src = match read(file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let name = file.display().to_string();
+    match make(&src) {
+        Ok((out, warnings)) => {
+            report(&warnings, &name, &src);
+            write_output(output, &out)
+        }
+        Err(diags) => {
+            report(&diags, &name, &src);
+            1
+        }
+    }
+}
+
 /// A picture or a text result: to its file through `report::write_file`, text alone
 /// to stdout.
 fn write_output(path: Option<&Path>, out: &crate::report::render::Output) -> i32 {
@@ -443,47 +475,19 @@ fn run(cmd: Command) -> i32 {
         }
         Command::Lsp => crate::lsp::run(),
         Command::Render { file, threshold, objective, variant, output } => {
-            let src = match read(&file) {
-                Ok(s) => s,
-                Err(code) => return code,
-            };
-            let name = file.display().to_string();
-            let objective = objective.map(|o| match o {
-                ObjectiveArg::Opacity => Objective::Opacity,
-                ObjectiveArg::Transparency => Objective::Transparency,
-            });
-            match crate::report::render::command(&src, threshold.as_ref(), objective, variant.as_deref(), &output) {
-                Ok((out, warnings)) => {
-                    report(&warnings, &name, &src);
-                    write_output(Some(&output), &out)
-                }
-                Err(diags) => {
-                    report(&diags, &name, &src);
-                    1
-                }
-            }
+            picture_command(&file, Some(&output), |src| {
+                crate::report::render::command(
+                    src,
+                    threshold.as_ref(),
+                    objective.map(Into::into),
+                    variant.as_deref(),
+                    &output,
+                )
+            })
         }
-        Command::Frontier { file, objective, variant, output } => {
-            let src = match read(&file) {
-                Ok(s) => s,
-                Err(code) => return code,
-            };
-            let objective = objective.map(|o| match o {
-                ObjectiveArg::Opacity => Objective::Opacity,
-                ObjectiveArg::Transparency => Objective::Transparency,
-            });
-            let name = file.display().to_string();
-            match crate::report::frontier::command(&src, objective, variant.as_deref(), output.as_deref()) {
-                Ok((out, warnings)) => {
-                    report(&warnings, &name, &src);
-                    write_output(output.as_deref(), &out)
-                }
-                Err(diags) => {
-                    report(&diags, &name, &src);
-                    1
-                }
-            }
-        }
+        Command::Frontier { file, objective, variant, output } => picture_command(&file, output.as_deref(), |src| {
+            crate::report::frontier::command(src, objective.map(Into::into), variant.as_deref(), output.as_deref())
+        }),
         Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver } => {
             simulate_command(&file, objective, threshold, runs, seed, format, variant, solver)
         }
