@@ -138,7 +138,7 @@ pub fn table(view: &View, opts: TableOptions) -> String {
         if opts.full {
             full_policy(&mut s, view, &head, &rows);
         } else {
-            compact_policy(&mut s, &head, &rows);
+            compact_policy(&mut s, c, &head, &rows);
         }
     }
     s
@@ -188,8 +188,21 @@ fn full_policy(s: &mut String, view: &View, head: &str, rows: &[RowView]) {
 }
 
 /// One line per MDP state: occupancy and action mass summed over the memory.
-fn compact_policy(s: &mut String, head: &str, rows: &[RowView]) {
-    let groups = by_mdp_state(rows);
+fn compact_policy(s: &mut String, c: &Compiled, head: &str, rows: &[RowView]) {
+    let mut groups = by_mdp_state(rows);
+    // Actions in the model's order (start first, stop last), whatever row came first.
+    let rank = |a: &str| {
+        if a == c.start_name {
+            0
+        } else if a == c.stop_name {
+            usize::MAX
+        } else {
+            1 + c.mdp.action_names.iter().position(|b| b == a).unwrap_or(usize::MAX - 2)
+        }
+    };
+    for g in &mut groups {
+        g.actions.sort_by_key(|(a, _)| rank(a));
+    }
     let _ = writeln!(
         s,
         "{head}, by MDP state (summed over the memory; * the choice depends on the memory, `--policy full` shows it):"
