@@ -6,7 +6,7 @@ use crate::diag::{self, Code, Diagnostic, Span};
 use crate::lp::Solver;
 use crate::output;
 use crate::pipeline::{self, Options};
-use crate::policy::format::{self as fmt, TableOptions};
+use crate::report::compile::{self as fmt, GivenThreshold, TableOptions, View};
 use crate::syntax::ast::Objective;
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::{IsTerminal, Write};
@@ -21,6 +21,20 @@ use std::path::{Path, PathBuf};
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Print no warnings (errors are still printed).
+    #[arg(long, global = true)]
+    quiet: bool,
+}
+
+/// `--quiet`: warnings are not printed.
+
+/// How `opq compile`'s table shows a policy.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+enum PolicyView {
+    /// One line per MDP state, summed over the policy's memory.
+    Compact,
+    /// One line per product state (MDP state, task state, opaque state), with what they mean.
+    Full,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
@@ -77,7 +91,7 @@ enum Command {
         objective: Option<ObjectiveArg>,
         /// Override the file's thresholds (one or more).
         #[arg(long, num_args = 1..)]
-        threshold: Option<Vec<f64>>,
+        threshold: Option<Vec<GivenThreshold>>,
         /// Output format (default: `table` on a terminal, `json` otherwise, or from the `-o` extension).
         #[arg(long, value_enum)]
         format: Option<Format>,
@@ -102,6 +116,36 @@ enum Command {
         /// The most states any stage may build (see `opq explain limit`).
         #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
         max_states: u64,
+        /// How the table shows each policy.
+        #[arg(long, value_enum, default_value = "compact")]
+        policy: PolicyView,
+    },
+    /// The exact trade-off curve: the best objective for every task probability.
+    Frontier {
+        file: PathBuf,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        #[arg(long)]
+        variant: Option<String>,
+        /// Write to this file; `.svg`, `.json` and `.csv` choose the format (else a table).
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
+    },
+    /// Draw a scenario, and with a threshold its plan (`.svg`, `.png`; `.dot` for explicit MDPs).
+    Render {
+        file: PathBuf,
+        /// Compile for this task threshold and draw the policy on top.
+        #[arg(long)]
+        threshold: Option<GivenThreshold>,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        #[arg(long)]
+        variant: Option<String>,
+        /// The picture: `.svg` or `.png` (gridworlds), `.dot`, `.svg` or `.png` (explicit, via Graphviz).
+        #[arg(short = 'o', long = "output")]
+        output: PathBuf,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -266,6 +310,64 @@ fn emit(output: Option<&Path>, text: &str) -> i32 {
     output::emit(output::Target::of(output), text.as_bytes())
 }
 
+impl From<ObjectiveArg> for Objective {
+    fn from(o: ObjectiveArg) -> Self {
+        match o {
+            ObjectiveArg::Opacity => Objective::Opacity,
+            ObjectiveArg::Transparency => Objective::Transparency,
+        }
+    }
+}
+
+/// `opq render` and `opq frontier`: read the file, make the output, report, write.
+fn picture_command(
+    file: &Path,
+    output: Option<&Path>,
+    make: impl FnOnce(&str) -> Result<(crate::report::render::Output, Vec<Diagnostic>), Vec<Diagnostic>>,
+) -> i32 {
+    let src = match read(file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let name = file.display().to_string();
+    match make(&src) {
+        Ok((out, warnings)) => {
+            report(&warnings, &name, &src);
+            write_output(output, &out)
+        }
+        Err(diags) => {
+            report(&diags, &name, &src);
+            1
+        }
+    }
+}
+
+/// A picture or a text result: to its file through `report::write_file`, text alone
+/// to stdout.
+fn write_output(path: Option<&Path>, out: &crate::report::render::Output) -> i32 {
+    use crate::report::render::Output;
+    match (path, out) {
+        (None, Output::Text(t)) => emit(None, t),
+        (None, Output::Bytes(_)) => {
+            eprintln!("error: a picture needs an output file: pass `-o FILE`");
+            2
+        }
+        (Some(p), out) => {
+            let bytes = match out {
+                Output::Text(t) => t.as_bytes(),
+                Output::Bytes(b) => b.as_slice(),
+            };
+            match crate::report::write_file(p, bytes) {
+                Ok(()) => 0,
+                Err(e) => {
+                    report(&[Diagnostic::error(Code::Io, format!("cannot write {}: {e}", p.display()))], "", "");
+                    1
+                }
+            }
+        }
+    }
+}
+
 pub fn main() -> i32 {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -288,6 +390,7 @@ pub fn main() -> i32 {
             };
         }
     };
+    output::set_quiet(cli.quiet);
     run(cli.command)
 }
 
@@ -305,6 +408,7 @@ fn run(cmd: Command) -> i32 {
             all_variants,
             solver,
             max_states,
+            policy,
         } => {
             let format = match (format, output.as_deref()) {
                 (Some(f), _) => f,
@@ -318,6 +422,8 @@ fn run(cmd: Command) -> i32 {
                 (None, None) if std::io::stdout().is_terminal() => Format::Table,
                 (None, None) => Format::Json,
             };
+            let given: Option<Vec<String>> = threshold.as_ref().map(|ts| ts.iter().map(|t| t.text.clone()).collect());
+            let threshold: Option<Vec<f64>> = threshold.map(|ts| ts.iter().map(|t| t.value).collect());
             let src = match read(&file) {
                 Ok(s) => s,
                 Err(code) => return code,
@@ -358,15 +464,17 @@ fn run(cmd: Command) -> i32 {
                     }
                 }
             }
-            let text = match (format, compiled.as_slice()) {
-                (Format::Table, [one]) => fmt::table(one, TableOptions { timings }),
+            let views: Vec<View> = compiled.iter().map(|c| View::new(c, &src, given.as_deref())).collect();
+            let topts = TableOptions { timings, full: policy == PolicyView::Full };
+            let text = match (format, views.as_slice()) {
+                (Format::Table, [one]) => fmt::table(one, topts),
                 (Format::Json, [one]) => fmt::json(one, !no_timings),
                 (Format::Csv, [one]) => fmt::csv(one),
                 (Format::Table, many) => {
                     let mut t = fmt::comparison(many);
-                    for c in many {
+                    for v in many {
                         t.push_str("\n");
-                        t.push_str(&fmt::table(c, TableOptions { timings }));
+                        t.push_str(&fmt::table(v, topts));
                     }
                     t
                 }
@@ -380,6 +488,7 @@ fn run(cmd: Command) -> i32 {
                     .enumerate()
                     .map(|(i, c)| {
                         let body = fmt::csv(c);
+                        let c = c.c;
                         let mut lines = body.lines();
                         let header = lines.next().unwrap_or_default();
                         let rows: String = lines.map(|l| format!("{},{l}\n", c.scenario)).collect();
@@ -436,6 +545,20 @@ fn run(cmd: Command) -> i32 {
             });
             crate::export::cli::run(&file, to, &dir, threshold, objective, variant, max_dot_states)
         }
+        Command::Render { file, threshold, objective, variant, output } => {
+            picture_command(&file, Some(&output), |src| {
+                crate::report::render::command(
+                    src,
+                    threshold.as_ref(),
+                    objective.map(Into::into),
+                    variant.as_deref(),
+                    &output,
+                )
+            })
+        }
+        Command::Frontier { file, objective, variant, output } => picture_command(&file, output.as_deref(), |src| {
+            crate::report::frontier::command(src, objective.map(Into::into), variant.as_deref(), output.as_deref())
+        }),
         Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
             simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits)

@@ -128,6 +128,8 @@ codes! {
         "An imported model file is malformed. `model prism \"m.tra\" labels \"m.lab\"` reads PRISM's explicit files: the message gives the file, line and column and what was expected there (the manual's appendix \"Explicit Model Files\" defines the formats). Also: an unknown format or file kind, no or several states labelled `init` without an `initial` file, two choices of a state with the same action.";
     Export => "opq::export",
         "An export cannot be written as asked. A drawing (`--to dot`) is refused past its size cap (`--max-dot-states`), and the LP and the induced chain are written for exactly one threshold (`--threshold EPS`).";
+    Render => "opq::render",
+        "A picture could not be made. The output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
 }
 
 impl fmt::Display for Code {

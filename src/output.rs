@@ -178,8 +178,23 @@ pub fn stderr_style() -> Style {
     Style { color, unicode: tty, width: 100 }
 }
 
-/// Renders diagnostics of the file `name` (with its `source`) on stderr.
+/// `--quiet`: warnings are dropped, errors still reported.
+static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+pub fn set_quiet(quiet: bool) {
+    QUIET.store(quiet, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Renders diagnostics of the file `name` (with its `source`) on stderr (errors only under
+/// `--quiet`).
 pub fn report(diags: &[Diagnostic], name: &str, source: &str) {
+    let kept: Vec<Diagnostic>;
+    let diags = if QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        kept = diags.iter().filter(|d| d.is_error()).cloned().collect();
+        &kept[..]
+    } else {
+        diags
+    };
     if diags.is_empty() {
         return;
     }

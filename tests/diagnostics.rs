@@ -12,8 +12,16 @@ use std::path::{Path, PathBuf};
 /// after it.
 // `opq::limit` comes from building (compile), not from `opq check`: tests/limits.rs and
 // tests/hostile/ cover it.
-const NOT_FROM_A_SCENARIO: &[Code] =
-    &[Code::Io, Code::Solver, Code::Policy, Code::Simulation, Code::Limit, Code::SolverFallback, Code::Export];
+const NOT_FROM_A_SCENARIO: &[Code] = &[
+    Code::Io,
+    Code::Solver,
+    Code::Policy,
+    Code::Simulation,
+    Code::Limit,
+    Code::SolverFallback,
+    Code::Export,
+    Code::Render,
+];
 
 #[derive(Debug)]
 struct Expected {
