@@ -9,9 +9,10 @@
 //! variants, deep and wide formulas, big and malformed numbers) and byte mutations of a
 //! corpus (`examples/`, `tests/diagnostics/`, `tests/hostile/` and generated inputs). Each
 //! runs through parse → check (the base scenario and its variants) → rendered
-//! diagnostics (which must hold no control character) → LSP positions, and small ones on
-//! through lowering, the product and the LP (`compile`, both solvers now and then, which
-//! must agree) and the output formats. `opq ltlf`'s route (formula → DFA) is fuzzed too.
+//! diagnostics (which must hold no control character) → LSP positions and the language
+//! server's features (hover, definition, completion, outline at odd positions), and small
+//! ones on through lowering, the product and the LP (`compile`, both solvers now and then,
+//! which must agree), the output formats, simulation and exact evaluation. `opq ltlf`'s route (formula → DFA) is fuzzed too.
 //!
 //! The work runs in a child process (this same program with `--worker`), which writes
 //! each input to `OUT/current.opq` before running it. A panic is caught in the child
@@ -299,6 +300,15 @@ fn run(input: &[u8], small: bool, salt: u64) {
             }
         }
     }
+    if salt % 5 == 1 {
+        // The language server on the text (after an earlier version of it), asked at
+        // positions in and around it, mid-character and past line ends included.
+        let lines = src.lines().count() as u64 + 2;
+        let positions: Vec<(u32, u32)> =
+            (0..6u64).map(|i| (((salt >> (8 * i)) % lines) as u32, ((salt >> (4 * i + 3)) % 90) as u32)).collect();
+        let cut = src.char_indices().nth((salt % 97) as usize).map_or(src.len(), |(i, _)| i);
+        opq::lsp::exercise(&[&src[..cut], src], &positions);
+    }
     let (checked, diags) = pipeline::front_end(src, None);
     judge(src, &diags);
     let Some(checked) = checked else { return };
@@ -322,6 +332,11 @@ fn run(input: &[u8], small: bool, salt: u64) {
             let _ = fmt::table(&c, TableOptions { timings: false });
             let _ = fmt::json(&c, false);
             let _ = fmt::csv(&c);
+            if salt % 3 == 0 {
+                // Simulation and exact evaluation of the policies, and of the uniform one.
+                let _ = opq::sim::simulate_all(&c, 40, salt);
+                let _ = opq::policy::evaluate::evaluate(&c.product, &opq::policy::evaluate::uniform(&c.product));
+            }
             if salt % 11 == 0 {
                 // The two solvers are independent routes to the same optimum.
                 let opts = Options { solver: Solver::Clarabel, ..opts };

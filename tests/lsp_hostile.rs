@@ -258,3 +258,23 @@ fn a_body_that_stalls_is_reported_not_waited_on_silently() {
     s.stdin = None;
     assert_eq!(s.exit_code(), 1);
 }
+
+#[test]
+fn hover_right_after_a_wide_character_answers() {
+    // Found by the fuzz harness: the word under the cursor started inside the `é` before it.
+    let mut s = Server::start();
+    let text = format!("{SMALL}éab\n");
+    s.open(&text, 1);
+    s.wait_for("diagnostics", is_diagnostics, |_| {});
+    let line = text.lines().count() - 1;
+    for character in 0..6 {
+        for method in ["textDocument/hover", "textDocument/definition"] {
+            let id = s.send_request(
+                method,
+                json!({ "textDocument": { "uri": URI }, "position": { "line": line, "character": character } }),
+            );
+            let r = s.response(id);
+            assert!(r.get("error").is_none(), "{method} at {character}: {r}");
+        }
+    }
+}

@@ -192,7 +192,8 @@ impl Doc {
             return None;
         }
         let is_word = |c: char| c.is_ascii_alphanumeric() || c == '_';
-        let start = t[..offset].rfind(|c: char| !is_word(c)).map_or(0, |i| i + 1);
+        // After the non-word character before the word, which may be wider than a byte.
+        let start = t[..offset].char_indices().rfind(|&(_, c)| !is_word(c)).map_or(0, |(i, c)| i + c.len_utf8());
         let end = t[offset..].find(|c: char| !is_word(c)).map_or(t.len(), |i| offset + i);
         (start < end).then(|| (Span::new(start, end), &t[start..end]))
     }

@@ -483,6 +483,27 @@ fn diagnostics_within(doc: &Doc, stop: &dyn Fn() -> bool) -> (Vec<diag::Diagnost
     (diags, 0)
 }
 
+/// What the server does with a document, without the protocol: analyse `texts` as
+/// successive versions, then ask hover, definition, completion and the outline at each
+/// `(line, UTF-16 character)` of the last one. For the fuzz harness (`examples/fuzz.rs`).
+#[doc(hidden)]
+pub fn exercise(texts: &[&str], positions: &[(u32, u32)]) {
+    let uri: Uri = "file:///fuzz.opq".parse().expect("a valid URI");
+    let mut docs = HashMap::new();
+    let mut last = None;
+    for (v, t) in texts.iter().enumerate() {
+        last = analyse(&mut docs, &uri, v as i32, t.to_string(), &|| false).0;
+    }
+    let Some(doc) = last else { return };
+    for &(line, character) in positions {
+        let p = lsp_types::Position::new(line, character);
+        let _ = doc.hover(p);
+        let _ = doc.definition(p);
+    }
+    let _ = doc.completion();
+    let _ = doc.symbols();
+}
+
 // ------------------------------------------------------------------ the request loop
 
 fn capabilities() -> ServerCapabilities {
