@@ -444,48 +444,8 @@ fn big_numbers(b: &[u8]) -> bool {
     b.windows(5).filter(|w| w == b"drone").count() > 1
 }
 
+/// Tokens mutations insert, besides the language's keywords (`opq::syntax::KEYWORDS`).
 const TOKENS: &[&str] = &[
-    "scenario",
-    "states",
-    "actions",
-    "initial",
-    "transitions",
-    "label",
-    "observe",
-    "task",
-    "secret",
-    "objective",
-    "opacity",
-    "transparency",
-    "thresholds",
-    "grid",
-    "walls",
-    "alarms",
-    "slip",
-    "start",
-    "region",
-    "sensor",
-    "binary",
-    "precise",
-    "covers",
-    "drone",
-    "route",
-    "move",
-    "camera",
-    "north",
-    "variant",
-    "without",
-    "start_state",
-    "stop_action",
-    "true",
-    "false",
-    "last",
-    "X",
-    "WX",
-    "F",
-    "G",
-    "U",
-    "R",
     "!",
     "&",
     "|",
@@ -553,7 +513,8 @@ fn mutate(r: &mut Rng, m: &mut Vec<u8>) {
         }
         4 | 5 => {
             let i = r.below(len + 1);
-            let t = format!(" {} ", r.pick(TOKENS));
+            let t = if r.chance(0.5) { r.pick(TOKENS) } else { r.pick(opq::syntax::KEYWORDS) };
+            let t = format!(" {t} ");
             m.splice(i..i, t.into_bytes());
         }
         6 if len > 0 => {

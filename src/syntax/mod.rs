@@ -374,7 +374,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
 }
 
 /// Words that cannot be names; used to explain a keyword where a name was expected.
-const KEYWORDS: &[&str] = &[
+pub const KEYWORDS: &[&str] = &[
     "scenario",
     "states",
     "actions",
