@@ -30,7 +30,7 @@
 //!
 //! Environment: `OPQ_FUZZ_SECS` (time budget, default 60), `OPQ_FUZZ_EXECS` (stop after
 //! this many executions), `OPQ_FUZZ_SEED` (default 1), `OPQ_FUZZ_OUT` (default
-//! `target/fuzz`). The parent prints a summary line: executions, excluded, crashes.
+//! `target/fuzz`), `OPQ_FUZZ_DEEP=1` (let the deep class in, to see it caught). The parent prints a summary line: executions, excluded, crashes.
 
 use opq::diag::{self, Style};
 use opq::lp::Solver;
@@ -216,6 +216,9 @@ fn worker(seed: u64, max_execs: u64, budget: Duration) {
         PANIC_AT.with(|p| *p.borrow_mut() = at);
     }));
     let mut current = fs::File::create(out.join("current.opq")).expect("current input file");
+    // `OPQ_FUZZ_DEEP=1` lets the known deep class in (and makes some deep ones), to check
+    // that stack overflows are caught and saved.
+    let include_deep = env_u64("OPQ_FUZZ_DEEP") == Some(1);
     let mut corpus = seed_corpus();
     let mut r = Rng(seed);
     let mut seen: BTreeMap<String, u64> = BTreeMap::new();
@@ -224,8 +227,14 @@ fn worker(seed: u64, max_execs: u64, budget: Duration) {
     let mut beat = Instant::now();
     let stdout = std::io::stdout();
     while execs < max_execs && start.elapsed() < budget {
-        let (input, small) = make_input(&mut r, &corpus);
-        if deep(&input) {
+        let (input, small) = if include_deep && r.chance(0.001) {
+            let n = r.range(5_000, 50_000);
+            let task = "!".repeat(n);
+            (format!("scenario d\ngrid 2 x 1\nstart 0\nregion a = 1\ntask {task}a\nsecret F a\n").into_bytes(), false)
+        } else {
+            make_input(&mut r, &corpus)
+        };
+        if !include_deep && deep(&input) {
             excluded += 1;
             continue;
         }
