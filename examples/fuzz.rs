@@ -9,9 +9,10 @@
 //! variants, deep and wide formulas, big and malformed numbers) and byte mutations of a
 //! corpus (`examples/`, `tests/diagnostics/`, `tests/hostile/` and generated inputs). Each
 //! runs through parse → check (the base scenario and its variants) → rendered
-//! diagnostics (which must hold no control character) → LSP positions, and small ones on
-//! through lowering, the product and the LP (`compile`, both solvers now and then, which
-//! must agree) and the output formats. `opq ltlf`'s route (formula → DFA) is fuzzed too.
+//! diagnostics (which must hold no control character) → LSP positions and the language
+//! server's features (hover, definition, completion, outline at odd positions), and small
+//! ones on through lowering, the product and the LP (`compile`, both solvers now and then,
+//! which must agree), the output formats, simulation and exact evaluation. `opq ltlf`'s route (formula → DFA) is fuzzed too.
 //!
 //! The work runs in a child process (this same program with `--worker`), which writes
 //! each input to `OUT/current.opq` before running it. A panic is caught in the child
@@ -29,7 +30,7 @@
 //!
 //! Environment: `OPQ_FUZZ_SECS` (time budget, default 60), `OPQ_FUZZ_EXECS` (stop after
 //! this many executions), `OPQ_FUZZ_SEED` (default 1), `OPQ_FUZZ_OUT` (default
-//! `target/fuzz`). The parent prints a summary line: executions, excluded, crashes.
+//! `target/fuzz`), `OPQ_FUZZ_DEEP=1` (let the deep class in, to see it caught). The parent prints a summary line: executions, excluded, crashes.
 
 use opq::diag::{self, Style};
 use opq::lp::Solver;
@@ -215,6 +216,9 @@ fn worker(seed: u64, max_execs: u64, budget: Duration) {
         PANIC_AT.with(|p| *p.borrow_mut() = at);
     }));
     let mut current = fs::File::create(out.join("current.opq")).expect("current input file");
+    // `OPQ_FUZZ_DEEP=1` lets the known deep class in (and makes some deep ones), to check
+    // that stack overflows are caught and saved.
+    let include_deep = env_u64("OPQ_FUZZ_DEEP") == Some(1);
     let mut corpus = seed_corpus();
     let mut r = Rng(seed);
     let mut seen: BTreeMap<String, u64> = BTreeMap::new();
@@ -223,8 +227,14 @@ fn worker(seed: u64, max_execs: u64, budget: Duration) {
     let mut beat = Instant::now();
     let stdout = std::io::stdout();
     while execs < max_execs && start.elapsed() < budget {
-        let (input, small) = make_input(&mut r, &corpus);
-        if deep(&input) {
+        let (input, small) = if include_deep && r.chance(0.001) {
+            let n = r.range(5_000, 50_000);
+            let task = "!".repeat(n);
+            (format!("scenario d\ngrid 2 x 1\nstart 0\nregion a = 1\ntask {task}a\nsecret F a\n").into_bytes(), false)
+        } else {
+            make_input(&mut r, &corpus)
+        };
+        if !include_deep && deep(&input) {
             excluded += 1;
             continue;
         }
@@ -299,6 +309,15 @@ fn run(input: &[u8], small: bool, salt: u64) {
             }
         }
     }
+    if salt % 5 == 1 {
+        // The language server on the text (after an earlier version of it), asked at
+        // positions in and around it, mid-character and past line ends included.
+        let lines = src.lines().count() as u64 + 2;
+        let positions: Vec<(u32, u32)> =
+            (0..6u64).map(|i| (((salt >> (8 * i)) % lines) as u32, ((salt >> (4 * i + 3)) % 90) as u32)).collect();
+        let cut = src.char_indices().nth((salt % 97) as usize).map_or(src.len(), |(i, _)| i);
+        opq::lsp::exercise(&[&src[..cut], src], &positions);
+    }
     let (checked, diags) = pipeline::front_end(src, None);
     judge(src, &diags);
     let Some(checked) = checked else { return };
@@ -322,6 +341,11 @@ fn run(input: &[u8], small: bool, salt: u64) {
             let _ = fmt::table(&c, TableOptions { timings: false });
             let _ = fmt::json(&c, false);
             let _ = fmt::csv(&c);
+            if salt % 3 == 0 {
+                // Simulation and exact evaluation of the policies, and of the uniform one.
+                let _ = opq::sim::simulate_all(&c, 40, salt);
+                let _ = opq::policy::evaluate::evaluate(&c.product, &opq::policy::evaluate::uniform(&c.product));
+            }
             if salt % 11 == 0 {
                 // The two solvers are independent routes to the same optimum.
                 let opts = Options { solver: Solver::Clarabel, ..opts };
@@ -429,48 +453,8 @@ fn big_numbers(b: &[u8]) -> bool {
     b.windows(5).filter(|w| w == b"drone").count() > 1
 }
 
+/// Tokens mutations insert, besides the language's keywords (`opq::syntax::KEYWORDS`).
 const TOKENS: &[&str] = &[
-    "scenario",
-    "states",
-    "actions",
-    "initial",
-    "transitions",
-    "label",
-    "observe",
-    "task",
-    "secret",
-    "objective",
-    "opacity",
-    "transparency",
-    "thresholds",
-    "grid",
-    "walls",
-    "alarms",
-    "slip",
-    "start",
-    "region",
-    "sensor",
-    "binary",
-    "precise",
-    "covers",
-    "drone",
-    "route",
-    "move",
-    "camera",
-    "north",
-    "variant",
-    "without",
-    "start_state",
-    "stop_action",
-    "true",
-    "false",
-    "last",
-    "X",
-    "WX",
-    "F",
-    "G",
-    "U",
-    "R",
     "!",
     "&",
     "|",
@@ -538,7 +522,8 @@ fn mutate(r: &mut Rng, m: &mut Vec<u8>) {
         }
         4 | 5 => {
             let i = r.below(len + 1);
-            let t = format!(" {} ", r.pick(TOKENS));
+            let t = if r.chance(0.5) { r.pick(TOKENS) } else { r.pick(opq::syntax::KEYWORDS) };
+            let t = format!(" {t} ");
             m.splice(i..i, t.into_bytes());
         }
         6 if len > 0 => {
