@@ -887,7 +887,7 @@ mod tests {
     #[test]
     fn variants_add_their_own_problems() {
         let src = "scenario g\ngrid 2 x 1\nstart 0\nregion A = 1\nsensor s binary covers 1\ntask F A\nsecret F A\nvariant v { without nothing }\n";
-        let d = diagnostics(&Doc::new(src.to_string(), 1), &Default::default());
+        let d = diagnostics(&Doc::new(src.to_string(), 1));
         assert!(d.iter().any(|d| d.message.starts_with("in variant `v`: ") && d.code == diag::Code::Variant), "{d:?}");
     }
 
