@@ -113,7 +113,7 @@ codes! {
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
     SolverFallback => "opq::solver-fallback",
-        "Warning: the default exact solver (policy iteration) failed on this LP, so clarabel's interior-point method solved it instead, and its answer passed the same checks (flow residuals, task bound, the policy evaluated on the full product). The result is right, only slower and more randomized; please report the scenario, since the exact route should not fail.";
+        "Warning: the exact solver failed, so clarabel solved the LP instead. The default solver (policy iteration) could not solve this LP; clarabel's interior-point method did, and its answer passed the same checks (flow residuals, task bound, the policy evaluated on the full product). The result is right, only slower and more randomized; please report the scenario, since the exact route should not fail.";
 }
 
 impl fmt::Display for Code {

@@ -1,7 +1,11 @@
 //! The moves inside each maximal end component, given the quotient's occupancy of its
 //! exits: the flow that enters the MEC must be carried to the states where it leaves.
 //!
-//! One linear solve per MEC, whatever its number of exit states. Let `σ` choose every
+//! Where the flow leaves at a few states (an exact answer leaves a MEC at one, two where
+//! it mixes), each of them gets its share of the inflow by a deterministic policy that
+//! surely reaches it: one sparse solve per exit state. Otherwise (an interior-point
+//! answer leaves everywhere), one linear solve per MEC, whatever its number of exit
+//! states. Let `σ` choose every
 //! internal choice of a state with the same probability (a MEC is strongly connected
 //! under its internal choices, so `σ`'s chain on it is irreducible), and let `z(v)` be
 //! the flow that moves on from `v`. The flow equations of the original LP inside the
@@ -19,6 +23,73 @@
 use super::mec::{Mecs, NONE};
 use crate::product::ProductMdp;
 use crate::sparse::chain::{self, Chain};
+
+/// Up to this many exit states (an exact answer has one per MEC, two where it mixes),
+/// each gets the flow by a deterministic policy that surely reaches it: a much sparser
+/// chain to solve than `σ`'s.
+const FEW: usize = 4;
+
+/// Carries `share` of the MEC's inflow to `mem[s]` by the backward breadth-first policy
+/// toward it (each state takes a choice that can move it one layer closer, so every run
+/// reaches `mem[s]`): the visits of that policy's chain, cut at `mem[s]`.
+#[allow(clippy::too_many_arguments)]
+fn gather(
+    p: &ProductMdp,
+    mecs: &Mecs,
+    mem: &[u32],
+    local: &[u32],
+    s: usize,
+    share: f64,
+    inflow: &[f64],
+    m: &mut [f64],
+) -> Result<(), String> {
+    let k = mem.len();
+    let mut preds: Vec<Vec<(u32, u32)>> = vec![Vec::new(); k];
+    for (a, &v) in mem.iter().enumerate() {
+        for c in p.choices(v).filter(|&c| mecs.internal[c]) {
+            for e in p.succs(c) {
+                preds[local[p.succ_target[e] as usize] as usize].push((a as u32, c as u32));
+            }
+        }
+    }
+    let mut policy = vec![u32::MAX; k];
+    let mut seen = vec![false; k];
+    seen[s] = true;
+    let mut queue = std::collections::VecDeque::from([s as u32]);
+    while let Some(w) = queue.pop_front() {
+        for &(u, c) in &preds[w as usize] {
+            if !seen[u as usize] {
+                seen[u as usize] = true;
+                policy[u as usize] = c;
+                queue.push_back(u);
+            }
+        }
+    }
+    if seen.contains(&false) {
+        return Err("an end component is not strongly connected".into());
+    }
+    let mut cut = Chain::new();
+    let mut row: Vec<(u32, f64)> = Vec::new();
+    for (a, &c) in policy.iter().enumerate() {
+        row.clear();
+        if a != s {
+            row.extend(p.succs(c as usize).map(|e| (local[p.succ_target[e] as usize], p.succ_prob[e])));
+            crate::sparse::sum_duplicates(&mut row);
+        }
+        cut.push_row(row.iter().copied());
+    }
+    let b: Vec<f64> = mem.iter().map(|&v| share * inflow[v as usize]).collect();
+    let x = chain::visits(&cut, &b)?;
+    for (a, &c) in policy.iter().enumerate() {
+        if a != s && x[a] > 0.0 {
+            if !x[a].is_finite() {
+                return Err(format!("the flow inside an end component of {k} states is not finite"));
+            }
+            m[c as usize] += x[a];
+        }
+    }
+    Ok(())
+}
 
 pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String> {
     if mecs.count == 0 {
@@ -50,6 +121,16 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
         for (a, &v) in mem.iter().enumerate() {
             local[v as usize] = a as u32;
         }
+        let exits: Vec<usize> = (0..mem.len()).filter(|&a| out[mem[a] as usize] > 0.0).collect();
+        if exits.len() <= FEW {
+            for &s in &exits {
+                gather(p, mecs, mem, &local, s, out[mem[s] as usize] / total, &inflow, m)?;
+            }
+            for &v in mem {
+                local[v as usize] = u32::MAX;
+            }
+            continue;
+        }
         // The reference: where the most flow leaves (the first such state).
         let r = (0..mem.len()).fold(0, |best, a| if out[mem[a] as usize] > out[mem[best] as usize] { a } else { best });
         // σ's chain with `r` cut out (no row, no moves into it); what `r` sends out is
@@ -73,9 +154,7 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
                 rhs[a][0] = inflow[v as usize] - out[v as usize];
             }
         }
-        let start = std::time::Instant::now();
         let x = chain::visits_many(&cut, &rhs)?;
-        super::trace_time(&format!("recover: a MEC of {} states, {} moves", mem.len(), cut.target.len()), start);
         // z + c·π ≥ 0 with the least c (π(r) = 1, z(r) = 0).
         let mut c = 0.0f64;
         for (_, xa) in x.iter().enumerate().filter(|&(a, _)| a != r) {
@@ -113,10 +192,16 @@ mod tests {
     use crate::product::{ProductState, START, STOP};
 
     /// `v0` moves into a ring of `k` states; each ring state can move on, move either
-    /// way at random, or stop. Flow leaves by stopping at three states in given amounts:
+    /// way at random, or stop. Flow leaves by stopping at some states in given amounts:
     /// the recovered moves must satisfy every flow equation, with no negative flow.
+    /// Three exits take the deterministic routes, six the circulation.
     #[test]
     fn the_flow_reaches_every_exit_in_its_amount() {
+        check_exits(&[(2, 0.25), (5, 0.6), (7, 0.15)]);
+        check_exits(&[(1, 0.1), (2, 0.3), (3, 0.05), (5, 0.2), (6, 0.15), (7, 0.2)]);
+    }
+
+    fn check_exits(exits: &[(u32, f64)]) {
         let k = 7u32;
         let states = (0..=k).map(|i| ProductState { mdp: i, task: 0, opaque: 0 }).collect();
         let mut p = ProductMdp::with_states(states);
@@ -144,7 +229,7 @@ mod tests {
         let mut m = vec![0.0; p.n_choices()];
         m[0] = 1.0; // the start
         let stop = |v: u32| p.choices(v).last().unwrap();
-        for (v, amount) in [(2, 0.25), (5, 0.6), (7, 0.15)] {
+        for &(v, amount) in exits {
             m[stop(v)] = amount;
         }
         recover(&p, &mecs, &mut m).unwrap();
@@ -160,6 +245,6 @@ mod tests {
             }
         }
         assert!(balance.iter().all(|b| b.abs() < 1e-12), "flow residuals {balance:?}");
-        assert_eq!([2, 5, 7].map(|v| m[stop(v)]), [0.25, 0.6, 0.15], "the exits are as given");
+        assert!(exits.iter().all(|&(v, amount)| m[stop(v)] == amount), "the exits are as given");
     }
 }
