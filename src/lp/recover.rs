@@ -56,7 +56,10 @@ fn gather(
     let mut seen = vec![false; k];
     seen[s] = true;
     let mut queue = std::collections::VecDeque::from([s as u32]);
+    // The breadth-first order, nearest to `mem[s]` first.
+    let mut order = Vec::with_capacity(k);
     while let Some(w) = queue.pop_front() {
+        order.push(w);
         for &(u, c) in &preds[w as usize] {
             if !seen[u as usize] {
                 seen[u as usize] = true;
@@ -79,7 +82,10 @@ fn gather(
         cut.push_row(row.iter().copied());
     }
     let b: Vec<f64> = mem.iter().map(|&v| share * inflow[v as usize]).collect();
-    let x = chain::visits(&cut, &b)?;
+    let x = match sweeps(&cut, &b, &order) {
+        Some(x) => x,
+        None => chain::visits(&cut, &b)?,
+    };
     for (a, &c) in policy.iter().enumerate() {
         if a != s && x[a] > 0.0 {
             if !x[a].is_finite() {
@@ -89,6 +95,62 @@ fn gather(
         }
     }
     Ok(())
+}
+
+/// The visits `x = b + Pᵀ x` of a chain whose runs all drift to one state, by
+/// Gauss–Seidel sweeps from the farthest states in: each state's flow comes mostly from
+/// states farther out, already updated in the same sweep, so a few sweeps reach
+/// rounding level, where a sparse LU of such a chain fills in nearly densely (minutes
+/// for 10,000 states). Accepted only when the equations hold to rounding (relative
+/// 1e-13, far below the 1e-6 the flow is checked to); `None` otherwise, for the LU.
+fn sweeps(c: &Chain, b: &[f64], order: &[u32]) -> Option<Vec<f64>> {
+    const SWEEPS: usize = 5_000;
+    let k = c.n();
+    if k <= crate::sparse::lu::DENSE {
+        return None;
+    }
+    let mut incoming: Vec<Vec<(u32, f64)>> = vec![Vec::new(); k];
+    let mut stay = vec![0.0; k];
+    for u in 0..k {
+        for e in c.row(u) {
+            let t = c.target[e] as usize;
+            if t == u {
+                stay[u] += c.prob[e];
+            } else {
+                incoming[t].push((u as u32, c.prob[e]));
+            }
+        }
+    }
+    if stay.iter().any(|&p| p >= 1.0 - 1e-12) {
+        return None;
+    }
+    let mut x = b.to_vec();
+    let residual = |x: &[f64]| {
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = (0..k).fold(0.0f64, |m, v| {
+            let inflow: f64 = incoming[v].iter().map(|&(u, p)| p * x[u as usize]).sum();
+            m.max((x[v] * (1.0 - stay[v]) - b[v] - inflow).abs())
+        });
+        worst <= 1e-13 * scale.max(1e-300)
+    };
+    for round in 0..SWEEPS {
+        let mut change = 0.0f64;
+        for &v in order.iter().rev() {
+            let v = v as usize;
+            let inflow: f64 = incoming[v].iter().map(|&(u, p)| p * x[u as usize]).sum();
+            let new = (b[v] + inflow) / (1.0 - stay[v]);
+            change = change.max((new - x[v]).abs());
+            x[v] = new;
+        }
+        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if !scale.is_finite() {
+            return None;
+        }
+        if (change <= 1e-15 * scale || round % 64 == 63) && residual(&x) {
+            return Some(x);
+        }
+    }
+    None
 }
 
 pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String> {
