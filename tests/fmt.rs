@@ -24,10 +24,19 @@ fn said(ds: &[Diagnostic], at: &str) -> String {
 /// What a compilation says. `quick`: the front end's verdict and the lowered MDP only, without solving (the
 /// power-plant examples take seconds to solve in a debug build; the ignored test
 /// `examples_compile_identically` solves them).
+thread_local! {
+    static HOSTILE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 fn outcome(src: &str, variant: Option<&str>, quick: bool) -> String {
     let opts = Options { variant: variant.map(str::to_string), ..Options::default() };
     if quick {
         let (checked, ds) = opq::pipeline::front_end(src, variant);
+        // The hostile cases are about sizes that must not be built: their verdict is the
+        // front end's, with the checked scenario itself.
+        if HOSTILE.with(|h| h.get()) {
+            return format!("{}{:?}", said(&ds, src), checked.map(|c| format!("{:?}", c.model)));
+        }
         return format!("{}{:?}", said(&ds, src), checked.as_ref().map(opq::model::lower));
     }
     match compile(src, &opts) {
@@ -100,8 +109,12 @@ fn every_example_and_test_file_keeps_its_meaning() {
     assert!(files.len() >= 30, "only {} files", files.len());
     let mut formatted = 0;
     for f in &files {
-        let src = std::fs::read_to_string(f).unwrap();
-        let quick = f.starts_with(root.join("examples"));
+        // A file that is not UTF-8 (a hostile case) is refused by the reader before any
+        // formatting, as `opq fmt` refuses it.
+        let Ok(src) = std::fs::read_to_string(f) else { continue };
+        let hostile = f.starts_with(root.join("tests").join("hostile"));
+        HOSTILE.with(|h| h.set(hostile));
+        let quick = hostile || f.starts_with(root.join("examples"));
         if check_file(&f.display().to_string(), &src, &variants(&src), quick).is_some() {
             formatted += 1;
         }

@@ -135,14 +135,50 @@ fn a_deep_document_does_not_kill_the_language_server() {
         .spawn()
         .unwrap();
     let mut stdin = child.stdin.take().unwrap();
-    for m in messages {
+    // The analysis runs off the request loop, so wait for its diagnostics before shutting
+    // the server down (a shutdown first would make them stale).
+    let mut reader = child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel::<Vec<u8>>();
+    let pump = std::thread::spawn(move || {
+        use std::io::Read;
+        let mut buf = [0u8; 65536];
+        while let Ok(n) = reader.read(&mut buf) {
+            if n == 0 || tx.send(buf[..n].to_vec()).is_err() {
+                break;
+            }
+        }
+    });
+    let send = |stdin: &mut std::process::ChildStdin, m: &serde_json::Value| {
         let body = m.to_string();
         write!(stdin, "Content-Length: {}\r\n\r\n{body}", body.len()).unwrap();
+        stdin.flush().unwrap();
+    };
+    for m in &messages[..4] {
+        send(&mut stdin, m);
+    }
+    let mut seen = Vec::new();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while !String::from_utf8_lossy(&seen).contains("publishDiagnostics") {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match rx.recv_timeout(left) {
+            Ok(chunk) => seen.extend(chunk),
+            Err(_) => break,
+        }
+    }
+    for m in &messages[4..] {
+        send(&mut stdin, m);
     }
     drop(stdin);
-    let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert_eq!(out.status.code(), Some(0), "the server exits cleanly after shutdown; stderr:\n{}", stderr(&out));
+    let status = child.wait().unwrap();
+    pump.join().unwrap();
+    seen.extend(rx.try_iter().flatten());
+    let mut err = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        use std::io::Read;
+        let _ = e.read_to_string(&mut err);
+    }
+    let stdout = String::from_utf8_lossy(&seen);
+    assert_eq!(status.code(), Some(0), "the server exits cleanly after shutdown; stderr:\n{err}");
     assert!(stdout.contains("publishDiagnostics") && stdout.contains("opq::nesting"), "{stdout:.2000}");
     assert!(stdout.contains("\"id\":3"), "the server still answers after the deep document");
 }

@@ -12,7 +12,13 @@ const TWO_DRONES: &str = include_str!("scale/two_drones_small.opq");
 
 /// The values of every threshold, with the solver's name checked and no fallback taken.
 fn values(source: &str, solver: Solver, objective: Objective, thresholds: &[f64]) -> Vec<f64> {
-    let opts = Options { objective: Some(objective), thresholds: Some(thresholds.to_vec()), solver, variant: None, ..Options::default() };
+    let opts = Options {
+        objective: Some(objective),
+        thresholds: Some(thresholds.to_vec()),
+        solver,
+        variant: None,
+        ..Options::default()
+    };
     let (c, warnings) = compile(source, &opts).unwrap_or_else(|d| panic!("{d:?}"));
     assert!(
         warnings.iter().all(|w| w.code != Code::SolverFallback),
@@ -22,14 +28,16 @@ fn values(source: &str, solver: Solver, objective: Objective, thresholds: &[f64]
     c.results.iter().map(|r| r.value).collect()
 }
 
-/// `task X X … X s4` with 480 and 1,000 `X`s: the default solver used to fail ("the
-/// policy reaches product state 0, where the occupancy is zero" and "did not settle
-/// within 1000 rounds"); clarabel gave 0.7 for both, and so must the exact route.
+/// `task X X … X s4` with 480 and 999 `X`s: the default solver used to fail ("the
+/// policy reaches product state 0, where the occupancy is zero", and with 1,000 `X`s "did
+/// not settle within 1000 rounds"); clarabel gave 0.7, and so must the exact route. 999
+/// is the deepest chain the formula parser accepts (`opq::nesting` refuses level 1001;
+/// tests/limits.rs checks that edge).
 #[test]
 fn long_task_chains_are_solved_exactly() {
     // The formula parser recurses on `X`; a large stack keeps this test about the solver.
     let run = || {
-        for n in [480, 1000] {
+        for n in [480, 999] {
             let task = format!("task   {}s4", "X ".repeat(n));
             let source = RUNNING.replace("task   F s4", &task);
             assert_ne!(source, RUNNING);

@@ -91,6 +91,8 @@ pub fn unclosed_block_comment(source: &str) -> Option<usize> {
 /// the same sequence mean the same scenario (whitespace and comments are not in it).
 /// Used by `opq fmt` to prove that a layout change kept the meaning.
 pub fn tree_fingerprint(source: &str) -> Result<Vec<(String, Option<String>)>, Diagnostic> {
+    // Bounded first, as in `parse`: pest recurses on parentheses.
+    formula::check_parentheses(source)?;
     let pairs = parse_rule(Rule::file, source)?;
     Ok(pairs
         .flatten()
