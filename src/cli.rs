@@ -147,6 +147,21 @@ enum Command {
         #[arg(short = 'o', long = "output")]
         output: PathBuf,
     },
+    /// Compile at one threshold, sample one play of the policy, and show why the observer can (not) tell its secret.
+    ExplainPlay {
+        file: PathBuf,
+        /// The task threshold to compile for.
+        #[arg(long)]
+        threshold: GivenThreshold,
+        /// Seed of the random numbers (the play is the first run of `opq simulate --seed S`).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Override the file's objective.
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        #[arg(long)]
+        variant: Option<String>,
+    },
     /// Parse and check a scenario without solving it.
     Check {
         file: PathBuf,
@@ -558,6 +573,9 @@ fn run(cmd: Command) -> i32 {
         }
         Command::Frontier { file, objective, variant, output } => picture_command(&file, output.as_deref(), |src| {
             crate::report::frontier::command(src, objective.map(Into::into), variant.as_deref(), output.as_deref())
+        }),
+        Command::ExplainPlay { file, threshold, seed, objective, variant } => picture_command(&file, None, |src| {
+            crate::report::witness::command(src, &threshold, seed, objective.map(Into::into), variant.as_deref())
         }),
         Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };

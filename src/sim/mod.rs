@@ -289,6 +289,9 @@ impl Estimates {
 pub struct Run<'r> {
     /// `s0 … sn`: the trace's states (markers excluded).
     pub states: &'r [u32],
+    /// Per move but the stop move: the MDP row taken (state and action) and the
+    /// successor entry sampled in it (target and observation), `states.len() - 1` of them.
+    pub moves: &'r [(u32, u32)],
     /// The observation word, markers included: `⋊ o1 … on ⋉`, as opaque DFA letters
     /// (moves that emit nothing leave no letter).
     pub word: &'r [u32],
@@ -617,6 +620,7 @@ impl<'a> Simulator<'a> {
         let mut rng = Rng::new(seed);
         let mut states: Vec<u32> = Vec::new();
         let mut word: Vec<u32> = Vec::new();
+        let mut moves: Vec<(u32, u32)> = Vec::new();
         let nq = estimates.n_secret;
         // No observation symbol is `u32::MAX`: without silent moves this never matches.
         let silent_symbol = mdp.silent.unwrap_or(u32::MAX);
@@ -631,6 +635,7 @@ impl<'a> Simulator<'a> {
         for _ in 0..n {
             states.clear();
             word.clear();
+            moves.clear();
             let mut s = mdp.initial[rng.pick(&self.init_cum)].0;
             let mut qt = tdfa.next(tdfa.initial, self.task_letters[s as usize]);
             let mut qo = odfa.next(odfa.initial, start_letter);
@@ -678,6 +683,7 @@ impl<'a> Simulator<'a> {
                 let st = p.states[v as usize];
                 (s, qt, qo) = (s2, st.task, st.opaque);
                 states.push(s);
+                moves.push((act.row, act.first + j as u32));
                 if !silent {
                     word.push(o);
                 }
@@ -704,7 +710,7 @@ impl<'a> Simulator<'a> {
             out.secret += secret as u64;
             out.opacity_mismatches += (opaque != dfa_opaque) as u64;
             out.task_mismatches += (task != dfa_task) as u64;
-            visit(&Run { states: &states, word: &word, opaque, task, secret, dfa_opaque, dfa_task });
+            visit(&Run { states: &states, moves: &moves, word: &word, opaque, task, secret, dfa_opaque, dfa_task });
         }
         Ok(())
     }
