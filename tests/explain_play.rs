@@ -19,20 +19,8 @@ use std::process::Command;
 
 const RUNNING: &str = include_str!("../examples/running_example.opq");
 
-const GRID: &str = "scenario g
-grid 4 x 3
-walls 5
-slip 0.8
-start 8
-region goal = 3
-region hide = 1
-sensor s binary covers 9 10
-drone d route 7 6 move 0.5 camera north
-task F goal
-secret F hide
-objective opacity
-thresholds 0.5
-";
+/// The small grid of tests/observers.rs (a binary sensor, a drone); the observer is appended.
+const GRID: &str = include_str!("support/small_grid.opq");
 
 /// §3b's chain: from `a` to `b` or `c`; entering `b` is silent.
 const CHAIN: &str = "scenario chain

@@ -311,20 +311,8 @@ fn the_simulation_judge_follows_the_same_observers() {
     }
 }
 
-const GRID: &str = "scenario g
-grid 4 x 3
-walls 5
-slip 0.8
-start 8
-region goal = 3
-region hide = 1
-sensor s binary covers 9 10
-drone d route 7 6 move 0.5 camera north
-task F goal
-secret F hide
-objective opacity
-thresholds 0.5 0.9
-";
+/// A 4 x 3 grid with a binary sensor and a drone (shared with tests/explain_play.rs).
+const GRID: &str = include_str!("support/small_grid.opq");
 
 #[test]
 fn grid_observers_erase_what_they_say_and_agree_with_the_intersection() {
