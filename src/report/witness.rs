@@ -380,7 +380,8 @@ pub fn explain(compiled: &Compiled, threshold: &str, seed: u64, limits: Limits) 
         "policy: {value} {:.6}, task probability {:.6}; the play is the first run of `opq simulate --seed {seed}`",
         r.value, r.task_probability
     );
-    let _ = writeln!(out, "\nThe play as the robot saw it ({} moves, stop included):", sampled.play.moves.len() + 1);
+    let n = sampled.play.moves.len() + 1;
+    let _ = writeln!(out, "\nThe play as the robot saw it ({n} move{}, stop included):", if n == 1 { "" } else { "s" });
     play_table(&mut out, compiled, &sampled.play);
     let _ = writeln!(
         out,
@@ -423,6 +424,27 @@ pub fn explain(compiled: &Compiled, threshold: &str, seed: u64, limits: Limits) 
             "\nTransparent: the observer knows that the secret is {} {when}.\nEvery play of the MDP whose word starts so has that outcome; before it, a play with the other\noutcome still fit (by the observer's estimate of (state, secret DFA state) pairs, closed under\nsilent moves, and the outcomes that can still follow from them; not by the opaque DFA).",
             outcome(known)
         );
+        if k > 0 {
+            // The reason it did not know one observation earlier: a play that still fit.
+            let prefix = &word[..k - 1];
+            let w = equivalent_play(mdp, secret, prefix, false, !known, limits)
+                .map_err(limit)?
+                .ok_or_else(|| bug("the observer's estimate knew the outcome earlier than it says"))?;
+            let ww = w.word(mdp);
+            if ww.len() < prefix.len()
+                || ww[..prefix.len()] != *prefix
+                || holds_on(&checked.secret, mdp, &w.states) == known
+            {
+                return Err(bug("the play that still fit does not fit or has the same outcome"));
+            }
+            let _ = writeln!(
+                out,
+                "Up to {}, this play with the other outcome still fit (a shortest one):",
+                if k == 1 { "⋊".to_string() } else { format!("observation {}", k - 1) }
+            );
+            play_table(&mut out, compiled, &w);
+            let _ = writeln!(out, "  secret {}: {}", checked.secret, outcome(!known));
+        }
     }
     Ok(out)
 }
