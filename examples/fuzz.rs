@@ -339,7 +339,9 @@ fn run(input: &[u8], small: bool, salt: u64) {
         Ok((c, w)) => {
             judge(src, &w);
             let view = View::new(&c, src, None);
-            let _ = fmt::table(&view, TableOptions { timings: false, full: salt % 2 == 0 });
+            for full in [false, true] {
+                let _ = fmt::table(&view, TableOptions { timings: false, full });
+            }
             let _ = fmt::json(&view, false);
             let _ = fmt::csv(&view);
             if salt % 3 == 0 {
