@@ -3,9 +3,10 @@
 //! The stages, in the order data flows through them: [`syntax`] → [`check`] →
 //! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
-//! [`cli`], [`report`], [`lsp`], [`sim`], [`export`] and [`import`] sit on top. Each stage has its own data type and one
-//! entry function. Shared by the stages: [`sparse`] (sparse LU and Markov-chain
-//! solves), [`hash`], [`parallel`], [`limit`] and [`diag`].
+//! [`cli`], [`report`], [`export`], [`import`], [`formatter`], [`lsp`] and [`sim`] sit
+//! on top. Each stage has its own data type and one entry function. Shared by the
+//! stages: [`sparse`] (sparse LU and Markov-chain solves), [`limit`], [`output`],
+//! [`rng`], [`hash`], [`parallel`] and [`diag`].
 
 pub mod automata;
 pub mod check;
@@ -27,6 +28,7 @@ pub mod pipeline;
 pub mod policy;
 pub mod product;
 pub mod report;
+pub mod rng;
 pub mod sim;
 pub mod sparse;
 pub mod syntax;

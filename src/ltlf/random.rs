@@ -1,8 +1,8 @@
 //! Random formulas, for property tests and benchmarks: every operator, seeded and
-//! portable through [`crate::sim::Rng`], so a seed names the same formulas everywhere.
+//! portable through [`crate::rng::Rng`], so a seed names the same formulas everywhere.
 
 use crate::diag::Span;
-use crate::sim::Rng;
+use crate::rng::Rng;
 use crate::syntax::ast::{Formula, FormulaKind};
 
 fn node(kind: FormulaKind) -> Formula {
