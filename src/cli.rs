@@ -158,6 +158,9 @@ enum Command {
         formula: String,
         #[arg(long, value_enum, default_value = "text")]
         format: DfaFormat,
+        /// The size limit of the construction (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
     /// Explain a diagnostic code (or list them all).
     Explain { code: Option<String> },
@@ -514,7 +517,7 @@ fn run(cmd: Command) -> i32 {
                 1
             }
         }
-        Command::Ltlf { formula, format } => {
+        Command::Ltlf { formula, format, max_states } => {
             let f = match crate::syntax::parse_formula(&formula) {
                 Ok(f) => f,
                 Err(d) => {
@@ -522,7 +525,8 @@ fn run(cmd: Command) -> i32 {
                     return 1;
                 }
             };
-            let dfa = match crate::ltlf::compile(&f) {
+            let limits = crate::limit::Limits { max_states: max_states as usize };
+            let dfa = match crate::ltlf::compile_within(&f, limits) {
                 Ok(d) => d,
                 Err(d) => {
                     report(&[d], "<formula>", &formula);

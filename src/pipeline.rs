@@ -289,8 +289,8 @@ fn build_checked(
 
     let t = Instant::now();
     note(progress, || "compiling the task and secret to DFAs".into());
-    let task = ltlf::compile(&checked.task);
-    let secret = ltlf::compile(&checked.secret);
+    let task = ltlf::compile_within(&checked.task, limits);
+    let secret = ltlf::compile_within(&checked.secret, limits);
     let (task, secret) = match (task, secret) {
         (Ok(a), Ok(b)) => (a, b),
         (a, b) => return Err(a.err().into_iter().chain(b.err()).collect()),

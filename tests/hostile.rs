@@ -11,6 +11,9 @@
 //! // timeout: 60            optional: seconds (default 120)
 //! ```
 //!
+//! A `NAME.formula` case is run the same way, but with the text after its header (an
+//! LTLf formula) as the last argument instead of the file's path, for `opq ltlf`.
+//!
 //! Besides, stderr must hold no control character but newlines (diagnostics escape
 //! them), whatever the input. Inputs may hold any bytes after the header (invalid UTF-8
 //! included); `tests/hostile/open/` holds known findings that are not fixed yet and is
@@ -23,8 +26,9 @@ use std::time::{Duration, Instant};
 
 #[derive(Debug)]
 struct Case {
-    path: PathBuf,
     args: Vec<String>,
+    /// The last argument: the file's path, or a `.formula` file's text after the header.
+    last: std::ffi::OsString,
     exit: i32,
     codes: Vec<String>,
     stderr: Vec<String>,
@@ -35,8 +39,10 @@ fn parse(path: &Path) -> Result<Case, String> {
     let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
     let text = String::from_utf8_lossy(&bytes);
     let (mut args, mut exit, mut codes, mut stderr, mut timeout) = (None, None, Vec::new(), Vec::new(), 120);
+    let mut header_lines = 0;
     for line in text.lines() {
         let Some(rest) = line.strip_prefix("// ") else { break };
+        header_lines += 1;
         let Some((key, value)) = rest.split_once(':') else { continue };
         let value = value.trim();
         match key {
@@ -48,8 +54,13 @@ fn parse(path: &Path) -> Result<Case, String> {
             _ => {}
         }
     }
+    let last = if path.extension().is_some_and(|e| e == "formula") {
+        text.lines().skip(header_lines).collect::<Vec<_>>().join("\n").trim().into()
+    } else {
+        path.as_os_str().to_owned()
+    };
     Ok(Case {
-        path: path.to_path_buf(),
+        last,
         args: args.ok_or("no `// args:` line")?,
         exit: exit.ok_or("no `// exit:` line")?,
         codes,
@@ -62,7 +73,7 @@ fn parse(path: &Path) -> Result<Case, String> {
 fn run(case: &Case) -> Result<(), String> {
     let mut child = Command::new(env!("CARGO_BIN_EXE_opq"))
         .args(&case.args)
-        .arg(&case.path)
+        .arg(&case.last)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -117,7 +128,7 @@ fn hostile_inputs_end_as_expected() {
         .expect("tests/hostile exists")
         .flatten()
         .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "opq"))
+        .filter(|p| p.extension().is_some_and(|e| e == "opq" || e == "formula"))
         .collect();
     paths.sort();
     assert!(paths.len() >= 10, "the suite has only {} cases", paths.len());

@@ -12,7 +12,13 @@ const TWO_DRONES: &str = include_str!("scale/two_drones_small.opq");
 
 /// The values of every threshold, with the solver's name checked and no fallback taken.
 fn values(source: &str, solver: Solver, objective: Objective, thresholds: &[f64]) -> Vec<f64> {
-    let opts = Options { objective: Some(objective), thresholds: Some(thresholds.to_vec()), solver, variant: None, ..Options::default() };
+    let opts = Options {
+        objective: Some(objective),
+        thresholds: Some(thresholds.to_vec()),
+        solver,
+        variant: None,
+        ..Options::default()
+    };
     let (c, warnings) = compile(source, &opts).unwrap_or_else(|d| panic!("{d:?}"));
     assert!(
         warnings.iter().all(|w| w.code != Code::SolverFallback),

@@ -26,15 +26,29 @@ pub mod render;
 
 use crate::automata::{Dfa, minimize::minimize};
 use crate::diag::{Code, Diagnostic};
+use crate::limit::{Limits, group};
 use crate::model::Mdp;
 use crate::syntax::ast::{Formula, FormulaKind};
 
 /// The most atoms a formula may mention: its alphabet has `2^atoms` letters.
 pub const MAX_ATOMS: usize = 16;
 
-/// The most transitions (states × letters) of a formula's unminimized DFA: sixteen
-/// atoms and many temporal subformulas could otherwise ask for billions.
-pub const MAX_DFA_ENTRIES: usize = 1 << 22;
+/// Transitions (states × letters) of a formula's unminimized DFA allowed per state of
+/// `--max-states` (4,000,000 at the default): sixteen atoms and many temporal
+/// subformulas could otherwise ask for billions.
+pub const DFA_ENTRIES_PER_STATE: usize = 2;
+
+/// Memoized construction results (BDD nodes, `ite`, progression and may-end entries)
+/// allowed per state of `--max-states` (4,000,000 at the default, about a second and
+/// 150 MB). The unminimized DFA can be far larger than the minimal one (a 91-byte
+/// formula reaches 500,000 states for a minimal 6,600), and the work per state grows
+/// with the temporal subformulas, so the states alone do not bound the time.
+pub const WORK_PER_STATE: usize = 2;
+
+/// The construction's two budgets under `limits`.
+fn budgets(limits: Limits) -> (usize, usize) {
+    (limits.max_states.saturating_mul(DFA_ENTRIES_PER_STATE), limits.max_states.saturating_mul(WORK_PER_STATE))
+}
 
 /// A formula's minimal DFA over the valuations of its atoms.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -60,8 +74,14 @@ impl LtlfDfa {
     }
 }
 
-/// Compiles a formula to its minimal DFA.
+/// Compiles a formula to its minimal DFA, within the default limits.
 pub fn compile(f: &Formula) -> Result<LtlfDfa, Diagnostic> {
+    compile_within(f, Limits::default())
+}
+
+/// Compiles a formula to its minimal DFA, or refuses with `opq::limit` at the formula once
+/// the construction passes the budgets that `limits` gives (see [`WORK_PER_STATE`]).
+pub fn compile_within(f: &Formula, limits: Limits) -> Result<LtlfDfa, Diagnostic> {
     let mut aps: Vec<String> = Vec::new();
     f.for_each_atom(&mut |a, _| {
         if !aps.iter().any(|x| x == a) {
@@ -76,22 +96,37 @@ pub fn compile(f: &Formula) -> Result<LtlfDfa, Diagnostic> {
         .at(f.span, "too many propositions")
         .help("group propositions under one label or region, or split the formula"));
     }
+    let (max_entries, max_work) = budgets(limits);
     let mut b = Builder::new(aps.len() as u32);
     let root = b.lower(f, &aps);
-    let Some(dfa) = b.build_dfa(root) else {
+    let dfa = b.build_dfa(root, max_entries, max_work).map_err(|over| {
         let letters = 1u64 << aps.len();
-        return Err(Diagnostic::error(
-            Code::Limit,
-            format!(
+        let message = match over {
+            Over::Entries => format!(
                 "the formula's automaton passed the limit of {} transitions ({} letters per state) while being built",
-                crate::limit::group(MAX_DFA_ENTRIES as u64),
-                crate::limit::group(letters)
+                group(max_entries as u64),
+                group(letters)
             ),
-        )
-        .at(f.span, "its automaton is too large")
-        .help("split the formula, or mention fewer propositions: each one doubles the letters of every state"));
-    };
+            Over::Work => format!(
+                "the formula's automaton passed the limit of {} construction steps while being built ({} states so far)",
+                group(max_work as u64),
+                group(b.n_built as u64)
+            ),
+        };
+        Diagnostic::error(Code::Limit, message).at(f.span, "its automaton is too large").help(format!(
+            "split the formula, nest fewer `X`/`WX` under `F`, `G`, `U` or `R`, or mention fewer propositions (each doubles the letters of every state); or raise the limit with `--max-states {}` (now {})",
+            limits.max_states.saturating_mul(4).max(1),
+            group(limits.max_states as u64)
+        ))
+    })?;
     Ok(LtlfDfa { aps, dfa: minimize(&dfa) })
+}
+
+/// Which budget the construction ran past.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Over {
+    Entries,
+    Work,
 }
 
 type Map<K, V> = crate::hash::FxMap<K, V>;
@@ -130,6 +165,8 @@ struct Builder {
     prog_bdd: Map<(Bdd, u32), Bdd>,
     end_bdd: Map<(Bdd, u32), bool>,
     prog_var: Map<(u32, u32), Bdd>,
+    /// States of the unminimized DFA built so far (for the diagnostic).
+    n_built: usize,
 }
 
 impl Builder {
@@ -145,6 +182,7 @@ impl Builder {
             prog_bdd: Map::default(),
             end_bdd: Map::default(),
             prog_var: Map::default(),
+            n_built: 0,
         }
     }
 
@@ -370,9 +408,15 @@ impl Builder {
         r
     }
 
-    /// The (unminimized) DFA of the reachable (obligation, may-end) pairs; `None` past
-    /// [`MAX_DFA_ENTRIES`] transitions.
-    fn build_dfa(&mut self, root: Bdd) -> Option<Dfa> {
+    /// Memoized results so far: what the construction's time and memory grow with.
+    fn work(&self) -> usize {
+        self.nodes.len() + self.ite_cache.len() + self.prog_bdd.len() + self.end_bdd.len() + self.prog_var.len()
+    }
+
+    /// The (unminimized) DFA of the reachable (obligation, may-end) pairs; an error past
+    /// `max_entries` transitions or `max_work` memoized results. The work is checked at
+    /// every transition, so it is passed by at most one progression's worth.
+    fn build_dfa(&mut self, root: Bdd, max_entries: usize, max_work: usize) -> Result<Dfa, Over> {
         let k = self.n_letters;
         let mut index: Map<(Bdd, bool), u32> = Map::default();
         let mut states: Vec<(Bdd, bool)> = vec![(root, false)];
@@ -381,10 +425,14 @@ impl Builder {
         let mut i = 0;
         while i < states.len() {
             let (x, _) = states[i];
-            if delta.len() + k as usize > MAX_DFA_ENTRIES {
-                return None;
+            self.n_built = states.len();
+            if delta.len() + k as usize > max_entries {
+                return Err(Over::Entries);
             }
             for letter in 0..k {
+                if self.work() > max_work {
+                    return Err(Over::Work);
+                }
                 let target = (self.prog(x, letter), self.end(x, letter));
                 let n = states.len() as u32;
                 let id = *index.entry(target).or_insert_with(|| {
@@ -395,7 +443,7 @@ impl Builder {
             }
             i += 1;
         }
-        Some(Dfa { n_letters: k, initial: 0, accepting: states.iter().map(|s| s.1).collect(), delta })
+        Ok(Dfa { n_letters: k, initial: 0, accepting: states.iter().map(|s| s.1).collect(), delta })
     }
 }
 
@@ -445,5 +493,24 @@ mod tests {
         assert!(d.dfa.accepts([1]));
         assert!(!d.dfa.accepts([3]));
         assert!(!d.dfa.accepts([]), "the empty trace is never accepted");
+    }
+
+    #[test]
+    fn the_construction_stops_at_its_budget() {
+        // `X^n a` needs n + 3 states and a handful of memoized steps per state: a budget
+        // of 10 states is 20 steps, which 40 `X`s pass long before they are built.
+        let f = parse_formula(&format!("{}a", "X ".repeat(40))).unwrap();
+        let d = compile_within(&f, Limits { max_states: 10 }).unwrap_err();
+        assert_eq!(d.code, Code::Limit);
+        assert!(d.message.contains("20 construction steps"), "{}", d.message);
+        assert!(d.help.as_deref().unwrap_or("").contains("--max-states 40"), "{:?}", d.help);
+        // The same formula fits the default limits, with its exact minimal size.
+        assert_eq!(compile(&f).unwrap().dfa.n_states(), 43);
+        // The transition budget: 16 atoms make 65,536 letters a state, over 2 × 1,000.
+        let wide: Vec<String> = (0..16).map(|i| format!("F p{i}")).collect();
+        let f = parse_formula(&wide.join(" & ")).unwrap();
+        let d = compile_within(&f, Limits { max_states: 1000 }).unwrap_err();
+        assert_eq!(d.code, Code::Limit);
+        assert!(d.message.contains("2,000 transitions"), "{}", d.message);
     }
 }
