@@ -156,9 +156,17 @@ fn prob(p: Pair<Rule>) -> Prob {
     Prob { value, span: sp }
 }
 
-fn integer(p: Pair<Rule>) -> u64 {
-    // Saturate: a number too large for u64 is certainly outside every grid.
-    p.as_str().parse::<u64>().unwrap_or(u64::MAX)
+/// A grid size or cell index. The grammar admits only digits, so the one failure is a
+/// number past `u64`: an error at the number, never a silently saturated value that the
+/// grid check would then print as `18446744073709551615`.
+fn integer(p: Pair<Rule>) -> Result<u64, Diagnostic> {
+    p.as_str().parse::<u64>().map_err(|_| {
+        let digits = p.as_str();
+        let shown = if digits.len() > 40 { format!("a {}-digit number", digits.len()) } else { format!("`{digits}`") };
+        Diagnostic::error(Code::Grid, format!("{shown} is out of range for a grid size or cell number"))
+            .at(span(&p), "number out of range")
+            .help("write a number of at most 1048576: a grid has at most 1048576 cells in all")
+    })
 }
 
 fn weighted_states(p: Pair<Rule>) -> Result<Vec<Weighted<Ident>>, Diagnostic> {
@@ -176,11 +184,11 @@ fn cell(p: Pair<Rule>) -> Result<Cell, Diagnostic> {
     let sp = span(&p);
     let inner = need(p.into_inner().next(), "cell", sp)?;
     let at = match inner.as_rule() {
-        Rule::integer => CellRef::Index(integer(inner)),
+        Rule::integer => CellRef::Index(integer(inner)?),
         _ => {
             let mut rc = inner.into_inner().map(integer);
-            let r = rc.next().unwrap_or(0);
-            let c = rc.next().unwrap_or(0);
+            let r = rc.next().transpose()?.unwrap_or(0);
+            let c = rc.next().transpose()?.unwrap_or(0);
             CellRef::RowCol(r, c)
         }
     };
@@ -249,8 +257,8 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
         Rule::start_state_decl => DeclKind::StartState(ident(next("state")?)),
         Rule::stop_action_decl => DeclKind::StopAction(ident(next("action")?)),
         Rule::grid_decl => {
-            let width = integer(next("width")?);
-            let height = integer(next("height")?);
+            let width = integer(next("width")?)?;
+            let height = integer(next("height")?)?;
             DeclKind::Grid { width, height }
         }
         Rule::walls_decl => DeclKind::Walls(cell_set(next("cells")?)?),
@@ -941,5 +949,19 @@ mod tests {
             let _ = parse(&s);
             let _ = parse_formula(&s);
         }
+    }
+
+    #[test]
+    fn numbers_past_64_bits_are_an_error_at_the_number() {
+        let src = "scenario g\ngrid 4 x 18446744073709551616\nstart 0\n";
+        let d = parse(src).unwrap_err();
+        assert_eq!(d.code, Code::Grid);
+        let at = src.find("1844").unwrap();
+        assert_eq!(d.primary.as_ref().map(|p| p.0), Some(Span::new(at, at + 20)), "{d:?}");
+        assert!(d.message.contains("`18446744073709551616` is out of range"), "{}", d.message);
+        // The largest u64 itself parses: the grid check, not the parser, refuses it.
+        assert!(parse("scenario g\ngrid 18446744073709551615 x 2\nstart 0\n").is_ok());
+        let d = parse("scenario g\ngrid 2 x 2\nstart 0\nwalls 99999999999999999999\n").unwrap_err();
+        assert_eq!(d.code, Code::Grid);
     }
 }
