@@ -35,7 +35,7 @@
 use opq::diag::{self, Style};
 use opq::lp::Solver;
 use opq::pipeline::{self, Options};
-use opq::policy::format::{self as fmt, TableOptions};
+use opq::report::compile::{self as fmt, TableOptions, View};
 use opq::syntax::ast::Objective;
 use std::collections::BTreeMap;
 use std::fs;
@@ -334,13 +334,14 @@ fn run(input: &[u8], small: bool, salt: u64) {
     };
     let thresholds = (salt % 5 == 0).then(|| vec![0.0, 0.3, 0.9]);
     let variant = checked.variants.first().filter(|_| salt % 4 == 0).cloned();
-    let opts = Options { objective, thresholds, variant, solver: Solver::PolicyIteration };
+    let opts = Options { objective, thresholds, variant, solver: Solver::PolicyIteration, ..Options::default() };
     match pipeline::compile(src, &opts) {
         Ok((c, w)) => {
             judge(src, &w);
-            let _ = fmt::table(&c, TableOptions { timings: false });
-            let _ = fmt::json(&c, false);
-            let _ = fmt::csv(&c);
+            let view = View::new(&c, src, None);
+            let _ = fmt::table(&view, TableOptions { timings: false, full: salt % 2 == 0 });
+            let _ = fmt::json(&view, false);
+            let _ = fmt::csv(&view);
             if salt % 3 == 0 {
                 // Simulation and exact evaluation of the policies, and of the uniform one.
                 let _ = opq::sim::simulate_all(&c, 40, salt);
