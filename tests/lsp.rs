@@ -1,10 +1,13 @@
 //! `opq lsp` end to end: the built binary, spoken to over JSON-RPC with Content-Length
 //! framing, as an editor would. Every wait has a deadline, so the test cannot hang.
 
+#[path = "support/lsp_frames.rs"]
+mod lsp_frames;
+
 use serde_json::{Value, json};
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::Write;
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 const WAIT: Duration = Duration::from_secs(30);
@@ -33,44 +36,7 @@ impl Client {
             .expect("the opq binary starts");
         let stdin = child.stdin.take().unwrap();
         let stdout = child.stdout.take().unwrap();
-        let (tx, messages) = channel();
-        std::thread::spawn(move || {
-            let mut r = BufReader::new(stdout);
-            loop {
-                // Strict framing: anything but headers and JSON bodies on stdout fails the test.
-                let mut length = None;
-                loop {
-                    let mut line = String::new();
-                    match r.read_line(&mut line) {
-                        Ok(0) | Err(_) => return,
-                        Ok(_) => {}
-                    }
-                    if line == "\r\n" {
-                        break;
-                    }
-                    match line.strip_prefix("Content-Length: ").and_then(|v| v.trim_end().parse::<usize>().ok()) {
-                        Some(n) if line.ends_with("\r\n") => length = Some(n),
-                        _ if line.starts_with("Content-Type: ") => {}
-                        _ => {
-                            let _ = tx.send(Err(format!("not protocol on stdout: {line:?}")));
-                            return;
-                        }
-                    }
-                }
-                let Some(n) = length else {
-                    let _ = tx.send(Err("a frame without Content-Length".into()));
-                    return;
-                };
-                let mut body = vec![0; n];
-                if r.read_exact(&mut body).is_err() {
-                    return;
-                }
-                let msg = serde_json::from_slice::<Value>(&body).map_err(|e| format!("bad JSON from the server: {e}"));
-                if tx.send(msg).is_err() {
-                    return;
-                }
-            }
-        });
+        let messages = lsp_frames::read_frames(stdout);
         Client { child, stdin, messages, pending: Vec::new(), next_id: 1 }
     }
 

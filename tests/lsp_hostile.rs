@@ -1,10 +1,13 @@
 //! `opq lsp` against hostile input (issue 10, item 6): the built binary, spoken to over
 //! raw bytes. Every wait has a deadline, so a server that hangs fails the test.
 
+#[path = "support/lsp_frames.rs"]
+mod lsp_frames;
+
 use serde_json::{Value, json};
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::Write;
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 const WAIT: Duration = Duration::from_secs(60);
@@ -14,7 +17,7 @@ const SMALL: &str = "scenario s\nstates a b\nactions go\ninitial a\ntransitions 
 struct Server {
     child: Child,
     stdin: Option<ChildStdin>,
-    messages: Receiver<Value>,
+    messages: Receiver<Result<Value, String>>,
     next_id: i64,
 }
 
@@ -30,34 +33,7 @@ impl Server {
             .expect("the opq binary starts");
         let stdin = child.stdin.take().unwrap();
         let stdout = child.stdout.take().unwrap();
-        let (tx, messages) = channel();
-        std::thread::spawn(move || {
-            let mut r = BufReader::new(stdout);
-            loop {
-                let mut length = None;
-                loop {
-                    let mut line = String::new();
-                    match r.read_line(&mut line) {
-                        Ok(0) | Err(_) => return,
-                        Ok(_) => {}
-                    }
-                    if line == "\r\n" {
-                        break;
-                    }
-                    let n = line.strip_prefix("Content-Length: ").and_then(|v| v.trim_end().parse::<usize>().ok());
-                    assert!(n.is_some() && line.ends_with("\r\n"), "not protocol on stdout: {line:?}");
-                    length = n;
-                }
-                let mut body = vec![0; length.expect("a Content-Length")];
-                if r.read_exact(&mut body).is_err() {
-                    return;
-                }
-                let v: Value = serde_json::from_slice(&body).expect("JSON from the server");
-                if tx.send(v).is_err() {
-                    return;
-                }
-            }
-        });
+        let messages = lsp_frames::read_frames(stdout);
         let mut s = Server { child, stdin: Some(stdin), messages, next_id: 100 };
         let id = s.send_request("initialize", json!({ "processId": null, "rootUri": null, "capabilities": {} }));
         s.response(id);
@@ -91,8 +67,9 @@ impl Server {
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             match self.messages.recv_timeout(left) {
-                Ok(v) if want(&v) => return v,
-                Ok(v) => skipped(&v),
+                Ok(Ok(v)) if want(&v) => return v,
+                Ok(Ok(v)) => skipped(&v),
+                Ok(Err(e)) => panic!("{e}"),
                 Err(RecvTimeoutError::Timeout) => panic!("timed out waiting for {what}"),
                 Err(RecvTimeoutError::Disconnected) => panic!("the server closed stdout while we waited for {what}"),
             }
