@@ -167,6 +167,12 @@ enum Command {
         file: PathBuf,
         #[arg(long)]
         variant: Option<String>,
+        /// The objective `compile` will be given (then the file need not declare one).
+        #[arg(long, value_enum)]
+        objective: Option<ObjectiveArg>,
+        /// The thresholds `compile` will be given (then the file need not declare any).
+        #[arg(long, num_args = 1..)]
+        threshold: Option<Vec<f64>>,
     },
     /// Print the minimal DFA of an LTLf formula.
     Ltlf {
@@ -516,16 +522,22 @@ fn run(cmd: Command) -> i32 {
             };
             emit(output.as_deref(), &text)
         }
-        Command::Check { file, variant } => {
+        Command::Check { file, variant, objective, threshold } => {
             let src = match read(&file) {
                 Ok(s) => s,
                 Err(code) => return code,
             };
             let name = file.display().to_string();
             let files = crate::import::read_imports(&src, &file);
-            let (checked, diags) = pipeline::front_end_with(&src, variant.as_deref(), &files);
+            // What `compile` needs and the file lacks is an error unless given here, as
+            // `compile` would be given it.
+            let supplied = pipeline::Supplied { objective: objective.is_some(), thresholds: threshold.is_some() };
+            let given = pipeline::given_threshold_errors(threshold.as_deref().unwrap_or(&[]));
+            let (checked, mut diags) = pipeline::front_end_for(&src, variant.as_deref(), &files, supplied);
+            let ok = checked.is_some() && given.is_empty();
+            diags.splice(0..0, given);
             report(&diags, &name, &src);
-            if checked.is_some() {
+            if ok {
                 output::message(&format!("{}: no errors\n", diag::escape_controls(&name)));
                 0
             } else {

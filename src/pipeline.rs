@@ -29,6 +29,13 @@ pub struct Options {
     pub progress: Option<fn(&str)>,
 }
 
+impl Options {
+    /// What the command line supplies in place of the file.
+    pub fn supplied(&self) -> Supplied {
+        Supplied { objective: self.objective.is_some(), thresholds: self.thresholds.is_some() }
+    }
+}
+
 fn note(progress: Option<fn(&str)>, stage: impl FnOnce() -> String) {
     if let Some(p) = progress {
         p(&stage());
@@ -106,8 +113,22 @@ pub use crate::check::Files;
 
 /// [`front_end`] with the files the scenario imports.
 pub fn front_end_with(source: &str, variant: Option<&str>, files: &Files) -> (Option<Checked>, Vec<Diagnostic>) {
+    front_end_for(source, variant, files, check::Supplied::BOTH)
+}
+
+pub use crate::check::Supplied;
+
+/// [`front_end_with`] for a compile: an objective and thresholds neither declared nor
+/// `supplied` on the command line are errors, with the others (what `opq check` and the
+/// editor run, and `compile` before it builds anything).
+pub fn front_end_for(
+    source: &str,
+    variant: Option<&str>,
+    files: &Files,
+    supplied: Supplied,
+) -> (Option<Checked>, Vec<Diagnostic>) {
     let (checked, mut diags) = match syntax::parse(source) {
-        Ok(ast) => check::check_variant_with(&ast, variant, files),
+        Ok(ast) => check::check_for(&ast, variant, files, supplied),
         Err(d) => return (None, vec![d]),
     };
     let Some(checked) = checked else {
@@ -322,6 +343,19 @@ fn build_checked(
     Ok((Built { checked, mdp, task, secret, opaque, product, timings }, warnings))
 }
 
+/// Thresholds given on the command line that are not probabilities (the file's own are
+/// checked by the checker, with their spans).
+pub fn given_threshold_errors(thresholds: &[f64]) -> Vec<Diagnostic> {
+    thresholds
+        .iter()
+        .filter(|t| !(0.0..=1.0).contains(*t))
+        .map(|&t| {
+            Diagnostic::error(Code::ProbabilityRange, format!("threshold {} is outside [0, 1]", check::fmt_num(t)))
+                .help("a threshold is a probability, from 0 to 1")
+        })
+        .collect()
+}
+
 fn solver_error(msg: impl Into<String>) -> Diagnostic {
     Diagnostic::error(Code::Solver, msg.into())
         .help("this is a bug or a numerically hard instance; please report it together with the scenario file")
@@ -348,12 +382,14 @@ pub fn compile_with(
     files: &Files,
 ) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
-    let (checked, warnings) = front_end_with(source, opts.variant.as_deref(), files);
-    let Some(checked) = checked else {
-        return Err(warnings);
+    let given = given_threshold_errors(opts.thresholds.as_deref().unwrap_or(&[]));
+    let (checked, warnings) = front_end_for(source, opts.variant.as_deref(), files, opts.supplied());
+    let checked = match checked {
+        Some(c) if given.is_empty() => c,
+        _ => return Err(given.into_iter().chain(warnings).collect()),
     };
     // The cheap errors (no objective, no threshold, a threshold out of range) come
-    // before any building.
+    // before any building: the checker reported the missing ones with the others.
     let objective = match opts.objective.or(checked.objective) {
         Some(o) => o,
         None => {
@@ -381,20 +417,6 @@ pub fn compile_with(
         ]);
     }
     let mut errors = Vec::new();
-    for &(t, sp) in &thresholds {
-        if !(0.0..=1.0).contains(&t) {
-            let mut d =
-                Diagnostic::error(Code::ProbabilityRange, format!("threshold {} is outside [0, 1]", check::fmt_num(t)))
-                    .help("a threshold is a probability, from 0 to 1");
-            if let Some(sp) = sp {
-                d = d.at(sp, "not a probability");
-            }
-            errors.push(d);
-        }
-    }
-    if !errors.is_empty() {
-        return Err(errors);
-    }
     let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, t0)?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 

@@ -38,6 +38,8 @@ struct Expected {
 #[derive(Debug, Default)]
 struct Directives {
     compile: bool,
+    /// Plain `opq check`: the file must declare its objective and thresholds.
+    check: bool,
     variant: Option<String>,
 }
 
@@ -48,6 +50,7 @@ fn directives(source: &str) -> Result<Directives, String> {
         let words: Vec<&str> = rest.split_whitespace().collect();
         match words.as_slice() {
             ["compile"] => d.compile = true,
+            ["check"] => d.check = true,
             ["variant", v] => d.variant = Some(v.to_string()),
             _ => return Err(format!("line {}: unknown directive `//@{rest}`", i + 1)),
         }
@@ -100,6 +103,8 @@ fn run(source: &str, dir: &Directives, path: &Path) -> Vec<Diagnostic> {
             Ok((_, warnings)) => warnings,
             Err(errors) => errors,
         }
+    } else if dir.check {
+        pipeline::front_end_for(source, dir.variant.as_deref(), &files, pipeline::Supplied::NONE).1
     } else {
         pipeline::front_end_with(source, dir.variant.as_deref(), &files).1
     }

@@ -246,3 +246,25 @@ fn the_limit_is_documented_and_progress_stays_off_a_pipe() {
     let o = opq(&["compile", "--max-states", "0", "x.opq"]);
     assert_eq!(o.status.code(), Some(2), "a zero limit is a usage error");
 }
+
+#[test]
+fn check_reports_a_missing_objective_and_threshold_unless_the_command_line_gives_them() {
+    let src = "scenario s\nstates a b\nactions go\ninitial a\ntransitions {\n a go -> b\n b go -> b\n}\nobserve { a | b }\ntask F b\nsecret F a\n";
+    let o = opq_on("needs", &["check"], src);
+    refused(&o, "opq::objective");
+    assert!(stderr(&o).contains("opq::threshold") && stderr(&o).contains("--objective"), "{}", stderr(&o));
+    // (`--threshold` takes one or more numbers, so the file comes after another flag.)
+    // What `compile` will be given, `check` may be given too; then the file is fine.
+    let o = opq_on("needs-given", &["check", "--threshold", "0.5", "--objective", "opacity"], src);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = opq_on("needs-compile", &["compile", "--threshold", "0.5", "--objective", "opacity"], src);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // Only the objective given: the threshold is still missing, for both commands.
+    for cmd in ["check", "compile"] {
+        let o = opq_on("needs-one", &[cmd, "--objective", "opacity"], src);
+        refused(&o, "opq::threshold");
+        assert!(!stderr(&o).contains("opq::objective"), "{}", stderr(&o));
+    }
+    let o = opq_on("needs-range", &["check", "--threshold", "1.5", "--objective", "opacity"], src);
+    refused(&o, "opq::probability-range");
+}

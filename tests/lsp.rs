@@ -14,7 +14,7 @@ const WAIT: Duration = Duration::from_secs(30);
 const URI: &str = "file:///tmp/opq-lsp-test/scenario.opq";
 
 /// The fixed scenario. Non-ASCII comments come before everything the test points at.
-const FIXED: &str = "// Café ☕: état initial 😀\nscenario lsp_test\n// 😀😀 é\nstates  s1 s2 s3\nactions go\ninitial s1\ntransitions {\n  s1 go -> s2: 0.5, s3: 0.5  // moitié 😀\n  s2 go -> s2\n  s3 go -> s3\n}\nobserve { s1 | s2 s3 }\ntask F s2\nsecret F s3\n";
+const FIXED: &str = "// Café ☕: état initial 😀\nscenario lsp_test\n// 😀😀 é\nstates  s1 s2 s3\nactions go\ninitial s1\ntransitions {\n  s1 go -> s2: 0.5, s3: 0.5  // moitié 😀\n  s2 go -> s2\n  s3 go -> s3\n}\nobserve { s1 | s2 s3 }\ntask F s2\nsecret F s3\nobjective opacity\nthresholds 0.5\n";
 
 struct Client {
     child: Child,
@@ -303,7 +303,7 @@ fn actions(c: &mut Client, text: &str, needle: &str) -> Vec<(String, Value)> {
         .collect()
 }
 
-const EDIT: &str = "scenario edit\nstates  s1 s2 s3\nactions go\ninitial s1\ntransitions {\n  s1 go -> s2: 0.5, s3\n  s2 go -> s2\n  s3 go -> s3\n}\nlabel extra = s3\nobserve {s1|s2 s3}\ntask   F s2\nsecret F s3\nthresholds 0.9\n";
+const EDIT: &str = "scenario edit\nstates  s1 s2 s3\nactions go\ninitial s1\ntransitions {\n  s1 go -> s2: 0.5, s3\n  s2 go -> s2\n  s3 go -> s3\n}\nlabel extra = s3\nobserve {s1|s2 s3}\nobjective opacity\ntask   F s2\nsecret F s3\nthresholds 0.9\n";
 
 #[test]
 fn editing_features() {

@@ -59,8 +59,35 @@ pub fn check_variant_with(
     variant: Option<&str>,
     files: &Files,
 ) -> (Option<Checked>, Vec<Diagnostic>) {
+    check_for(scenario, variant, files, Supplied::BOTH)
+}
+
+/// What the command line supplies, so that the file need not declare it: `opq compile`
+/// (and `opq check`) take `--objective` and `--threshold`. What is neither supplied nor
+/// declared is an error of the check, reported with the other semantic errors before
+/// anything is built (issue 10: cheap errors first).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Supplied {
+    pub objective: bool,
+    pub thresholds: bool,
+}
+
+impl Supplied {
+    /// Both given: the file need declare neither (drawing, listing variants).
+    pub const BOTH: Supplied = Supplied { objective: true, thresholds: true };
+    /// Nothing given: the file alone must compile (plain `opq check`, the editor).
+    pub const NONE: Supplied = Supplied { objective: false, thresholds: false };
+}
+
+/// [`check_variant_with`], requiring an objective and thresholds unless `supplied`.
+pub fn check_for(
+    scenario: &Scenario,
+    variant: Option<&str>,
+    files: &Files,
+    supplied: Supplied,
+) -> (Option<Checked>, Vec<Diagnostic>) {
     let mut cx = Cx::default();
-    let checked = check_inner(scenario, variant, files, &mut cx);
+    let checked = check_inner(scenario, variant, files, supplied, &mut cx);
     let mut diags = cx.diags;
     crate::diag::sort(&mut diags);
     let ok = !crate::diag::has_errors(&diags);
@@ -306,7 +333,13 @@ fn is_explicit_decl(k: &DeclKind) -> bool {
     )
 }
 
-fn check_inner(scenario: &Scenario, variant: Option<&str>, files: &Files, cx: &mut Cx) -> Option<Checked> {
+fn check_inner(
+    scenario: &Scenario,
+    variant: Option<&str>,
+    files: &Files,
+    supplied: Supplied,
+    cx: &mut Cx,
+) -> Option<Checked> {
     let grid = scenario.decls.iter().any(|d| matches!(d.kind, DeclKind::Grid { .. }));
     let decls: Vec<Decl> = if grid {
         grid::apply_variant(scenario, variant, cx)?
@@ -437,6 +470,7 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, files: &Files, cx: &m
     let task_f = formula(task, "task");
     let secret_f = formula(secret, "secret");
 
+    missing_for_compile(scenario, objective.is_some(), thresholds.is_some(), supplied, cx);
     let objective = objective.and_then(|d| match d.kind {
         DeclKind::Objective(o) => Some(o),
         _ => None,
@@ -487,6 +521,29 @@ fn check_inner(scenario: &Scenario, variant: Option<&str>, files: &Files, cx: &m
         observer,
         observer_span: observer_decl.map(|d| d.span),
     })
+}
+
+/// A missing objective or threshold: cheap to find, so found here, not after building.
+fn missing_for_compile(scenario: &Scenario, objective: bool, thresholds: bool, supplied: Supplied, cx: &mut Cx) {
+    if !objective && !supplied.objective {
+        cx.push(
+            Diagnostic::error(Code::Objective, "the scenario has no objective, and none is given on the command line")
+                .at(scenario.name.span, "no `objective` declaration")
+                .help("add `objective opacity` (or `objective transparency`), or pass `--objective opacity` to `opq compile` (and to `opq check`)"),
+        );
+    }
+    if !thresholds && !supplied.thresholds {
+        cx.push(
+            Diagnostic::error(
+                Code::Threshold,
+                "the scenario has no task threshold, and none is given on the command line",
+            )
+            .at(scenario.name.span, "no `thresholds` declaration")
+            .help(
+                "add `thresholds 0.5` (one or more), or pass `--threshold 0.5` to `opq compile` (and to `opq check`)",
+            ),
+        );
+    }
 }
 
 /// Warns about labels (explicit) and regions (grid) that no formula names, neither the

@@ -475,14 +475,17 @@ fn diagnostics_within(
     files: &crate::pipeline::Files,
     stop: &dyn Fn() -> bool,
 ) -> (Vec<diag::Diagnostic>, usize) {
-    let (_, mut diags) = crate::pipeline::front_end_with(&doc.text, None, files);
+    // The editor has no command line: a file without an objective or thresholds does not
+    // compile as it is, which is an error, as in plain `opq check`.
+    let none = crate::pipeline::Supplied::NONE;
+    let (_, mut diags) = crate::pipeline::front_end_for(&doc.text, None, files, none);
     let mut seen = diags.clone();
     let variants = doc.variants();
     for (i, v) in variants.iter().enumerate() {
         if stop() {
             return (diags, variants.len() - i);
         }
-        for mut d in crate::pipeline::front_end_with(&doc.text, Some(v), files).1 {
+        for mut d in crate::pipeline::front_end_for(&doc.text, Some(v), files, none).1 {
             if !seen.contains(&d) {
                 seen.push(d.clone());
                 d.message = format!("in variant `{v}`: {}", d.message);
@@ -882,6 +885,16 @@ mod tests {
         let input = format!("{}{}", frame("{not json"), frame(OK));
         let got = read_all(input.as_bytes());
         assert!(is_parse_error(&got[0]) && is_ok(&got[1]), "{got:?}");
+    }
+
+    #[test]
+    fn a_missing_objective_or_threshold_is_an_error_in_the_editor() {
+        let base = "scenario s\nstates a b\nactions go\ninitial a\ntransitions {\n a go -> b\n b go -> b\n}\nobserve { a | b }\ntask F b\nsecret F a\n";
+        let codes = |text: &str| -> Vec<diag::Code> {
+            diagnostics(&Doc::new(text.to_string(), 1)).iter().map(|d| d.code).collect()
+        };
+        assert_eq!(codes(base), [diag::Code::Objective, diag::Code::Threshold]);
+        assert_eq!(codes(&format!("{base}objective opacity\nthresholds 0.5\n")), []);
     }
 
     #[test]
