@@ -268,3 +268,40 @@ fn check_reports_a_missing_objective_and_threshold_unless_the_command_line_gives
     let o = opq_on("needs-range", &["check", "--threshold", "1.5", "--objective", "opacity"], src);
     refused(&o, "opq::probability-range");
 }
+
+/// Every walk over a formula at the nesting limit, on a thread with a small stack (a
+/// quarter of the 2 MiB a spawned thread gets by default, an eighth of the 8 MiB main
+/// thread's): parsing, the checker's atom walks, Display, Clone, PartialEq, the LTLf
+/// construction and evaluator, the formatter, the language server's index, hover and
+/// outline, and the Drop of the deep tree. The parser refuses deeper formulas, so depth
+/// 1000 is the worst any walk sees.
+#[test]
+fn every_formula_walk_at_the_nesting_limit_fits_a_small_stack() {
+    let run = || {
+        for (what, f) in deep(MAX_FORMULA_DEPTH - 1) {
+            let parsed = parse_formula(&f).unwrap_or_else(|d| panic!("{what}: {}", d.message));
+            let mut atoms = 0;
+            parsed.for_each_atom(&mut |_, _| atoms += 1);
+            assert!(atoms >= 1, "{what}");
+            let shown = parsed.to_string();
+            assert!(shown.matches('a').count() == atoms, "{what}: Display shows every atom");
+            let copy = parsed.clone();
+            assert!(copy == parsed);
+            drop(copy);
+            let dfa = opq::ltlf::compile(&parsed).unwrap_or_else(|d| panic!("{what}: {}", d.message));
+            assert!(dfa.dfa.n_states() >= 1);
+            assert_eq!(opq::ltlf::eval::values(&parsed, 2, &|i, _| i > 0).len(), 2);
+            drop(parsed);
+            // In a scenario: check, format, and the editor's analysis of the document.
+            let src = scenario_with_task(&f.replace('a', "b"));
+            let (checked, diags) = opq::pipeline::front_end(&src, None);
+            assert!(checked.is_some(), "{what}: {:?}", diags.iter().map(|d| &d.message).collect::<Vec<_>>());
+            let formatted = opq::formatter::format(&src).unwrap_or_else(|d| panic!("{what}: {}", d.message));
+            assert!(formatted.contains("task"), "{what}");
+            let task_line = src.lines().position(|l| l.starts_with("task")).unwrap() as u32;
+            opq::lsp::exercise(&[&src], &[(task_line, 5), (task_line, 2000)]);
+        }
+    };
+    let t = std::thread::Builder::new().stack_size(512 * 1024).spawn(run).unwrap();
+    t.join().expect("every walk fits 512 KiB of stack at depth 1000");
+}
