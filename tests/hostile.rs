@@ -8,6 +8,7 @@
 //! // exit: 1                the exit code
 //! // code: opq::limit       optional, repeatable: a code that must appear in stderr
 //! // stderr: some text      optional, repeatable: text that must appear in stderr
+//! // stdout: some text      optional, repeatable: text that must appear in stdout
 //! // timeout: 60            optional: seconds (default 120)
 //! ```
 //!
@@ -32,6 +33,7 @@ struct Case {
     exit: i32,
     codes: Vec<String>,
     stderr: Vec<String>,
+    stdout: Vec<String>,
     timeout: Duration,
 }
 
@@ -39,6 +41,7 @@ fn parse(path: &Path) -> Result<Case, String> {
     let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
     let text = String::from_utf8_lossy(&bytes);
     let (mut args, mut exit, mut codes, mut stderr, mut timeout) = (None, None, Vec::new(), Vec::new(), 120);
+    let mut stdout = Vec::new();
     let mut header_lines = 0;
     for line in text.lines() {
         let Some(rest) = line.strip_prefix("// ") else { break };
@@ -50,6 +53,7 @@ fn parse(path: &Path) -> Result<Case, String> {
             "exit" => exit = Some(value.parse().map_err(|_| format!("exit `{value}` is not a number"))?),
             "code" => codes.push(value.to_string()),
             "stderr" => stderr.push(value.to_string()),
+            "stdout" => stdout.push(value.to_string()),
             "timeout" => timeout = value.parse().map_err(|_| format!("timeout `{value}` is not a number"))?,
             _ => {}
         }
@@ -65,6 +69,7 @@ fn parse(path: &Path) -> Result<Case, String> {
         exit: exit.ok_or("no `// exit:` line")?,
         codes,
         stderr,
+        stdout,
         timeout: Duration::from_secs(timeout),
     })
 }
@@ -75,10 +80,17 @@ fn run(case: &Case) -> Result<(), String> {
         .args(&case.args)
         .arg(&case.last)
         .stdin(Stdio::null())
-        .stdout(Stdio::null())
+        .stdout(if case.stdout.is_empty() { Stdio::null() } else { Stdio::piped() })
         .stderr(Stdio::piped())
         .spawn()
         .map_err(|e| e.to_string())?;
+    let out_reader = child.stdout.take().map(|mut pipe| {
+        std::thread::spawn(move || {
+            let mut s = Vec::new();
+            let _ = pipe.read_to_end(&mut s);
+            s
+        })
+    });
     let mut pipe = child.stderr.take().expect("piped stderr");
     let reader = std::thread::spawn(move || {
         let mut s = Vec::new();
@@ -113,6 +125,13 @@ fn run(case: &Case) -> Result<(), String> {
     for t in &case.stderr {
         if !err.contains(t.as_str()) {
             return Err(format!("no `{t}` in stderr:\n{err}"));
+        }
+    }
+    let out = out_reader.map(|r| r.join().unwrap_or_default()).unwrap_or_default();
+    let out = String::from_utf8_lossy(&out);
+    for t in &case.stdout {
+        if !out.contains(t.as_str()) {
+            return Err(format!("no `{t}` in stdout:\n{:.2000}", out));
         }
     }
     if let Some(c) = err.chars().find(|&c| c.is_control() && c != '\n') {

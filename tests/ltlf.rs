@@ -627,3 +627,31 @@ fn opq_ltlf_reports_bad_formulas() {
     assert!(out.is_empty());
     assert!(err.contains("opq::syntax"), "{err}");
 }
+
+#[test]
+fn the_compositional_construction_agrees_with_progression() {
+    // Two independent constructions of the same minimal DFA (numbered canonically, so
+    // equal languages give equal tables): bottom-up over minimized sub-DFAs, and formula
+    // progression over BDDs, on random formulas and on the shapes that made progression
+    // build far more states than the minimal DFA has.
+    let mut rng = Rng::new(0xC0_4905E_u64);
+    let mut formulas: Vec<Formula> = (0..1500).map(|_| random::formula(&mut rng, 6, &ATOMS)).collect();
+    for s in [
+        "F (X X X a & !b)",
+        "G (a -> X X X X b)",
+        "(a U X X b) R (c -> X WX X a)",
+        "F (WX ((true U a | a) R (b -> X X WX WX X X G WX G a))) <-> X c",
+        "!(G G WX G X X !X F F X X G !c U (a R b))",
+        "a U b U c U a U b",
+        "a R b R c R a",
+        "WX WX X G G WX a",
+        "last | X last | F last",
+    ] {
+        formulas.push(parse_formula(s).unwrap());
+    }
+    for f in &formulas {
+        let built = compile(f);
+        let by_progression = ltlf::compile_by_progression(f, opq::limit::Limits::default()).expect("within the limits");
+        assert_eq!(built, by_progression, "{f}");
+    }
+}

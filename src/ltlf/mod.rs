@@ -1,6 +1,9 @@
 //! Stage 4: LTLf to the minimal complete DFA (semantics.md §2).
 //!
-//! The DFA is built directly by formula progression: after reading a letter `σ` of a
+//! The DFA is built bottom up from the minimal DFAs of the subformulas (`compose.rs`),
+//! which keeps every intermediate automaton near the minimal one. The construction
+//! below, kept as an independent cross-check ([`compile_by_progression`]), is the
+//! original one; it builds the DFA directly by formula progression: after reading a letter `σ` of a
 //! non-empty trace, `prog(φ, σ)` is what the rest of the trace must satisfy
 //! (`σ·w ⊨ φ` iff `w ⊨ prog(φ, σ)` for every non-empty `w`), and `end(φ, σ)` says
 //! whether the trace may end here (`σ ⊨ φ`). A DFA state is the pair (obligation,
@@ -20,6 +23,7 @@
 //! atom `j` holds iff bit `j` of `k` is set. Nothing here looks at the propositions of a
 //! scenario beyond those the formula mentions.
 
+mod compose;
 pub mod eval;
 pub mod random;
 pub mod render;
@@ -33,16 +37,16 @@ use crate::syntax::ast::{Formula, FormulaKind};
 /// The most atoms a formula may mention: its alphabet has `2^atoms` letters.
 pub const MAX_ATOMS: usize = 16;
 
-/// Transitions (states × letters) of a formula's unminimized DFA allowed per state of
-/// `--max-states` (4,000,000 at the default): sixteen atoms and many temporal
+/// Transitions (states × letters) of any one automaton of the construction allowed per
+/// state of `--max-states` (4,000,000 at the default): sixteen atoms and many temporal
 /// subformulas could otherwise ask for billions.
 pub const DFA_ENTRIES_PER_STATE: usize = 2;
 
-/// Memoized construction results (BDD nodes, `ite`, progression and may-end entries)
-/// allowed per state of `--max-states` (4,000,000 at the default, about a second and
-/// 150 MB). The unminimized DFA can be far larger than the minimal one (a 91-byte
-/// formula reaches 500,000 states for a minimal 6,600), and the work per state grows
-/// with the temporal subformulas, so the states alone do not bound the time.
+/// Construction steps allowed per state of `--max-states` (4,000,000 at the default):
+/// the transitions of all the automata built on the way, one per subformula and a few
+/// more for `F`, `G`, `U`, `R` (see `compose.rs`). Each is minimized before it is used,
+/// so they stay near the size of the minimal DFA (the fuzzer's formulas: 6,629 and
+/// 7,835 states, at most 550,000 steps).
 pub const WORK_PER_STATE: usize = 2;
 
 /// The construction's two budgets under `limits`.
@@ -97,9 +101,9 @@ pub fn compile_within(f: &Formula, limits: Limits) -> Result<LtlfDfa, Diagnostic
         .help("group propositions under one label or region, or split the formula"));
     }
     let (max_entries, max_work) = budgets(limits);
-    let mut b = Builder::new(aps.len() as u32);
-    let root = b.lower(f, &aps);
-    let dfa = b.build_dfa(root, max_entries, max_work).map_err(|over| {
+    let mut budget = compose::Budget { max_entries, max_work, work: 0, largest: 0 };
+    let built = compose::build(f, &aps, &mut budget);
+    let dfa = built.map_err(|over| {
         let letters = 1u64 << aps.len();
         let message = match over {
             Over::Entries => format!(
@@ -110,7 +114,7 @@ pub fn compile_within(f: &Formula, limits: Limits) -> Result<LtlfDfa, Diagnostic
             Over::Work => format!(
                 "the formula's automaton passed the limit of {} construction steps while being built ({} states so far)",
                 group(max_work as u64),
-                group(b.n_built as u64)
+                group(budget.largest as u64)
             ),
         };
         Diagnostic::error(Code::Limit, message).at(f.span, "its automaton is too large").help(format!(
@@ -120,6 +124,27 @@ pub fn compile_within(f: &Formula, limits: Limits) -> Result<LtlfDfa, Diagnostic
         ))
     })?;
     Ok(LtlfDfa { aps, dfa: minimize(&dfa) })
+}
+
+/// The same minimal DFA by formula progression over BDDs (the construction before the
+/// compositional one, kept as an independent cross-check for the tests), or `None` past
+/// the budgets of `limits`.
+#[doc(hidden)]
+pub fn compile_by_progression(f: &Formula, limits: Limits) -> Option<LtlfDfa> {
+    let mut aps: Vec<String> = Vec::new();
+    f.for_each_atom(&mut |a, _| {
+        if !aps.iter().any(|x| x == a) {
+            aps.push(a.to_string());
+        }
+    });
+    if aps.len() > MAX_ATOMS {
+        return None;
+    }
+    let (max_entries, max_work) = budgets(limits);
+    let mut b = Builder::new(aps.len() as u32);
+    let root = b.lower(f, &aps);
+    let dfa = b.build_dfa(root, max_entries, max_work).ok()?;
+    Some(LtlfDfa { aps, dfa: minimize(&dfa) })
 }
 
 /// Which budget the construction ran past.
