@@ -273,8 +273,9 @@ fn show_stage(stage: &str) {
     let _ = err.flush();
 }
 
+/// Progress on stderr: on a terminal only, and not under `--quiet`.
 fn progress() -> Option<fn(&str)> {
-    std::io::stderr().is_terminal().then_some(show_stage as fn(&str))
+    (std::io::stderr().is_terminal() && !output::quiet()).then_some(show_stage as fn(&str))
 }
 
 /// Clears the progress line before anything else is written to stderr.

@@ -185,6 +185,11 @@ pub fn set_quiet(quiet: bool) {
     QUIET.store(quiet, std::sync::atomic::Ordering::Relaxed);
 }
 
+/// Whether `--quiet` was given (no progress either).
+pub fn quiet() -> bool {
+    QUIET.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Renders diagnostics of the file `name` (with its `source`) on stderr (errors only under
 /// `--quiet`).
 pub fn report(diags: &[Diagnostic], name: &str, source: &str) {

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 const WAIT: Duration = Duration::from_secs(60);
 const URI: &str = "file:///tmp/opq-lsp-hostile/scenario.opq";
-const SMALL: &str = "scenario s\nstates a b\nactions go\ninitial a\ntransitions {\n  a go -> b\n  b go -> b\n}\nobserve { a | b }\ntask F b\nsecret F a\n";
+const SMALL: &str = "scenario s\nstates a b\nactions go\ninitial a\ntransitions {\n  a go -> b\n  b go -> b\n}\nobserve { a | b }\ntask F b\nsecret F a\nobjective opacity\nthresholds 0.5\n";
 
 struct Server {
     child: Child,
