@@ -9,7 +9,7 @@ use crate::pipeline::{self, Options};
 use crate::report::compile::{self as fmt, GivenThreshold, TableOptions, View};
 use crate::syntax::ast::Objective;
 use clap::{Parser, Subcommand, ValueEnum};
-use std::io::{IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(Parser, Debug)]
@@ -266,23 +266,14 @@ enum Command {
 
 pub use crate::output::stderr_style;
 
-/// Shows the stage a long compile is in, on one line of stderr, on a terminal only.
-fn show_stage(stage: &str) {
-    let mut err = std::io::stderr().lock();
-    let _ = write!(err, "\r\x1b[2Kopq: {stage}…");
-    let _ = err.flush();
-}
-
-/// Progress on stderr: on a terminal only, and not under `--quiet`.
+/// Progress on stderr: on a terminal only, and not under `--quiet` (`src/progress.rs`).
 fn progress() -> Option<fn(&str)> {
-    (std::io::stderr().is_terminal() && !output::quiet()).then_some(show_stage as fn(&str))
+    crate::progress::hook()
 }
 
 /// Clears the progress line before anything else is written to stderr.
 fn clear_progress() {
-    if std::io::stderr().is_terminal() {
-        let _ = std::io::stderr().write_all(b"\r\x1b[2K");
-    }
+    crate::progress::clear();
 }
 
 pub(crate) fn report(diags: &[Diagnostic], name: &str, source: &str) {
@@ -416,7 +407,9 @@ pub fn main() -> i32 {
         }
     };
     output::set_quiet(cli.quiet);
-    run(cli.command)
+    let code = run(cli.command);
+    clear_progress();
+    code
 }
 
 fn run(cmd: Command) -> i32 {

@@ -27,6 +27,7 @@ pub mod parallel;
 pub mod pipeline;
 pub mod policy;
 pub mod product;
+pub mod progress;
 pub mod report;
 pub mod rng;
 pub mod sim;
