@@ -182,6 +182,10 @@ enum Command {
     /// Compile, then run each policy on the MDP and compare the frequencies with the LP.
     Simulate {
         file: PathBuf,
+        /// Simulate the policies of this file (as `opq evaluate --policy` reads it) instead
+        /// of compiling; `--threshold` picks among them, the exact evaluation is the reference.
+        #[arg(long)]
+        policy: Option<PathBuf>,
         /// Override the file's objective.
         #[arg(long, value_enum)]
         objective: Option<ObjectiveArg>,
@@ -581,9 +585,22 @@ fn run(cmd: Command) -> i32 {
         Command::ExplainPlay { file, threshold, seed, objective, variant } => picture_command(&file, None, |src| {
             crate::report::witness::command(src, &threshold, seed, objective.map(Into::into), variant.as_deref())
         }),
-        Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver, max_states } => {
+        Command::Simulate { file, policy, objective, threshold, runs, seed, format, variant, solver, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
-            simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits)
+            match policy {
+                Some(policy) => crate::sim::cli::simulate_policy_file(
+                    &file,
+                    &policy,
+                    objective.map(Into::into),
+                    threshold,
+                    runs,
+                    seed,
+                    format == Some(ReportFormat::Json) || (format.is_none() && !std::io::stdout().is_terminal()),
+                    variant,
+                    limits,
+                ),
+                None => simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits),
+            }
         }
         Command::Evaluate { file, policy, uniform, threshold, format, variant, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };

@@ -9,11 +9,12 @@
 //! fixed rules (6 digits in tables, full precision in JSON and CSV), thresholds as the
 //! user wrote them, so equal inputs give byte-identical output.
 
-use super::knowledge::{Knowledge, observer_knowledge};
+use super::knowledge::{MemoryNames, letter_name, observer_knowledge};
 use crate::pipeline::{Compiled, ThresholdResult};
 use crate::product::{START, STOP, TOP};
 use serde::Serialize;
 use serde::ser::SerializeMap;
+use serde_json::value::RawValue;
 use std::fmt::Write;
 
 /// Possible states listed by name before the list is cut, in the table.
@@ -24,8 +25,9 @@ pub struct View<'a> {
     pub c: &'a Compiled,
     /// Each threshold as the user wrote it.
     pub labels: Vec<String>,
-    /// The observer's knowledge per opaque-DFA state.
-    pub knowledge: Vec<Knowledge>,
+    /// The names of the memory: the observer's knowledge per opaque-DFA state, the task
+    /// states as done / not yet.
+    pub names: MemoryNames,
 }
 
 impl<'a> View<'a> {
@@ -34,7 +36,9 @@ impl<'a> View<'a> {
     pub fn new(c: &'a Compiled, source: &str, given: Option<&[String]>) -> Self {
         let labels = threshold_labels(c, source, given);
         let knowledge = observer_knowledge(&c.mdp, &c.secret, &c.opaque);
-        View { c, labels, knowledge }
+        let task_states: Vec<u32> = c.product.states.iter().map(|v| v.task).collect();
+        let names = MemoryNames::with_knowledge(knowledge, &c.task, &c.opaque, &task_states);
+        View { c, labels, names }
     }
 
     fn label(&self, i: usize) -> String {
@@ -176,7 +180,7 @@ fn full_policy(s: &mut String, view: &View, head: &str, rows: &[RowView]) {
     opaque.dedup();
     let _ = writeln!(s, "  opaque states (what the observer knows: the secret; where the robot may be):");
     for q in opaque {
-        let k = &view.knowledge[q as usize];
+        let k = &view.names.knowledge[q as usize];
         let _ = writeln!(
             s,
             "  {:>6}  secret {}; robot in {}",
@@ -305,6 +309,43 @@ struct Row {
     task_done: bool,
     /// What the observer knows of the secret at `opaque_state`.
     observer_secret: String,
+    /// The names of the memory a person can edit (`opq evaluate --policy` reads them).
+    task: String,
+    observer: ObserverName,
+}
+
+/// An opaque-DFA state named by what the observer knows (see [`MemoryNames`]).
+#[derive(Serialize)]
+struct ObserverName {
+    secret: String,
+    /// The lists are written on one line each (they can be long, and there is one per row).
+    robot_in: Box<RawValue>,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    stopped: bool,
+    /// A shortest observation word to the state, where another has the same description.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seen: Option<Box<RawValue>>,
+}
+
+/// A list of names as one line of JSON.
+fn inline(names: &[String]) -> Box<RawValue> {
+    let text = serde_json::to_string(names).expect("serializing strings cannot fail");
+    RawValue::from_string(text).expect("serde_json writes valid JSON")
+}
+
+fn observer_name(view: &View, q: u32) -> ObserverName {
+    let c = view.c;
+    let k = &view.names.knowledge[q as usize];
+    let seen = view.names.needs_word(q).then(|| {
+        let w = view.names.word(&c.opaque, q).unwrap_or_default();
+        inline(&w.iter().map(|&l| letter_name(&c.mdp, &c.opaque, l)).collect::<Vec<_>>())
+    });
+    ObserverName {
+        secret: k.secret.describe_outcomes(),
+        robot_in: inline(&k.state_names(&c.mdp, &c.start_name)),
+        stopped: k.stopped,
+        seen,
+    }
 }
 
 pub(crate) fn policy_rows(c: &Compiled, r: &ThresholdResult) -> Vec<RowView> {
@@ -366,7 +407,7 @@ struct Json<'a> {
 /// byte-identical output across runs.
 pub fn json(view: &View, timings: bool) -> String {
     let c = view.c;
-    let describe = |q: u32| view.knowledge[q as usize].secret.describe();
+    let describe = |q: u32| view.names.knowledge[q as usize].secret.describe();
     let mut used: Vec<u32> = Vec::new();
     let results = c
         .results
@@ -384,6 +425,8 @@ pub fn json(view: &View, timings: bool) -> String {
                     Row {
                         task_done: task_done(c, v.task_state),
                         observer_secret: describe(v.opaque_state),
+                        task: view.names.task_name(v.task_state).to_string(),
+                        observer: observer_name(view, v.opaque_state),
                         mdp_state: v.mdp_state,
                         task_state: v.task_state,
                         opaque_state: v.opaque_state,
@@ -399,7 +442,7 @@ pub fn json(view: &View, timings: bool) -> String {
     let observer = used
         .into_iter()
         .map(|q| {
-            let k = &view.knowledge[q as usize];
+            let k = &view.names.knowledge[q as usize];
             ObserverJson {
                 opaque_state: q,
                 secret: k.secret.describe(),

@@ -30,6 +30,16 @@ impl SecretKnowledge {
     /// `satisfied`, `violated`, `open`, or several of them joined by ` or ` (an opaque-DFA
     /// state merges estimates with the same opaque futures, which may differ here).
     pub fn describe(self) -> String {
+        let mut text = self.describe_outcomes();
+        if self.lost {
+            text.push_str(" (opacity lost: no continuation leaves the observer unsure)");
+        }
+        text
+    }
+
+    /// [`Self::describe`] without the note on lost opacity: the part of an observer's
+    /// name in a policy file (see [`MemoryNames`]).
+    pub fn describe_outcomes(self) -> String {
         let mut v = Vec::new();
         if self.surely_satisfied {
             v.push("surely satisfied");
@@ -40,15 +50,33 @@ impl SecretKnowledge {
         if self.open {
             v.push("still open");
         }
-        let mut text = match v.len() {
+        match v.len() {
             0 => "unreached".to_string(),
             1 => v[0].to_string(),
             n => format!("{} or {}", v[..n - 1].join(", "), v[n - 1]),
-        };
-        if self.lost {
-            text.push_str(" (opacity lost: no continuation leaves the observer unsure)");
         }
-        text
+    }
+
+    /// Reads what [`Self::describe_outcomes`] writes (the parts in any order, joined by
+    /// `,` or `or`); `Err` names the part it does not know.
+    pub fn parse_outcomes(text: &str) -> Result<SecretKnowledge, String> {
+        let mut k = SecretKnowledge::default();
+        for part in text.split(',').flat_map(|p| p.split(" or ")) {
+            let part = part.trim();
+            match part {
+                "surely satisfied" => k.surely_satisfied = true,
+                "surely violated" => k.surely_violated = true,
+                "still open" => k.open = true,
+                "" => {}
+                other => return Err(other.to_string()),
+            }
+        }
+        Ok(k)
+    }
+
+    /// The outcomes alone, for comparing names (`lost` follows from the state).
+    fn outcomes(self) -> (bool, bool, bool) {
+        (self.surely_satisfied, self.surely_violated, self.open)
     }
 }
 
@@ -195,4 +223,157 @@ pub fn observer_knowledge(mdp: &Mdp, secret: &LtlfDfa, opaque: &OpaqueDfa) -> Ve
         k.states = s;
     }
     out
+}
+
+/// Names of the policy's memory a person can read and write (issue 12, item 3): the task
+/// DFA state as `done` / `not yet`, and an opaque-DFA state by what the observer knows
+/// there (the secret's outcomes it still thinks possible, the MDP states it thinks the
+/// robot may be in, whether the play has stopped) and, where two states share that
+/// description, by a shortest observation word that leads to it (which names it
+/// uniquely: the opaque DFA is deterministic).
+pub struct MemoryNames {
+    pub knowledge: Vec<Knowledge>,
+    /// Breadth-first tree of the opaque DFA from its initial state: `(parent, letter)`,
+    /// `u32::MAX` for the initial state and states no word reaches.
+    parent: Vec<(u32, u32)>,
+    /// The description of an opaque-DFA state is shared with another reached state.
+    shared: Vec<bool>,
+    /// The name of each task DFA state.
+    task_names: Vec<String>,
+}
+
+/// What a name compares: the outcomes, the possible states, start and stop.
+type Key<'a> = ((bool, bool, bool), &'a [u32], bool, bool);
+
+fn key(k: &Knowledge) -> Key<'_> {
+    (k.secret.outcomes(), &k.states, k.start, k.stopped)
+}
+
+impl MemoryNames {
+    /// `task_states`: the task DFA states the product MDP holds (a class with one of
+    /// them is named by the class alone).
+    pub fn new(mdp: &Mdp, task: &LtlfDfa, secret: &LtlfDfa, opaque: &OpaqueDfa, task_states: &[u32]) -> Self {
+        Self::with_knowledge(observer_knowledge(mdp, secret, opaque), task, opaque, task_states)
+    }
+
+    pub fn with_knowledge(knowledge: Vec<Knowledge>, task: &LtlfDfa, opaque: &OpaqueDfa, task_states: &[u32]) -> Self {
+        let d = &opaque.dfa;
+        let n = d.n_states();
+        let mut parent = vec![(u32::MAX, u32::MAX); n];
+        let mut seen = vec![false; n];
+        seen[d.initial as usize] = true;
+        let mut queue = std::collections::VecDeque::from([d.initial]);
+        while let Some(q) = queue.pop_front() {
+            for l in 0..d.n_letters {
+                if Some(l) == opaque.silent {
+                    continue;
+                }
+                let t = d.next(q, l);
+                if !std::mem::replace(&mut seen[t as usize], true) {
+                    parent[t as usize] = (q, l);
+                    queue.push_back(t);
+                }
+            }
+        }
+        let mut count: FxMap<Key, u32> = FxMap::default();
+        for k in &knowledge {
+            *count.entry(key(k)).or_insert(0) += 1;
+        }
+        let shared = knowledge.iter().map(|k| count[&key(k)] > 1).collect();
+        let mut per_class = [0u32; 2];
+        let mut present = vec![false; task.dfa.n_states()];
+        for &t in task_states {
+            if !std::mem::replace(&mut present[t as usize], true) {
+                per_class[task.dfa.accepting[t as usize] as usize] += 1;
+            }
+        }
+        let task_names = (0..task.dfa.n_states())
+            .map(|t| {
+                let done = task.dfa.accepting[t];
+                let class = if done { "done" } else { "not yet" };
+                if per_class[done as usize] > 1 { format!("{class} ({t})") } else { class.to_string() }
+            })
+            .collect();
+        MemoryNames { knowledge, parent, shared, task_names }
+    }
+
+    pub fn task_name(&self, t: u32) -> &str {
+        &self.task_names[t as usize]
+    }
+
+    /// The task DFA states a name means: `done`, `not yet`, or either with ` (N)`.
+    pub fn task_states(&self, task: &LtlfDfa, name: &str) -> Result<Vec<u32>, String> {
+        let name = name.trim();
+        let (class, number) = match name.split_once('(') {
+            Some((c, rest)) => {
+                let n = rest.strip_suffix(')').and_then(|x| x.trim().parse::<u32>().ok());
+                (c.trim(), Some(n.ok_or_else(|| format!("`{name}` has no task state number in its parentheses"))?))
+            }
+            None => (name, None),
+        };
+        let done = match class {
+            "done" => true,
+            "not yet" => false,
+            _ => return Err(format!("the task state is `done` or `not yet`, not `{class}`")),
+        };
+        let n = task.dfa.n_states() as u32;
+        match number {
+            Some(t) if t >= n || task.dfa.accepting[t as usize] != done => {
+                Err(format!("the task DFA has no `{class}` state {t}"))
+            }
+            Some(t) => Ok(vec![t]),
+            None => Ok((0..n).filter(|&t| task.dfa.accepting[t as usize] == done).collect()),
+        }
+    }
+
+    /// Whether the observer's description at `q` is shared, so that its name needs the word.
+    pub fn needs_word(&self, q: u32) -> bool {
+        self.shared[q as usize]
+    }
+
+    /// A shortest observation word (opaque-DFA letters) leading to `q`; `None` if no
+    /// word does.
+    pub fn word(&self, opaque: &OpaqueDfa, q: u32) -> Option<Vec<u32>> {
+        let mut w = Vec::new();
+        let mut at = q;
+        while at != opaque.dfa.initial {
+            let (p, l) = self.parent[at as usize];
+            if p == u32::MAX {
+                return None;
+            }
+            w.push(l);
+            at = p;
+        }
+        w.reverse();
+        Some(w)
+    }
+
+    /// The opaque-DFA states whose description is `outcomes`, `states`, `start`, `stopped`
+    /// (each `None`: any).
+    pub fn matching(
+        &self,
+        outcomes: Option<SecretKnowledge>,
+        states: Option<(&[u32], bool)>,
+        stopped: Option<bool>,
+    ) -> Vec<u32> {
+        (0..self.knowledge.len() as u32)
+            .filter(|&q| {
+                let k = &self.knowledge[q as usize];
+                outcomes.is_none_or(|o| o.outcomes() == k.secret.outcomes())
+                    && states.is_none_or(|(s, start)| s == k.states.as_slice() && start == k.start)
+                    && stopped.is_none_or(|b| b == k.stopped)
+            })
+            .collect()
+    }
+}
+
+/// The name of an opaque-DFA letter: an observation of the MDP, `⋊` or `⋉`.
+pub fn letter_name(mdp: &Mdp, opaque: &OpaqueDfa, l: u32) -> String {
+    if l == opaque.n_obs {
+        "⋊".into()
+    } else if l == opaque.n_obs + 1 {
+        "⋉".into()
+    } else {
+        mdp.obs_names[l as usize].clone()
+    }
 }

@@ -10,9 +10,13 @@
 use super::Model;
 use crate::diag::{Code, Diagnostic, Span, suggest};
 use crate::product::{ProductMdp, START, STOP, TOP};
+use crate::report::knowledge::{MemoryNames, SecretKnowledge, letter_name};
 use serde::Deserialize;
 use serde::de::{MapAccess, Visitor};
+use serde_json::value::RawValue;
+use std::cell::OnceCell;
 use std::collections::HashMap;
+use std::fmt::Write;
 
 /// Probabilities of a row must sum to 1 within this.
 pub const SUM_TOLERANCE: f64 = 1e-6;
@@ -36,31 +40,59 @@ pub struct PolicyFile {
 }
 
 #[derive(Deserialize)]
-struct FileJson {
+struct FileJson<'a> {
     #[serde(default)]
     scenario: Option<String>,
     #[serde(default)]
     objective: Option<String>,
-    results: Vec<ResultJson>,
+    #[serde(borrow)]
+    results: Vec<ResultJson<'a>>,
 }
 
 #[derive(Deserialize)]
-struct ResultJson {
+struct ResultJson<'a> {
     #[serde(default)]
     threshold: Option<f64>,
     #[serde(default)]
     value: Option<f64>,
     #[serde(default)]
     task_probability: Option<f64>,
-    policy: Vec<RowJson>,
+    /// Rows are read one by one, so that each error points into its row.
+    #[serde(borrow)]
+    policy: Vec<&'a RawValue>,
 }
 
+/// A row: the MDP state by name, the memory by numbers (`task_state`, `opaque_state`),
+/// by names (`task`, `observer`, see [`MemoryNames`]), both or neither (then the row
+/// must fit one product state alone). Other fields (`occupancy`, ...) are ignored.
 #[derive(Deserialize)]
-struct RowJson {
-    mdp_state: String,
-    task_state: u32,
-    opaque_state: u32,
-    actions: Entries,
+struct RowJson<'a> {
+    #[serde(borrow)]
+    mdp_state: &'a RawValue,
+    #[serde(default, borrow)]
+    task_state: Option<&'a RawValue>,
+    #[serde(default, borrow)]
+    opaque_state: Option<&'a RawValue>,
+    #[serde(default, borrow)]
+    task: Option<&'a RawValue>,
+    #[serde(default, borrow)]
+    observer: Option<&'a RawValue>,
+    #[serde(borrow)]
+    actions: &'a RawValue,
+}
+
+/// An observer's knowledge by name: any of its parts; `seen` alone names a state.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObserverJson<'a> {
+    #[serde(default, borrow)]
+    secret: Option<&'a RawValue>,
+    #[serde(default, borrow)]
+    robot_in: Option<&'a RawValue>,
+    #[serde(default, borrow)]
+    stopped: Option<&'a RawValue>,
+    #[serde(default, borrow)]
+    seen: Option<&'a RawValue>,
 }
 
 /// A JSON object read as its list of entries, in file order, duplicates kept (so that
@@ -97,6 +129,230 @@ fn policy_error(msg: impl Into<String>) -> Diagnostic {
     Diagnostic::error(Code::Policy, msg)
 }
 
+/// Where `raw` lies in `text` (it was borrowed from it).
+fn span_of(text: &str, raw: &RawValue) -> Span {
+    let at = (raw.get().as_ptr() as usize).saturating_sub(text.as_ptr() as usize).min(text.len());
+    Span::new(at, (at + raw.get().len()).min(text.len()))
+}
+
+/// A serde_json error inside `raw`, at its place in `text`, without serde's own position.
+fn json_error(text: &str, raw: &RawValue, e: &serde_json::Error) -> (String, Span) {
+    let base = span_of(text, raw).start;
+    let at = (base + offset(raw.get(), e.line(), e.column())).min(text.len());
+    let msg = e.to_string();
+    let msg = msg.split(" at line ").next().unwrap_or(&msg).to_string();
+    (msg, Span::new(at, (at + 1).min(text.len())))
+}
+
+/// Reads one field's value; a wrong type is an error at the value.
+fn field<'a, T: Deserialize<'a>>(text: &str, raw: &'a RawValue, at: &str, what: &str) -> Result<T, Diagnostic> {
+    serde_json::from_str(raw.get()).map_err(|e| {
+        let (m, _) = json_error(text, raw, &e);
+        policy_error(format!("{at}: `{what}` is not {}: {m}", expected(what)))
+            .at(span_of(text, raw), "here")
+            .help(format!("`{what}` is {}", expected(what)))
+    })
+}
+
+fn expected(what: &str) -> &'static str {
+    match what {
+        "mdp_state" => "a state's name (a string)",
+        "task_state" | "opaque_state" => "a state number (as `opq compile --format json` writes it)",
+        "task" => "a string: `done` or `not yet`",
+        "observer" => "an object with `secret`, `robot_in`, `stopped` or `seen`",
+        "secret" => "a string such as `still open` or `surely satisfied`",
+        "robot_in" => "a list of state names",
+        "stopped" => "true or false",
+        "seen" => "a list of observation names (`⋊` first)",
+        "actions" => "an object mapping action names to probabilities",
+        _ => "of the right type",
+    }
+}
+
+/// A list of names, each with its place in `text`.
+fn name_list(text: &str, raw: &RawValue, at: &str, what: &str) -> Result<Vec<(String, Span)>, Diagnostic> {
+    let items: Vec<&RawValue> = field(text, raw, at, what)?;
+    items.into_iter().map(|r| field::<String>(text, r, at, what).map(|n| (n, span_of(text, r)))).collect()
+}
+
+/// The product states of each MDP state (index `n` for `⊤`), in id order.
+fn by_mdp_state(p: &ProductMdp, n: usize) -> (Vec<u32>, Vec<u32>) {
+    let idx = |s: u32| if s == TOP { n } else { s as usize };
+    let mut start = vec![0u32; n + 2];
+    for v in &p.states {
+        start[idx(v.mdp) + 1] += 1;
+    }
+    for i in 0..=n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut ids = vec![0u32; p.n_states()];
+    for (i, v) in p.states.iter().enumerate() {
+        let k = &mut fill[idx(v.mdp)];
+        ids[*k as usize] = i as u32;
+        *k += 1;
+    }
+    (start, ids)
+}
+
+/// What resolving the names of one row needs, built once for the file.
+struct Resolver<'m> {
+    m: &'m Model<'m>,
+    names: MemoryNames,
+    obs_id: HashMap<&'m str, u32>,
+    state_id: HashMap<&'m str, u32>,
+}
+
+impl<'m> Resolver<'m> {
+    fn new(m: &'m Model<'m>) -> Self {
+        let task_states: Vec<u32> = m.product.states.iter().map(|v| v.task).collect();
+        let names = MemoryNames::new(m.mdp, m.task, m.secret, m.opaque, &task_states);
+        let obs_id = m.mdp.obs_names.iter().enumerate().map(|(i, n)| (n.as_str(), i as u32)).collect();
+        let state_id = m.mdp.state_names.iter().enumerate().map(|(i, n)| (n.as_str(), i as u32)).collect();
+        Resolver { m, names, obs_id, state_id }
+    }
+
+    /// A product state's memory by name, as a row would write it.
+    fn describe(&self, v: u32, with_word: bool) -> String {
+        let (m, st) = (self.m, self.m.product.states[v as usize]);
+        let k = &self.names.knowledge[st.opaque as usize];
+        let list = |v: Vec<String>| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(",");
+        let mut o = format!(
+            "\"secret\": {:?}, \"robot_in\": [{}]",
+            k.secret.describe_outcomes(),
+            list(k.state_names(m.mdp, &m.checked.start_name))
+        );
+        if k.stopped {
+            o.push_str(", \"stopped\": true");
+        }
+        if (with_word || self.names.needs_word(st.opaque))
+            && let Some(w) = self.names.word(m.opaque, st.opaque)
+        {
+            let w: Vec<String> = w.iter().map(|&l| letter_name(m.mdp, m.opaque, l)).collect();
+            let _ = write!(o, ", \"seen\": [{}]", list(w));
+        }
+        format!("\"task\": {:?}, \"observer\": {{{o}}}", self.names.task_name(st.task))
+    }
+
+    /// The opaque-DFA states an `observer` object names (sorted).
+    fn observer(&self, text: &str, raw: &RawValue, at: &str) -> Result<Vec<u32>, Vec<Diagnostic>> {
+        let (m, names) = (self.m, &self.names);
+        let o: ObserverJson = serde_json::from_str(raw.get()).map_err(|e| {
+            let (msg, span) = json_error(text, raw, &e);
+            vec![policy_error(format!("{at}: the observer's knowledge is not readable: {msg}")).at(span, "here").help(
+                "`observer` is an object with `secret` (e.g. \"still open\"), `robot_in` (state names), `stopped` and `seen` (observation names)",
+            )]
+        })?;
+        let mut errors = Vec::new();
+        let outcomes = match o.secret.map(|r| (r, field::<String>(text, r, at, "secret"))) {
+            None => None,
+            Some((_, Err(d))) => {
+                errors.push(d);
+                None
+            }
+            Some((r, Ok(t))) => match SecretKnowledge::parse_outcomes(&t) {
+                Ok(k) => Some(k),
+                Err(part) => {
+                    errors.push(
+                        policy_error(format!("{at}: unknown secret status `{part}`"))
+                            .at(span_of(text, r), "here")
+                            .help("the secret is `surely satisfied`, `surely violated`, `still open`, or several joined by `or`"),
+                    );
+                    None
+                }
+            },
+        };
+        let states = match o.robot_in.map(|r| name_list(text, r, at, "robot_in")) {
+            None => None,
+            Some(Err(d)) => {
+                errors.push(d);
+                None
+            }
+            Some(Ok(list)) => {
+                let (mut ids, mut start) = (Vec::new(), false);
+                for (n, span) in &list {
+                    if *n == m.checked.start_name {
+                        start = true;
+                    } else if let Some(&s) = self.state_id.get(n.as_str()) {
+                        ids.push(s);
+                    } else {
+                        let d = policy_error(format!("{at}: unknown state `{n}` in `robot_in`"))
+                            .at(*span, "not a state of the scenario");
+                        errors.push(match suggest(n, m.mdp.state_names.iter().map(String::as_str)) {
+                            Some(c) => d.help(format!("did you mean `{c}`?")),
+                            None => d.help("`robot_in` lists states of the scenario (and its start state)"),
+                        });
+                    }
+                }
+                ids.sort_unstable();
+                ids.dedup();
+                Some((ids, start))
+            }
+        };
+        let stopped = o.stopped.and_then(|r| field::<bool>(text, r, at, "stopped").map_err(|d| errors.push(d)).ok());
+        let word = match o.seen.map(|r| (r, name_list(text, r, at, "seen"))) {
+            None => None,
+            Some((_, Err(d))) => {
+                errors.push(d);
+                None
+            }
+            Some((r, Ok(list))) => {
+                let mut q = m.opaque.dfa.initial;
+                let mut ok = true;
+                for (n, span) in &list {
+                    let l = match n.as_str() {
+                        "⋊" => m.opaque.n_obs,
+                        "⋉" => m.opaque.n_obs + 1,
+                        n => match self.obs_id.get(n) {
+                            Some(&l) => l,
+                            None => {
+                                let d = policy_error(format!("{at}: unknown observation `{n}` in `seen`"))
+                                    .at(*span, "not an observation of the scenario");
+                                errors.push(match suggest(n, m.mdp.obs_names.iter().map(String::as_str)) {
+                                    Some(c) => d.help(format!("did you mean `{c}`?")),
+                                    None => d.help("`seen` lists the scenario's observations, `⋊` (the start) first"),
+                                });
+                                ok = false;
+                                break;
+                            }
+                        },
+                    };
+                    q = m.opaque.dfa.next(q, l);
+                }
+                ok.then_some((r, q))
+            }
+        };
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+        let fits = names.matching(outcomes, states.as_ref().map(|(s, b)| (s.as_slice(), *b)), stopped);
+        if let Some((r, q)) = word {
+            if fits.binary_search(&q).is_err() {
+                let k = &names.knowledge[q as usize];
+                return Err(vec![
+                    policy_error(format!(
+                        "{at}: after `seen` the observer knows: secret {}, robot in [{}]{}; the other parts of `observer` say otherwise",
+                        k.secret.describe_outcomes(),
+                        k.state_names(m.mdp, &m.checked.start_name).join(", "),
+                        if k.stopped { ", stopped" } else { "" }
+                    ))
+                    .at(span_of(text, r), "this word")
+                    .help("correct `secret`, `robot_in` or `stopped`, or leave them out: `seen` alone names the state"),
+                ]);
+            }
+            return Ok(vec![q]);
+        }
+        if fits.is_empty() {
+            return Err(vec![
+                policy_error(format!("{at}: no state of the observer has this knowledge"))
+                    .at(span_of(text, raw), "here")
+                    .help("write the observer's knowledge as `opq compile --format json` does in its rows"),
+            ]);
+        }
+        Ok(fits)
+    }
+}
+
 /// Reads a policy file. Returns the policies and warnings, or every error found.
 pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<Diagnostic>> {
     let file: FileJson = serde_json::from_str(text).map_err(|e| {
@@ -128,7 +384,14 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
         mdp.state_names.iter().enumerate().map(|(i, n)| (n.as_str(), i as u32)).collect();
     let action_id: HashMap<&str, u32> =
         mdp.action_names.iter().enumerate().map(|(i, n)| (n.as_str(), i as u32)).collect();
-    let product_id: HashMap<_, u32> = p.states.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
+    let (at_start, at_ids) = by_mdp_state(p, mdp.n_states());
+    let product_at = |s: u32| {
+        let i = if s == TOP { mdp.n_states() } else { s as usize };
+        &at_ids[at_start[i] as usize..at_start[i + 1] as usize]
+    };
+    // The names are worked out only for a file that uses them (or to explain an error).
+    let resolver: OnceCell<Resolver> = OnceCell::new();
+    let names = || resolver.get_or_init(|| Resolver::new(m));
     let start_name = m.checked.start_name.as_str();
     let stop_name = m.checked.stop_name.as_str();
     let describe = |v: u32| {
@@ -149,43 +412,160 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
         let mut dist: Vec<Vec<(u32, f64)>> = vec![Vec::new(); p.n_states()];
         let mut given = vec![false; p.n_states()];
         let errors_before = errors.len();
-        for (ji, row) in res.policy.iter().enumerate() {
-            let at = format!("{which}, row {} `{}`", ji + 1, row.mdp_state);
-            let s = if row.mdp_state == start_name {
+        for (ji, &raw_row) in res.policy.iter().enumerate() {
+            let row_span = span_of(text, raw_row);
+            let row: RowJson = match serde_json::from_str(raw_row.get()) {
+                Ok(r) => r,
+                Err(e) => {
+                    let (msg, span) = json_error(text, raw_row, &e);
+                    errors.push(
+                        policy_error(format!("{which}, row {}: {msg}", ji + 1)).at(span, "in this row").help(
+                            "a row has `mdp_state`, `actions`, and its memory by number (`task_state`, `opaque_state`) or by name (`task`, `observer`)",
+                        ),
+                    );
+                    continue;
+                }
+            };
+            let mdp_state: String = match field(text, row.mdp_state, &format!("{which}, row {}", ji + 1), "mdp_state") {
+                Ok(n) => n,
+                Err(d) => {
+                    errors.push(d);
+                    continue;
+                }
+            };
+            let at = format!("{which}, row {} `{}`", ji + 1, mdp_state);
+            let s = if mdp_state == start_name {
                 TOP
-            } else if let Some(&s) = state_id.get(row.mdp_state.as_str()) {
+            } else if let Some(&s) = state_id.get(mdp_state.as_str()) {
                 s
             } else {
-                let mut d = policy_error(format!("{at}: unknown state `{}`", row.mdp_state));
-                d = match suggest(&row.mdp_state, mdp.state_names.iter().map(String::as_str)) {
+                let mut d = policy_error(format!("{at}: unknown state `{}`", mdp_state))
+                    .at(span_of(text, row.mdp_state), "not a state of the scenario");
+                d = match suggest(&mdp_state, mdp.state_names.iter().map(String::as_str)) {
                     Some(c) => d.help(format!("did you mean `{c}`?")),
                     None => d.help("the states are those of the scenario (and its start state)"),
                 };
                 errors.push(d);
                 continue;
             };
-            let key = crate::product::ProductState { mdp: s, task: row.task_state, opaque: row.opaque_state };
-            let Some(&v) = product_id.get(&key) else {
-                errors.push(
-                    policy_error(format!(
-                        "{at}: ({}, {}, {}) is not a reachable state of the product MDP",
-                        row.mdp_state, row.task_state, row.opaque_state
-                    ))
-                    .help("the task and opaque state numbers must be those `opq compile` printed for this scenario"),
-                );
-                continue;
+            // The memory: each part by number, by name, both (they must agree) or neither.
+            let mut row_errors = Vec::new();
+            let mut number = |raw: Option<&RawValue>, what: &str| {
+                raw.and_then(|r| field::<u32>(text, r, &at, what).map_err(|d| row_errors.push(d)).ok())
             };
-            if std::mem::replace(&mut given[v as usize], true) {
-                errors.push(policy_error(format!("{at}: the state {} is given twice", describe(v))));
+            let (task_no, opaque_no) = (number(row.task_state, "task_state"), number(row.opaque_state, "opaque_state"));
+            let task_named: Option<Vec<u32>> = row.task.and_then(|r| {
+                let name: String = field(text, r, &at, "task").map_err(|d| row_errors.push(d)).ok()?;
+                names()
+                    .names
+                    .task_states(m.task, &name)
+                    .map_err(|msg| {
+                        row_errors.push(policy_error(format!("{at}: {msg}")).at(span_of(text, r), "here").help(
+                            "the task state is `done` (the task holds if the robot stops now) or `not yet`; `opq compile --format json` writes the names",
+                        ))
+                    })
+                    .ok()
+            });
+            let observer_named: Option<Vec<u32>> =
+                row.observer.and_then(|r| names().observer(text, r, &at).map_err(|d| row_errors.extend(d)).ok());
+            if !row_errors.is_empty() {
+                errors.extend(row_errors);
                 continue;
             }
+            for (no, named, raw, what) in
+                [(task_no, &task_named, row.task, "task"), (opaque_no, &observer_named, row.observer, "observer")]
+            {
+                if let (Some(n), Some(set), Some(r)) = (no, named, raw)
+                    && set.binary_search(&n).is_err()
+                {
+                    let num = if what == "task" { "task_state" } else { "opaque_state" };
+                    row_errors.push(
+                        policy_error(format!("{at}: `{num}` {n} and `{what}` name different states"))
+                            .at(span_of(text, r), "this name")
+                            .help(format!("correct one of them, or leave out `{num}` when you edit the names")),
+                    );
+                }
+            }
+            if !row_errors.is_empty() {
+                errors.extend(row_errors);
+                continue;
+            }
+            let tasks = task_no.map(|n| vec![n]).or(task_named);
+            let opaques = opaque_no.map(|n| vec![n]).or(observer_named);
+            let fits: Vec<u32> = product_at(s)
+                .iter()
+                .copied()
+                .filter(|&v| {
+                    let st = p.states[v as usize];
+                    tasks.as_ref().is_none_or(|t| t.binary_search(&st.task).is_ok())
+                        && opaques.as_ref().is_none_or(|o| o.binary_search(&st.opaque).is_ok())
+                })
+                .collect();
+            let options = |list: &[u32], with_word: bool| {
+                let shown: Vec<String> =
+                    list.iter().take(4).map(|&v| format!("{{{}}}", names().describe(v, with_word))).collect();
+                let more = if list.len() > 4 { format!(" and {} more", list.len() - 4) } else { String::new() };
+                format!("{}{more}", shown.join("; "))
+            };
+            let v = match fits.as_slice() {
+                [v] => *v,
+                [] => {
+                    let there = product_at(s);
+                    let d = if let (Some(t), Some(o)) = (task_no, opaque_no) {
+                        policy_error(format!(
+                            "{at}: ({mdp_state}, {t}, {o}) is not a reachable state of the product MDP"
+                        ))
+                    } else {
+                        policy_error(format!("{at}: no reachable state of the product MDP has this state and memory"))
+                    };
+                    let d = d.at(row_span, "this row");
+                    errors.push(if there.is_empty() {
+                        d.help(format!("the product MDP never reaches `{mdp_state}`: leave this row out"))
+                    } else {
+                        d.help(format!("the memory states reachable at `{mdp_state}` are: {}", options(there, false)))
+                    });
+                    continue;
+                }
+                many => {
+                    errors.push(
+                        policy_error(format!(
+                            "{at}: ambiguous: the row fits {} states of the product MDP",
+                            many.len()
+                        ))
+                        .at(row_span, "this row")
+                        .help(format!(
+                            "tell them apart with `task`, `observer` (its `seen` word names one state) or the numbers: {}",
+                            options(many, true)
+                        )),
+                    );
+                    continue;
+                }
+            };
+            if std::mem::replace(&mut given[v as usize], true) {
+                errors.push(
+                    policy_error(format!("{at}: the state {} is given twice", describe(v)))
+                        .at(row_span, "the second row for it")
+                        .help("give each product state one row: delete this one or name another state"),
+                );
+                continue;
+            }
+            let actions_span = span_of(text, row.actions);
+            let actions: Entries = match field(text, row.actions, &at, "actions") {
+                Ok(a) => a,
+                Err(d) => {
+                    errors.push(d);
+                    continue;
+                }
+            };
             let mut acts: Vec<(u32, f64)> = Vec::new();
             let mut ok = true;
-            for (name, pr) in &row.actions.0 {
+            for (name, pr) in &actions.0 {
                 if !pr.is_finite() || *pr < 0.0 || *pr > 1.0 + SUM_TOLERANCE {
-                    errors.push(policy_error(format!(
-                        "{at}: action `{name}` has probability {pr}, which is not in [0, 1]"
-                    )));
+                    errors.push(
+                        policy_error(format!("{at}: action `{name}` has probability {pr}, which is not in [0, 1]"))
+                            .at(actions_span, "here")
+                            .help("a probability is a number from 0 to 1"),
+                    );
                     ok = false;
                     continue;
                 }
@@ -196,7 +576,7 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
                 } else if let Some(&a) = action_id.get(name.as_str()) {
                     a
                 } else {
-                    let mut d = policy_error(format!("{at}: unknown action `{name}`"));
+                    let mut d = policy_error(format!("{at}: unknown action `{name}`")).at(actions_span, "here");
                     let names = mdp.action_names.iter().map(String::as_str).chain([stop_name]);
                     d = match suggest(name, names) {
                         Some(c) => d.help(format!("did you mean `{c}`?")),
@@ -220,13 +600,18 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
                         .collect();
                     errors.push(
                         policy_error(format!("{at}: action `{name}` is not enabled at {}", describe(v)))
+                            .at(actions_span, "here")
                             .help(format!("enabled there: {}", enabled.join(", "))),
                     );
                     ok = false;
                     continue;
                 };
                 if acts.iter().any(|x| x.0 == c as u32) {
-                    errors.push(policy_error(format!("{at}: action `{name}` is given twice")));
+                    errors.push(
+                        policy_error(format!("{at}: action `{name}` is given twice"))
+                            .at(actions_span, "here")
+                            .help("give each action once, with its whole probability"),
+                    );
                     ok = false;
                     continue;
                 }
@@ -243,6 +628,7 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
                         describe(v),
                         crate::check::fmt_num(sum)
                     ))
+                    .at(actions_span, "here")
                     .help("each row's action probabilities must sum to 1 (within 1e-6)"),
                 );
                 continue;

@@ -32,6 +32,7 @@
 //! action and a successor lead to is memoized after its first lookup, so a move costs a
 //! few table reads (about 20 million moves per second and core on the power plant).
 
+pub mod cli;
 pub mod load;
 pub mod output;
 
@@ -715,6 +716,9 @@ pub struct Report {
     pub task: Proportion,
     pub outcome: Outcome,
     pub seed: u64,
+    /// What the simulation is compared with: `LP` (the compiled policy's values) or
+    /// `exact` (a policy file's exact evaluation).
+    pub reference: &'static str,
 }
 
 impl Report {
@@ -722,7 +726,7 @@ impl Report {
     /// or a run where the independent judges and the automata disagree.
     pub fn disagreements(&self) -> Vec<Diagnostic> {
         let mut d = Vec::new();
-        let t = crate::check::fmt_num(self.threshold);
+        let t = output::threshold_text(self.threshold);
         let name = match self.objective {
             Objective::Opacity => "opacity PH",
             Objective::Transparency => "transparency PT",
@@ -738,8 +742,9 @@ impl Report {
                     Diagnostic::error(
                         Code::Simulation,
                         format!(
-                            "threshold {t}: the simulated {what} {:.6} (95% CI [{lo:.6}, {hi:.6}]) differs from the LP's {lp:.6} by {:.1} standard errors ({runs} runs, seed {seed})",
+                            "threshold {t}: the simulated {what} {:.6} (95% CI [{lo:.6}, {hi:.6}]) differs from the {} value {lp:.6} by {:.1} standard errors ({runs} runs, seed {seed})",
                             prop.value(),
+                            self.reference,
                             prop.sigmas(lp)
                         ),
                     )
@@ -804,6 +809,37 @@ pub fn simulate_with(
         task: Proportion { count: outcome.task, runs },
         outcome,
         seed,
+        reference: "LP",
+    })
+}
+
+/// Simulates a policy read from a file (`opq simulate --policy`) beside its exact
+/// evaluation ([`crate::policy::evaluate::evaluate`]); a policy without a threshold has
+/// `threshold` NaN.
+pub fn simulate_loaded(
+    sim: &mut Simulator,
+    product: &ProductMdp,
+    objective: Objective,
+    policy: &load::LoadedPolicy,
+    runs: u64,
+    seed: u64,
+) -> Result<Report, String> {
+    let exact = crate::policy::evaluate::evaluate(product, &policy.dist)?;
+    let outcome = sim.run_parallel(&policy.dist, runs, seed, 0)?;
+    let (value, exact_value) = match objective {
+        Objective::Opacity => (outcome.opaque, exact.opacity),
+        Objective::Transparency => (runs - outcome.opaque, exact.transparency),
+    };
+    Ok(Report {
+        threshold: policy.threshold.unwrap_or(f64::NAN),
+        objective,
+        lp_value: exact_value,
+        lp_task_probability: exact.task_probability,
+        value: Proportion { count: value, runs },
+        task: Proportion { count: outcome.task, runs },
+        outcome,
+        seed,
+        reference: "exact",
     })
 }
 

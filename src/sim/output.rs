@@ -35,6 +35,11 @@ struct SimJson<'a> {
     results: Vec<SimResultJson>,
 }
 
+/// A threshold in a report: as `fmt_num` prints it, `-` for a policy without one.
+pub fn threshold_text(t: f64) -> String {
+    if t.is_nan() { "-".into() } else { crate::check::fmt_num(t) }
+}
+
 /// The JSON of `opq simulate --format json`.
 pub fn simulate_json(scenario: &str, objective: Objective, runs: u64, seed: u64, reports: &[Report]) -> String {
     let results = reports
@@ -63,6 +68,7 @@ pub fn simulate_json(scenario: &str, objective: Objective, runs: u64, seed: u64,
 pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64, reports: &[Report]) -> String {
     let mut s = String::new();
     let vn = value_name(objective);
+    let reference = reports.first().map_or("LP", |r| r.reference);
     let _ = writeln!(
         s,
         "scenario {scenario}: maximize {}; {runs} runs of each policy on the MDP, seed {seed}",
@@ -75,10 +81,10 @@ pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64
         s,
         "{:>10}  {:>18}  {:>10}  {:>20}  {:>9}  {:>10}  {:>20}",
         "threshold",
-        format!("LP {vn}"),
+        format!("{reference} {vn}"),
         "simulated",
         "95% CI",
-        "LP task",
+        format!("{reference} task"),
         "simulated",
         "95% CI"
     );
@@ -89,7 +95,7 @@ pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64
         let _ = writeln!(
             s,
             "{:>10}  {:>18.6}  {:>10.6}{}{:>20}  {:>9.6}  {:>10.6}{}{:>20}",
-            crate::check::fmt_num(r.threshold),
+            threshold_text(r.threshold),
             r.lp_value,
             r.value.value(),
             mark(r.value.disagrees(r.lp_value)),
