@@ -161,6 +161,12 @@ enum Command {
         objective: Option<ObjectiveArg>,
         #[arg(long)]
         variant: Option<String>,
+        /// Output format (default: `table`, or from the `-o` extension: `.json` is JSON).
+        #[arg(long, value_enum)]
+        format: Option<ReportFormat>,
+        /// Write the explanation to this file instead of stdout.
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -582,9 +588,24 @@ fn run(cmd: Command) -> i32 {
         Command::Frontier { file, objective, variant, output } => picture_command(&file, output.as_deref(), |src| {
             crate::report::frontier::command(src, objective.map(Into::into), variant.as_deref(), output.as_deref())
         }),
-        Command::ExplainPlay { file, threshold, seed, objective, variant } => picture_command(&file, None, |src| {
-            crate::report::witness::command(src, &threshold, seed, objective.map(Into::into), variant.as_deref())
-        }),
+        Command::ExplainPlay { file, threshold, seed, objective, variant, format, output } => {
+            let json = match format {
+                Some(f) => f == ReportFormat::Json,
+                None => {
+                    output.as_deref().is_some_and(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")))
+                }
+            };
+            picture_command(&file, output.as_deref(), |src| {
+                crate::report::witness::command(
+                    src,
+                    &threshold,
+                    seed,
+                    objective.map(Into::into),
+                    variant.as_deref(),
+                    json,
+                )
+            })
+        }
         Command::Simulate { file, policy, objective, threshold, runs, seed, format, variant, solver, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
             match policy {

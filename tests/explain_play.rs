@@ -186,3 +186,100 @@ fn the_command_prints_both_views_deterministically() {
     assert_eq!(bad.status.code(), Some(1), "{}", String::from_utf8_lossy(&bad.stderr));
     assert!(bad.stdout.is_empty());
 }
+
+/// A play of the JSON output, read back by names onto the MDP: for each move the MDP row
+/// of its action and a successor entry with that target and observation.
+fn play_from_json(mdp: &Mdp, steps: &[serde_json::Value]) -> Play {
+    let id = |n: &serde_json::Value| mdp.state_names.iter().position(|s| s == n.as_str().unwrap()).unwrap() as u32;
+    let (first, last) = (&steps[0], &steps[steps.len() - 1]);
+    assert_eq!((first["action"].as_str(), first["observed"].as_str()), (Some("start"), Some("⋊")), "{first}");
+    assert_eq!(
+        (last["action"].as_str(), last["to"].as_str(), last["observed"].as_str()),
+        (Some("stop"), Some("⊥"), Some("⋉"))
+    );
+    let mut states = vec![id(&first["to"])];
+    let mut moves = Vec::new();
+    for st in &steps[1..steps.len() - 1] {
+        let (s, t) = (id(&st["state"]), id(&st["to"]));
+        assert_eq!(s, *states.last().unwrap(), "the steps chain: {st}");
+        let r = mdp
+            .rows(s)
+            .find(|&r| mdp.action_names[mdp.row_action[r] as usize] == st["action"].as_str().unwrap())
+            .unwrap_or_else(|| panic!("no such action at its state: {st}"));
+        let observed = st["observed"].as_str();
+        let e = mdp
+            .succs(r)
+            .find(|&e| {
+                let o = mdp.succ_obs[e];
+                let shown = (Some(o) != mdp.silent).then(|| mdp.obs_names[o as usize].as_str());
+                mdp.succ_target[e] == t && shown == observed
+            })
+            .unwrap_or_else(|| panic!("no such move with this observation: {st}"));
+        states.push(t);
+        moves.push((r as u32, e as u32));
+    }
+    assert_eq!(id(&last["state"]), *states.last().unwrap());
+    Play { states, moves }
+}
+
+#[test]
+fn the_json_output_is_checked_by_the_simulations_judge() {
+    let dir = std::env::temp_dir().join(format!("opq-explain-json-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut kinds = (0, 0);
+    for (objective, name) in [(Objective::Opacity, "opacity"), (Objective::Transparency, "transparency")] {
+        let c = compiled(RUNNING, objective, 0.6);
+        let (mdp, f) = (&c.mdp, &c.checked.secret);
+        for seed in 1..9u64 {
+            let path = dir.join(format!("{name}-{seed}.json"));
+            let out = Command::new(env!("CARGO_BIN_EXE_opq"))
+                .args(["explain-play", "examples/running_example.opq", "--threshold", "0.60", "--objective", name])
+                .args(["--seed", &seed.to_string(), "-o", path.to_str().unwrap()])
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .output()
+                .unwrap();
+            assert!(out.status.success() && out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+            let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            assert_eq!((j["threshold"].as_f64(), j["threshold_text"].as_str()), (Some(0.6), Some("0.60")));
+            assert_eq!((j["objective"].as_str(), j["seed"].as_u64()), (Some(name), Some(seed)));
+            // The play is the simulation's first run, step for step, with its verdicts.
+            let s = sample(&c, 0, seed).unwrap();
+            let play = play_from_json(mdp, j["play"]["steps"].as_array().unwrap());
+            assert_eq!(play, s.play, "seed {seed}");
+            let word = checked_word(mdp, &play);
+            assert_eq!(j["play"]["secret"].as_bool(), Some(holds_on(f, mdp, &play.states)));
+            assert_eq!(j["task"].as_bool(), Some(holds_on(&c.checked.task, mdp, &play.states)));
+            let shown: Vec<&str> = j["observer_word"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+            let expected: Vec<&str> = std::iter::once("⋊")
+                .chain(word.iter().map(|&o| mdp.obs_names[o as usize].as_str()))
+                .chain(["⋉"])
+                .collect();
+            assert_eq!(shown, expected);
+            let secret = j["play"]["secret"].as_bool().unwrap();
+            match (j["verdict"].as_str().unwrap(), s.opaque) {
+                ("opaque", true) => {
+                    kinds.0 += 1;
+                    let w = play_from_json(mdp, j["witness"]["steps"].as_array().unwrap());
+                    assert_eq!(checked_word(mdp, &w), word, "seed {seed}: the witness shows another word");
+                    assert_ne!(holds_on(f, mdp, &w.states), secret, "seed {seed}: the witness has the same outcome");
+                    assert_eq!(j["witness"]["secret"].as_bool(), Some(!secret));
+                }
+                ("transparent", false) => {
+                    kinds.1 += 1;
+                    let k = j["known"]["after_observations"].as_u64().unwrap() as usize;
+                    assert_eq!(Some((k, secret)), known_after(mdp, &c.secret, &word, Limits::default()).unwrap());
+                    assert_eq!(j["known"]["observation"].as_str(), Some(shown[k.min(shown.len() - 1)]));
+                    if k > 0 {
+                        let w = play_from_json(mdp, j["known"]["still_fit"]["steps"].as_array().unwrap());
+                        let ww = checked_word(mdp, &w);
+                        assert!(ww.len() >= k - 1 && ww[..k - 1] == word[..k - 1], "seed {seed}: it does not fit");
+                        assert_ne!(holds_on(f, mdp, &w.states), secret, "seed {seed}");
+                    }
+                }
+                (v, o) => panic!("seed {seed}: verdict {v}, but the simulation judged opaque = {o}"),
+            }
+        }
+    }
+    assert!(kinds.0 > 0 && kinds.1 > 0, "{kinds:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

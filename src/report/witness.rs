@@ -337,13 +337,15 @@ pub fn holds_on(formula: &Formula, mdp: &Mdp, states: &[u32]) -> bool {
     crate::ltlf::eval::satisfies(formula, states.len(), &holds)
 }
 
-/// `opq explain-play`: compile at one threshold, sample a play, explain its verdict.
+/// `opq explain-play`: compile at one threshold, sample a play, explain its verdict, as
+/// text or (`json`) as JSON.
 pub fn command(
     source: &str,
     threshold: &GivenThreshold,
     seed: u64,
     objective: Option<Objective>,
     variant: Option<&str>,
+    json: bool,
 ) -> Result<(Output, Vec<Diagnostic>), Vec<Diagnostic>> {
     let opts = Options {
         objective,
@@ -352,8 +354,9 @@ pub fn command(
         ..Options::default()
     };
     let (compiled, warnings) = pipeline::compile(source, &opts)?;
-    let text = explain(&compiled, &threshold.text, seed, Limits::default()).map_err(|d| vec![d])?;
-    Ok((Output::Text(text), warnings))
+    let e = explanation(&compiled, seed, Limits::default()).map_err(|d| vec![d])?;
+    let out = if json { to_json(&compiled, &e, &threshold.text) } else { text(&compiled, &e, &threshold.text) };
+    Ok((Output::Text(out), warnings))
 }
 
 fn bug(m: impl Into<String>) -> Diagnostic {
@@ -361,18 +364,93 @@ fn bug(m: impl Into<String>) -> Diagnostic {
         .help("the witness search and the simulation's judge disagree: this is a bug; please report it with the scenario and the seed")
 }
 
-/// The text `opq explain-play` prints for `compiled.results[0]`.
-pub fn explain(compiled: &Compiled, threshold: &str, seed: u64, limits: Limits) -> Result<String, Diagnostic> {
+/// Why the observer can or cannot tell the sampled play's secret.
+#[derive(Clone, Debug)]
+pub enum Verdict {
+    /// A play with the same observation word and the other secret outcome.
+    Opaque { witness: Play },
+    /// The observer knows after `after` observations (`0`: at `⋊`; `word.len() + 1`: at
+    /// `⋉`); `still_fit`: a play with the other outcome that fitted one observation earlier.
+    Transparent { after: usize, still_fit: Option<Play> },
+}
+
+/// A sampled play and its explanation, checked by the direct LTLf evaluator.
+#[derive(Clone, Debug)]
+pub struct Explanation {
+    pub seed: u64,
+    pub sampled: Sampled,
+    pub word: Vec<u32>,
+    pub verdict: Verdict,
+}
+
+/// Samples the play of `compiled.results[0]` for `seed` and explains its verdict.
+pub fn explanation(compiled: &Compiled, seed: u64, limits: Limits) -> Result<Explanation, Diagnostic> {
     let (mdp, secret, checked) = (&compiled.mdp, &compiled.secret, &compiled.checked);
     let limit = |e: Exceeded| e.diagnostic(&[], limits);
-    let r = compiled.results.first().ok_or_else(|| bug("no policy was compiled"))?;
+    if compiled.results.is_empty() {
+        return Err(bug("no policy was compiled"));
+    }
     let sampled = sample(compiled, 0, seed).map_err(|m| Diagnostic::error(Code::Simulation, m))?;
     let word = sampled.play.word(mdp);
-    let outcome = |b: bool| if b { "satisfied" } else { "violated" };
-    let (obj, value) = match compiled.objective {
+    let verdict = if sampled.opaque {
+        let w =
+            equivalent_play(mdp, secret, &word, true, !sampled.secret, limits).map_err(limit)?.ok_or_else(|| {
+                bug("the play is judged opaque, but no play with the same word and the other secret outcome was found")
+            })?;
+        if w.word(mdp) != word || holds_on(&checked.secret, mdp, &w.states) == sampled.secret {
+            return Err(bug("the witness play does not have the same word and the other secret outcome"));
+        }
+        Verdict::Opaque { witness: w }
+    } else {
+        let (k, known) = known_after(mdp, secret, &word, limits)
+            .map_err(limit)?
+            .ok_or_else(|| bug("the play is judged transparent, but the observer's estimate never decides it"))?;
+        if known != sampled.secret {
+            return Err(bug("the observer's estimate decides the other outcome than the play's"));
+        }
+        let still_fit = if k > 0 {
+            // The reason it did not know one observation earlier: a play that still fit.
+            let prefix = &word[..k - 1];
+            let w = equivalent_play(mdp, secret, prefix, false, !known, limits)
+                .map_err(limit)?
+                .ok_or_else(|| bug("the observer's estimate knew the outcome earlier than it says"))?;
+            let ww = w.word(mdp);
+            if ww.len() < prefix.len()
+                || ww[..prefix.len()] != *prefix
+                || holds_on(&checked.secret, mdp, &w.states) == known
+            {
+                return Err(bug("the play that still fit does not fit or has the same outcome"));
+            }
+            Some(w)
+        } else {
+            None
+        };
+        Verdict::Transparent { after: k, still_fit }
+    };
+    Ok(Explanation { seed, sampled, word, verdict })
+}
+
+/// The text `opq explain-play` prints for `compiled.results[0]`.
+pub fn explain(compiled: &Compiled, threshold: &str, seed: u64, limits: Limits) -> Result<String, Diagnostic> {
+    Ok(text(compiled, &explanation(compiled, seed, limits)?, threshold))
+}
+
+fn objective_names(o: Objective) -> (&'static str, &'static str) {
+    match o {
         Objective::Opacity => ("opacity", "PH"),
         Objective::Transparency => ("transparency", "PT"),
-    };
+    }
+}
+
+fn outcome(b: bool) -> &'static str {
+    if b { "satisfied" } else { "violated" }
+}
+
+fn text(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
+    let (mdp, checked) = (&compiled.mdp, &compiled.checked);
+    let (sampled, word, seed) = (&e.sampled, &e.word, e.seed);
+    let r = &compiled.results[0];
+    let (obj, value) = objective_names(compiled.objective);
     let mut out = String::new();
     let _ = writeln!(out, "scenario {}, {obj}, threshold {threshold}, seed {seed}", compiled.scenario);
     let _ = writeln!(
@@ -391,62 +469,146 @@ pub fn explain(compiled: &Compiled, threshold: &str, seed: u64, limits: Limits) 
         checked.secret,
         outcome(sampled.secret)
     );
-    let _ = writeln!(out, "\nAs the observer saw it: {}", word_text(mdp, &word, word.len() + 1));
-    if sampled.opaque {
-        let w =
-            equivalent_play(mdp, secret, &word, true, !sampled.secret, limits).map_err(limit)?.ok_or_else(|| {
-                bug("the play is judged opaque, but no play with the same word and the other secret outcome was found")
-            })?;
-        if w.word(mdp) != word || holds_on(&checked.secret, mdp, &w.states) == sampled.secret {
-            return Err(bug("the witness play does not have the same word and the other secret outcome"));
-        }
-        let _ = writeln!(
-            out,
-            "\nOpaque: the observer cannot tell, because this play of the MDP shows the same word and {} the secret\n(a shortest one, by a breadth-first search over (state, secret DFA state) pairs along the word):",
-            if sampled.secret { "violates" } else { "satisfies" }
-        );
-        play_table(&mut out, compiled, &w);
-        let _ = writeln!(out, "  secret {}: {}", checked.secret, outcome(!sampled.secret));
-    } else {
-        let (k, known) = known_after(mdp, secret, &word, limits)
-            .map_err(limit)?
-            .ok_or_else(|| bug("the play is judged transparent, but the observer's estimate never decides it"))?;
-        if known != sampled.secret {
-            return Err(bug("the observer's estimate decides the other outcome than the play's"));
-        }
-        let when = match k {
-            0 => "already at ⋊, before any observation".to_string(),
-            k if k > word.len() => "only at ⋉, when the robot stops".to_string(),
-            k => format!("after observation {k} of {}, {}", word.len(), letter(mdp, word[k - 1])),
-        };
-        let _ = writeln!(
-            out,
-            "\nTransparent: the observer knows that the secret is {} {when}.\nEvery play of the MDP whose word starts so has that outcome; before it, a play with the other\noutcome still fit (by the observer's estimate of (state, secret DFA state) pairs, closed under\nsilent moves, and the outcomes that can still follow from them; not by the opaque DFA).",
-            outcome(known)
-        );
-        if k > 0 {
-            // The reason it did not know one observation earlier: a play that still fit.
-            let prefix = &word[..k - 1];
-            let w = equivalent_play(mdp, secret, prefix, false, !known, limits)
-                .map_err(limit)?
-                .ok_or_else(|| bug("the observer's estimate knew the outcome earlier than it says"))?;
-            let ww = w.word(mdp);
-            if ww.len() < prefix.len()
-                || ww[..prefix.len()] != *prefix
-                || holds_on(&checked.secret, mdp, &w.states) == known
-            {
-                return Err(bug("the play that still fit does not fit or has the same outcome"));
-            }
+    let _ = writeln!(out, "\nAs the observer saw it: {}", word_text(mdp, word, word.len() + 1));
+    match &e.verdict {
+        Verdict::Opaque { witness } => {
             let _ = writeln!(
                 out,
-                "Up to {}, this play with the other outcome still fit (a shortest one):",
-                if k == 1 { "⋊".to_string() } else { format!("observation {}", k - 1) }
+                "\nOpaque: the observer cannot tell, because this play of the MDP shows the same word and {} the secret\n(a shortest one, by a breadth-first search over (state, secret DFA state) pairs along the word):",
+                if sampled.secret { "violates" } else { "satisfies" }
             );
-            play_table(&mut out, compiled, &w);
-            let _ = writeln!(out, "  secret {}: {}", checked.secret, outcome(!known));
+            play_table(&mut out, compiled, witness);
+            let _ = writeln!(out, "  secret {}: {}", checked.secret, outcome(!sampled.secret));
+        }
+        Verdict::Transparent { after: k, still_fit } => {
+            let k = *k;
+            let when = match k {
+                0 => "already at ⋊, before any observation".to_string(),
+                k if k > word.len() => "only at ⋉, when the robot stops".to_string(),
+                k => format!("after observation {k} of {}, {}", word.len(), letter(mdp, word[k - 1])),
+            };
+            let _ = writeln!(
+                out,
+                "\nTransparent: the observer knows that the secret is {} {when}.\nEvery play of the MDP whose word starts so has that outcome; before it, a play with the other\noutcome still fit (by the observer's estimate of (state, secret DFA state) pairs, closed under\nsilent moves, and the outcomes that can still follow from them; not by the opaque DFA).",
+                outcome(sampled.secret)
+            );
+            if let Some(w) = still_fit {
+                let _ = writeln!(
+                    out,
+                    "Up to {}, this play with the other outcome still fit (a shortest one):",
+                    if k == 1 { "⋊".to_string() } else { format!("observation {}", k - 1) }
+                );
+                play_table(&mut out, compiled, w);
+                let _ = writeln!(out, "  secret {}: {}", checked.secret, outcome(!sampled.secret));
+            }
         }
     }
-    Ok(out)
+    out
+}
+
+#[derive(serde::Serialize)]
+struct StepJson {
+    state: String,
+    action: String,
+    to: String,
+    /// The observation this move showed the observer; `null` for a silent move.
+    observed: Option<String>,
+}
+
+#[derive(serde::Serialize)]
+struct PlayJson {
+    steps: Vec<StepJson>,
+    /// The secret holds on this play (the direct LTLf evaluator).
+    secret: bool,
+}
+
+#[derive(serde::Serialize)]
+struct KnownJson {
+    /// Observations after which the observer knows (0: at `⋊`; the word's length + 1: at `⋉`).
+    after_observations: usize,
+    /// The observation that told (`⋊` or `⋉` at the ends).
+    observation: String,
+    /// A play with the other outcome that still fitted one observation earlier.
+    still_fit: Option<PlayJson>,
+}
+
+#[derive(serde::Serialize)]
+struct ExplainJson<'a> {
+    scenario: &'a str,
+    objective: &'a str,
+    threshold: f64,
+    threshold_text: &'a str,
+    seed: u64,
+    value: f64,
+    task_probability: f64,
+    /// The play as the robot saw it, stop included.
+    play: PlayJson,
+    task: bool,
+    /// The play as the observer saw it: `⋊`, one observation per move that shows one, `⋉`.
+    observer_word: Vec<String>,
+    /// `opaque` or `transparent`.
+    verdict: &'static str,
+    /// For an opaque play: a play with the same word and the other secret outcome.
+    witness: Option<PlayJson>,
+    /// For a transparent play: when the observer knows.
+    known: Option<KnownJson>,
+}
+
+fn steps(c: &Compiled, play: &Play) -> Vec<StepJson> {
+    let mdp = &c.mdp;
+    // The table's rows, with each observation by its own name (no parentheses).
+    let observed = std::iter::once(Some("⋊".to_string()))
+        .chain(play.moves.iter().map(|&(_, e)| {
+            let o = mdp.succ_obs[e as usize];
+            (Some(o) != mdp.silent).then(|| mdp.obs_names[o as usize].clone())
+        }))
+        .chain([Some("⋉".to_string())]);
+    play_rows(c, play)
+        .into_iter()
+        .zip(observed)
+        .map(|([_, state, action, to, _], observed)| StepJson { state, action, to, observed })
+        .collect()
+}
+
+fn to_json(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
+    let mdp = &compiled.mdp;
+    let r = &compiled.results[0];
+    let name = |o: u32| mdp.obs_names[o as usize].clone();
+    let mut observer_word = vec!["⋊".to_string()];
+    observer_word.extend(e.word.iter().map(|&o| name(o)));
+    observer_word.push("⋉".into());
+    let other = !e.sampled.secret;
+    let (verdict, witness, known) = match &e.verdict {
+        Verdict::Opaque { witness } => {
+            ("opaque", Some(PlayJson { steps: steps(compiled, witness), secret: other }), None)
+        }
+        Verdict::Transparent { after, still_fit } => {
+            let known = KnownJson {
+                after_observations: *after,
+                observation: observer_word[(*after).min(observer_word.len() - 1)].clone(),
+                still_fit: still_fit.as_ref().map(|w| PlayJson { steps: steps(compiled, w), secret: other }),
+            };
+            ("transparent", None, Some(known))
+        }
+    };
+    let j = ExplainJson {
+        scenario: &compiled.scenario,
+        objective: compiled.objective.as_str(),
+        threshold: r.threshold,
+        threshold_text: threshold,
+        seed: e.seed,
+        value: r.value,
+        task_probability: r.task_probability,
+        play: PlayJson { steps: steps(compiled, &e.sampled.play), secret: e.sampled.secret },
+        task: e.sampled.task,
+        observer_word,
+        verdict,
+        witness,
+        known,
+    };
+    let mut s = serde_json::to_string_pretty(&j).expect("serializing plain data cannot fail");
+    s.push('\n');
+    s
 }
 
 /// `⋊ o1 … ⋉`, with the first `k` letters of `word` (and `⋉` when `k > word.len()`).
@@ -469,27 +631,14 @@ fn letter(mdp: &Mdp, o: u32) -> String {
     if n.contains(' ') && !(n.starts_with('[') && n.ends_with(']')) { format!("({n})") } else { n.clone() }
 }
 
+/// What a silent move shows in the table.
+const SILENT: &str = "(nothing)";
+
 /// One line per move: the state, the action, where it led and what the observer saw.
 fn play_table(out: &mut String, c: &Compiled, play: &Play) {
-    let mdp = &c.mdp;
     let mut rows: Vec<[String; 5]> =
         vec![["move".into(), "state".into(), "action".into(), "to".into(), "observed".into()]];
-    let name = |s: u32| mdp.state_names[s as usize].clone();
-    rows.push(["0".into(), c.start_name.clone(), "start".into(), name(play.states[0]), "⋊".into()]);
-    for (i, &(r, e)) in play.moves.iter().enumerate() {
-        let (r, e) = (r as usize, e as usize);
-        let seen =
-            if Some(mdp.succ_obs[e]) == mdp.silent { "(nothing)".to_string() } else { letter(mdp, mdp.succ_obs[e]) };
-        rows.push([
-            (i + 1).to_string(),
-            name(play.states[i]),
-            mdp.action_names[mdp.row_action[r] as usize].clone(),
-            name(mdp.succ_target[e]),
-            seen,
-        ]);
-    }
-    let last = *play.states.last().unwrap_or(&0);
-    rows.push([(play.moves.len() + 1).to_string(), name(last), c.stop_name.clone(), "⊥".into(), "⋉".into()]);
+    rows.extend(play_rows(c, play));
     let width: Vec<usize> = (0..5).map(|j| rows.iter().map(|r| r[j].chars().count()).max().unwrap_or(0)).collect();
     for r in &rows {
         let mut line = String::from(" ");
@@ -502,4 +651,26 @@ fn play_table(out: &mut String, c: &Compiled, play: &Play) {
         }
         let _ = writeln!(out, "{}", line.trim_end());
     }
+}
+
+/// The moves of a play, start and stop included: number, state, action, successor, observation.
+fn play_rows(c: &Compiled, play: &Play) -> Vec<[String; 5]> {
+    let mdp = &c.mdp;
+    let mut rows: Vec<[String; 5]> = Vec::new();
+    let name = |s: u32| mdp.state_names[s as usize].clone();
+    rows.push(["0".into(), c.start_name.clone(), "start".into(), name(play.states[0]), "⋊".into()]);
+    for (i, &(r, e)) in play.moves.iter().enumerate() {
+        let (r, e) = (r as usize, e as usize);
+        let seen = if Some(mdp.succ_obs[e]) == mdp.silent { SILENT.to_string() } else { letter(mdp, mdp.succ_obs[e]) };
+        rows.push([
+            (i + 1).to_string(),
+            name(play.states[i]),
+            mdp.action_names[mdp.row_action[r] as usize].clone(),
+            name(mdp.succ_target[e]),
+            seen,
+        ]);
+    }
+    let last = *play.states.last().unwrap_or(&0);
+    rows.push([(play.moves.len() + 1).to_string(), name(last), c.stop_name.clone(), "⊥".into(), "⋉".into()]);
+    rows
 }
