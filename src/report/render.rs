@@ -248,7 +248,7 @@ pub fn grid_svg(name: &str, variant: Option<&str>, g: &GridSpec, plan: Option<&P
     let (gw, gh) = (g.width as f64 * CELL, g.height as f64 * CELL);
     let legend_w = 250.0;
     let width = ORIGIN.0 + gw + 24.0 + legend_w;
-    let legend_h = 30.0 + 22.0 * (g.sensors.len() + 2 * g.drones.len() + 7) as f64;
+    let legend_h = 30.0 + 22.0 * (g.sensors.len() + 2 * g.drones.len() + 9) as f64;
     let height = (ORIGIN.1 + gh + 24.0).max(ORIGIN.1 + legend_h);
     let mut s = Svg::new(width, height);
     let scenario = match variant {
@@ -439,6 +439,17 @@ fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax:
         },
         "start",
     );
+    if !g.regions.is_empty() {
+        let mut names: Vec<&str> = g.regions.iter().map(|(r, _)| r.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        let shown = if names.len() > 4 { format!("{}, …", names[..4].join(", ")) } else { names.join(", ") };
+        item(
+            s,
+            &|s, x, y| s.text(x + 3.0, y + 14.0, 16.0, "start", r#"font-weight="bold""#, names[0]),
+            &format!("regions {shown}"),
+        );
+    }
     for (i, sen) in g.sensors.iter().enumerate() {
         let col = SENSOR_COLOURS[i % SENSOR_COLOURS.len()];
         let (dash, kind) =
@@ -494,6 +505,7 @@ fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax:
             "stop (side grows with its mass)",
         );
         item(s, &|s, x, y| eye(s, x + 10.0, y + 8.0, 1.0), "the observer sees the robot");
+        item(s, &|s, x, y| eye(s, x + 10.0, y + 8.0, 0.0), "... on part of its visits (paler)");
     }
     s.close_group();
 }
