@@ -197,7 +197,7 @@ enum Command {
         objective: Option<ObjectiveArg>,
         /// Override the file's thresholds (one or more).
         #[arg(long, num_args = 1..)]
-        threshold: Option<Vec<f64>>,
+        threshold: Option<Vec<GivenThreshold>>,
         /// Runs per policy.
         #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..))]
         runs: u64,
@@ -613,7 +613,7 @@ fn run(cmd: Command) -> i32 {
                     &file,
                     &policy,
                     objective.map(Into::into),
-                    threshold,
+                    threshold.map(|ts| ts.iter().map(|t| t.value).collect()),
                     runs,
                     seed,
                     format == Some(ReportFormat::Json) || (format.is_none() && !std::io::stdout().is_terminal()),
@@ -675,7 +675,7 @@ fn report_format(format: Option<ReportFormat>) -> ReportFormat {
 fn simulate_command(
     file: &Path,
     objective: Option<ObjectiveArg>,
-    threshold: Option<Vec<f64>>,
+    threshold: Option<Vec<GivenThreshold>>,
     runs: u64,
     seed: u64,
     format: Option<ReportFormat>,
@@ -693,12 +693,13 @@ fn simulate_command(
             ObjectiveArg::Opacity => Objective::Opacity,
             ObjectiveArg::Transparency => Objective::Transparency,
         }),
-        thresholds: threshold,
+        thresholds: threshold.as_ref().map(|ts| ts.iter().map(|t| t.value).collect()),
         variant,
         solver: solver.into(),
         limits,
         progress: progress(),
     };
+    let given: Option<Vec<String>> = threshold.map(|ts| ts.into_iter().map(|t| t.text).collect());
     let (compiled, warnings) = match pipeline::compile_with(&src, &opts, &crate::import::read_imports(&src, file)) {
         Ok(x) => x,
         Err(diags) => {
@@ -707,8 +708,12 @@ fn simulate_command(
         }
     };
     report(&warnings, &name, &src);
+    let labels = fmt::threshold_labels(&compiled, &src, given.as_deref());
     let reports = match crate::sim::simulate_all(&compiled, runs, seed) {
-        Ok(r) => r,
+        Ok(mut r) => {
+            r.iter_mut().zip(labels).for_each(|(r, l)| r.label = Some(l));
+            r
+        }
         Err(m) => {
             report(&[Diagnostic::error(Code::Simulation, m)], &name, &src);
             return 1;
@@ -759,7 +764,13 @@ fn evaluate_command(
     let (label, text, mut policies) = match (uniform, policy) {
         (true, _) | (false, None) => {
             let dist = crate::policy::evaluate::uniform(&built.product);
-            let p = load::LoadedPolicy { threshold: None, recorded_value: None, recorded_task_probability: None, dist };
+            let p = load::LoadedPolicy {
+                threshold: None,
+                threshold_text: None,
+                recorded_value: None,
+                recorded_task_probability: None,
+                dist,
+            };
             ("uniform".to_string(), String::new(), vec![p])
         }
         (false, Some(path)) => {
@@ -802,6 +813,7 @@ fn evaluate_command(
         match crate::policy::evaluate::evaluate(&built.product, &p.dist) {
             Ok(e) => rows.push(output::Evaluated {
                 threshold: p.threshold,
+                label: p.threshold_text.clone(),
                 evaluation: e,
                 recorded_value: p.recorded_value,
                 recorded_task_probability: p.recorded_task_probability,

@@ -25,6 +25,8 @@ pub const SUM_TOLERANCE: f64 = 1e-6;
 #[derive(Clone, Debug)]
 pub struct LoadedPolicy {
     pub threshold: Option<f64>,
+    /// The threshold as written (`threshold_text`), if the file gives it and it is `threshold`.
+    pub threshold_text: Option<String>,
     /// The values the file says the policy has (`value`, `task_probability`), if any.
     pub recorded_value: Option<f64>,
     pub recorded_task_probability: Option<f64>,
@@ -53,6 +55,8 @@ struct FileJson<'a> {
 struct ResultJson<'a> {
     #[serde(default)]
     threshold: Option<f64>,
+    #[serde(default)]
+    threshold_text: Option<String>,
     #[serde(default)]
     value: Option<f64>,
     #[serde(default)]
@@ -679,8 +683,13 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
                 );
             }
         }
+        let threshold_text = res
+            .threshold_text
+            .clone()
+            .filter(|t| res.threshold.is_some() && t.trim().parse::<f64>().ok() == res.threshold);
         policies.push(LoadedPolicy {
             threshold: res.threshold,
+            threshold_text,
             recorded_value: res.value,
             recorded_task_probability: res.task_probability,
             dist,

@@ -719,6 +719,8 @@ pub struct Report {
     /// What the simulation is compared with: `LP` (the compiled policy's values) or
     /// `exact` (a policy file's exact evaluation).
     pub reference: &'static str,
+    /// The threshold as the user wrote it, where known.
+    pub label: Option<String>,
 }
 
 impl Report {
@@ -726,7 +728,7 @@ impl Report {
     /// or a run where the independent judges and the automata disagree.
     pub fn disagreements(&self) -> Vec<Diagnostic> {
         let mut d = Vec::new();
-        let t = output::threshold_text(self.threshold);
+        let t = self.label.clone().unwrap_or_else(|| output::threshold_text(self.threshold));
         let name = match self.objective {
             Objective::Opacity => "opacity PH",
             Objective::Transparency => "transparency PT",
@@ -810,6 +812,7 @@ pub fn simulate_with(
         outcome,
         seed,
         reference: "LP",
+        label: None,
     })
 }
 
@@ -840,6 +843,7 @@ pub fn simulate_loaded(
         outcome,
         seed,
         reference: "exact",
+        label: policy.threshold_text.clone(),
     })
 }
 

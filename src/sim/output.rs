@@ -95,7 +95,7 @@ pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64
         let _ = writeln!(
             s,
             "{:>10}  {:>18.6}  {:>10.6}{}{:>20}  {:>9.6}  {:>10.6}{}{:>20}",
-            threshold_text(r.threshold),
+            r.label.clone().unwrap_or_else(|| threshold_text(r.threshold)),
             r.lp_value,
             r.value.value(),
             mark(r.value.disagrees(r.lp_value)),
@@ -125,6 +125,8 @@ pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64
 #[derive(Clone, Debug)]
 pub struct Evaluated {
     pub threshold: Option<f64>,
+    /// The threshold as the policy file writes it (`threshold_text`).
+    pub label: Option<String>,
     pub evaluation: Evaluation,
     pub recorded_value: Option<f64>,
     pub recorded_task_probability: Option<f64>,
@@ -185,7 +187,7 @@ pub fn evaluate_table(scenario: &str, policy: &str, rows: &[Evaluated]) -> Strin
         let _ = writeln!(
             s,
             "{:>10}  {:>12.6}  {:>15.6}  {:>16.6}  {:>14}  {:>13}",
-            r.threshold.map(crate::check::fmt_num).unwrap_or_else(|| "-".into()),
+            r.label.clone().or_else(|| r.threshold.map(crate::check::fmt_num)).unwrap_or_else(|| "-".into()),
             e.opacity,
             e.transparency,
             e.task_probability,
