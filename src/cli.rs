@@ -792,20 +792,12 @@ fn evaluate_command(
         }
     };
     if let Some(t) = threshold {
-        let have: Vec<String> = policies.iter().filter_map(|p| p.threshold).map(crate::check::fmt_num).collect();
-        policies.retain(|p| p.threshold.is_some_and(|x| (x - t).abs() <= 1e-9));
-        if policies.is_empty() {
-            let d = Diagnostic::error(
-                Code::Policy,
-                format!("the policy file has no policy for threshold {}", crate::check::fmt_num(t)),
-            )
-            .help(if have.is_empty() {
-                "its results give no thresholds; leave out --threshold".to_string()
-            } else {
-                format!("it has policies for {}", have.join(", "))
-            });
-            report(&[d], &label, &text);
-            return 1;
+        match load::select(policies, &[t]) {
+            Ok(p) => policies = p,
+            Err(d) => {
+                report(&[d], &label, &text);
+                return 1;
+            }
         }
     }
     let mut rows = Vec::new();

@@ -102,3 +102,20 @@ fn frontier_command_writes_tables_json_and_csv() {
     assert_eq!(std::fs::read_to_string(&c).unwrap().lines().count(), 4);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn simulate_and_evaluate_echo_thresholds_as_written() {
+    let (out, err, code) = opq(&["simulate", RUNNING, "--threshold", "0.60", "--runs", "200", "--format", "table"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("\n      0.60  "), "{out}");
+    // A policy file keeps `threshold_text`, and evaluate prints it.
+    let dir = std::env::temp_dir().join(format!("opq-report-echo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("p.json");
+    let (json, _, _) = opq(&["compile", RUNNING, "--threshold", "0.60", "--format", "json"]);
+    std::fs::write(&f, json).unwrap();
+    let (out, err, code) = opq(&["evaluate", RUNNING, "--policy", f.to_str().unwrap(), "--format", "table"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("\n      0.60      0.600000"), "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

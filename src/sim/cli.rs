@@ -62,29 +62,16 @@ pub fn simulate_policy_file(
         report(&[d], &name, &src);
         return 1;
     };
-    let mut policies = f.policies;
-    if let Some(ts) = &thresholds {
-        let have: Vec<String> = policies.iter().filter_map(|p| p.threshold).map(crate::check::fmt_num).collect();
-        let missing: Vec<String> = ts
-            .iter()
-            .filter(|&&t| !policies.iter().any(|p| p.threshold.is_some_and(|x| (x - t).abs() <= 1e-9)))
-            .map(|&t| crate::check::fmt_num(t))
-            .collect();
-        if !missing.is_empty() {
-            let d = Diagnostic::error(
-                Code::Policy,
-                format!("the policy file has no policy for threshold {}", missing.join(", ")),
-            )
-            .help(if have.is_empty() {
-                "its results give no thresholds; leave out --threshold".to_string()
-            } else {
-                format!("it has policies for {}", have.join(", "))
-            });
-            report(&[d], &pname, &text);
-            return 1;
-        }
-        policies.retain(|p| p.threshold.is_some_and(|x| ts.iter().any(|t| (x - t).abs() <= 1e-9)));
-    }
+    let policies = match thresholds {
+        Some(ts) => match load::select(f.policies, &ts) {
+            Ok(p) => p,
+            Err(d) => {
+                report(&[d], &pname, &text);
+                return 1;
+            }
+        },
+        None => f.policies,
+    };
     let mut sim = match Simulator::new(Model::of_built(&built)) {
         Ok(s) => s,
         Err(m) => {

@@ -703,6 +703,29 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
     }
 }
 
+/// The policies of `policies` for the thresholds `wanted` (`--threshold`), in file order;
+/// a threshold the file has no policy for is an `opq::policy` error.
+pub fn select(mut policies: Vec<LoadedPolicy>, wanted: &[f64]) -> Result<Vec<LoadedPolicy>, Diagnostic> {
+    let fits = |x: Option<f64>, t: f64| x.is_some_and(|x| (x - t).abs() <= 1e-9);
+    let missing: Vec<String> = wanted
+        .iter()
+        .filter(|&&t| !policies.iter().any(|p| fits(p.threshold, t)))
+        .map(|&t| crate::check::fmt_num(t))
+        .collect();
+    if !missing.is_empty() {
+        let have: Vec<String> = policies.iter().filter_map(|p| p.threshold).map(crate::check::fmt_num).collect();
+        return Err(policy_error(format!("the policy file has no policy for threshold {}", missing.join(", "))).help(
+            if have.is_empty() {
+                "its results give no thresholds; leave out --threshold".to_string()
+            } else {
+                format!("it has policies for {}", have.join(", "))
+            },
+        ));
+    }
+    policies.retain(|p| wanted.iter().any(|&t| fits(p.threshold, t)));
+    Ok(policies)
+}
+
 #[cfg(test)]
 mod tests {
     use super::offset;
