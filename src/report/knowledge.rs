@@ -240,6 +240,9 @@ pub struct MemoryNames {
     shared: Vec<bool>,
     /// The name of each task DFA state.
     task_names: Vec<String>,
+    /// The opaque-DFA states by the MDP states the observer thinks possible (and
+    /// whether the start is one), so that a name is found without a scan.
+    by_states: FxMap<(Box<[u32]>, bool), Vec<u32>>,
 }
 
 /// What a name compares: the outcomes, the possible states, start and stop.
@@ -294,7 +297,11 @@ impl MemoryNames {
                 if per_class[done as usize] > 1 { format!("{class} ({t})") } else { class.to_string() }
             })
             .collect();
-        MemoryNames { knowledge, parent, shared, task_names }
+        let mut by_states: FxMap<(Box<[u32]>, bool), Vec<u32>> = FxMap::default();
+        for (q, k) in knowledge.iter().enumerate() {
+            by_states.entry((k.states.clone().into(), k.start)).or_default().push(q as u32);
+        }
+        MemoryNames { knowledge, parent, shared, task_names, by_states }
     }
 
     pub fn task_name(&self, t: u32) -> &str {
@@ -349,21 +356,36 @@ impl MemoryNames {
     }
 
     /// The opaque-DFA states whose description is `outcomes`, `states`, `start`, `stopped`
-    /// (each `None`: any).
+    /// (each `None`: any), sorted.
     pub fn matching(
         &self,
         outcomes: Option<SecretKnowledge>,
         states: Option<(&[u32], bool)>,
         stopped: Option<bool>,
     ) -> Vec<u32> {
-        (0..self.knowledge.len() as u32)
-            .filter(|&q| {
-                let k = &self.knowledge[q as usize];
-                outcomes.is_none_or(|o| o.outcomes() == k.secret.outcomes())
-                    && states.is_none_or(|(s, start)| s == k.states.as_slice() && start == k.start)
-                    && stopped.is_none_or(|b| b == k.stopped)
-            })
-            .collect()
+        let all: Vec<u32>;
+        let candidates: &[u32] = match states {
+            Some((s, start)) => self.by_states.get(&(s.into(), start)).map_or(&[], Vec::as_slice),
+            None => {
+                all = (0..self.knowledge.len() as u32).collect();
+                &all
+            }
+        };
+        candidates.iter().copied().filter(|&q| self.describes(q, outcomes, states, stopped)).collect()
+    }
+
+    /// Whether the description of `q` is `outcomes`, `states`, `stopped` (`None`: any).
+    pub fn describes(
+        &self,
+        q: u32,
+        outcomes: Option<SecretKnowledge>,
+        states: Option<(&[u32], bool)>,
+        stopped: Option<bool>,
+    ) -> bool {
+        let k = &self.knowledge[q as usize];
+        outcomes.is_none_or(|o| o.outcomes() == k.secret.outcomes())
+            && states.is_none_or(|(s, start)| s == k.states.as_slice() && start == k.start)
+            && stopped.is_none_or(|b| b == k.stopped)
     }
 }
 

@@ -329,9 +329,9 @@ impl<'m> Resolver<'m> {
         if !errors.is_empty() {
             return Err(errors);
         }
-        let fits = names.matching(outcomes, states.as_ref().map(|(s, b)| (s.as_slice(), *b)), stopped);
+        let states = states.as_ref().map(|(s, b)| (s.as_slice(), *b));
         if let Some((r, q)) = word {
-            if fits.binary_search(&q).is_err() {
+            if !names.describes(q, outcomes, states, stopped) {
                 let k = &names.knowledge[q as usize];
                 return Err(vec![
                     policy_error(format!(
@@ -346,6 +346,7 @@ impl<'m> Resolver<'m> {
             }
             return Ok(vec![q]);
         }
+        let fits = names.matching(outcomes, states, stopped);
         if fits.is_empty() {
             return Err(vec![
                 policy_error(format!("{at}: no state of the observer has this knowledge"))
