@@ -161,6 +161,12 @@ enum Command {
         objective: Option<ObjectiveArg>,
         #[arg(long)]
         variant: Option<String>,
+        /// Output format (default: `table`, or from the `-o` extension: `.json` is JSON).
+        #[arg(long, value_enum)]
+        format: Option<ReportFormat>,
+        /// Write the explanation to this file instead of stdout.
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
     },
     /// Parse and check a scenario without solving it.
     Check {
@@ -188,12 +194,16 @@ enum Command {
     /// Compile, then run each policy on the MDP and compare the frequencies with the LP.
     Simulate {
         file: PathBuf,
+        /// Simulate the policies of this file (as `opq evaluate --policy` reads it) instead
+        /// of compiling; `--threshold` picks among them, the exact evaluation is the reference.
+        #[arg(long)]
+        policy: Option<PathBuf>,
         /// Override the file's objective.
         #[arg(long, value_enum)]
         objective: Option<ObjectiveArg>,
         /// Override the file's thresholds (one or more).
         #[arg(long, num_args = 1..)]
-        threshold: Option<Vec<f64>>,
+        threshold: Option<Vec<GivenThreshold>>,
         /// Runs per policy.
         #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..))]
         runs: u64,
@@ -584,12 +594,40 @@ fn run(cmd: Command) -> i32 {
         Command::Frontier { file, objective, variant, output } => picture_command(&file, output.as_deref(), |src| {
             crate::report::frontier::command(src, objective.map(Into::into), variant.as_deref(), output.as_deref())
         }),
-        Command::ExplainPlay { file, threshold, seed, objective, variant } => picture_command(&file, None, |src| {
-            crate::report::witness::command(src, &threshold, seed, objective.map(Into::into), variant.as_deref())
-        }),
-        Command::Simulate { file, objective, threshold, runs, seed, format, variant, solver, max_states } => {
+        Command::ExplainPlay { file, threshold, seed, objective, variant, format, output } => {
+            let json = match format {
+                Some(f) => f == ReportFormat::Json,
+                None => {
+                    output.as_deref().is_some_and(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")))
+                }
+            };
+            picture_command(&file, output.as_deref(), |src| {
+                crate::report::witness::command(
+                    src,
+                    &threshold,
+                    seed,
+                    objective.map(Into::into),
+                    variant.as_deref(),
+                    json,
+                )
+            })
+        }
+        Command::Simulate { file, policy, objective, threshold, runs, seed, format, variant, solver, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
-            simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits)
+            match policy {
+                Some(policy) => crate::sim::cli::simulate_policy_file(
+                    &file,
+                    &policy,
+                    objective.map(Into::into),
+                    threshold.map(|ts| ts.iter().map(|t| t.value).collect()),
+                    runs,
+                    seed,
+                    format == Some(ReportFormat::Json) || (format.is_none() && !std::io::stdout().is_terminal()),
+                    variant,
+                    limits,
+                ),
+                None => simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits),
+            }
         }
         Command::Evaluate { file, policy, uniform, threshold, format, variant, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
@@ -643,7 +681,7 @@ fn report_format(format: Option<ReportFormat>) -> ReportFormat {
 fn simulate_command(
     file: &Path,
     objective: Option<ObjectiveArg>,
-    threshold: Option<Vec<f64>>,
+    threshold: Option<Vec<GivenThreshold>>,
     runs: u64,
     seed: u64,
     format: Option<ReportFormat>,
@@ -661,12 +699,13 @@ fn simulate_command(
             ObjectiveArg::Opacity => Objective::Opacity,
             ObjectiveArg::Transparency => Objective::Transparency,
         }),
-        thresholds: threshold,
+        thresholds: threshold.as_ref().map(|ts| ts.iter().map(|t| t.value).collect()),
         variant,
         solver: solver.into(),
         limits,
         progress: progress(),
     };
+    let given: Option<Vec<String>> = threshold.map(|ts| ts.into_iter().map(|t| t.text).collect());
     let (compiled, warnings) = match pipeline::compile_with(&src, &opts, &crate::import::read_imports(&src, file)) {
         Ok(x) => x,
         Err(diags) => {
@@ -675,8 +714,12 @@ fn simulate_command(
         }
     };
     report(&warnings, &name, &src);
+    let labels = fmt::threshold_labels(&compiled, &src, given.as_deref());
     let reports = match crate::sim::simulate_all(&compiled, runs, seed) {
-        Ok(r) => r,
+        Ok(mut r) => {
+            r.iter_mut().zip(labels).for_each(|(r, l)| r.label = Some(l));
+            r
+        }
         Err(m) => {
             report(&[Diagnostic::error(Code::Simulation, m)], &name, &src);
             return 1;
@@ -727,7 +770,13 @@ fn evaluate_command(
     let (label, text, mut policies) = match (uniform, policy) {
         (true, _) | (false, None) => {
             let dist = crate::policy::evaluate::uniform(&built.product);
-            let p = load::LoadedPolicy { threshold: None, recorded_value: None, recorded_task_probability: None, dist };
+            let p = load::LoadedPolicy {
+                threshold: None,
+                threshold_text: None,
+                recorded_value: None,
+                recorded_task_probability: None,
+                dist,
+            };
             ("uniform".to_string(), String::new(), vec![p])
         }
         (false, Some(path)) => {
@@ -749,20 +798,12 @@ fn evaluate_command(
         }
     };
     if let Some(t) = threshold {
-        let have: Vec<String> = policies.iter().filter_map(|p| p.threshold).map(crate::check::fmt_num).collect();
-        policies.retain(|p| p.threshold.is_some_and(|x| (x - t).abs() <= 1e-9));
-        if policies.is_empty() {
-            let d = Diagnostic::error(
-                Code::Policy,
-                format!("the policy file has no policy for threshold {}", crate::check::fmt_num(t)),
-            )
-            .help(if have.is_empty() {
-                "its results give no thresholds; leave out --threshold".to_string()
-            } else {
-                format!("it has policies for {}", have.join(", "))
-            });
-            report(&[d], &label, &text);
-            return 1;
+        match load::select(policies, &[t]) {
+            Ok(p) => policies = p,
+            Err(d) => {
+                report(&[d], &label, &text);
+                return 1;
+            }
         }
     }
     let mut rows = Vec::new();
@@ -770,6 +811,7 @@ fn evaluate_command(
         match crate::policy::evaluate::evaluate(&built.product, &p.dist) {
             Ok(e) => rows.push(output::Evaluated {
                 threshold: p.threshold,
+                label: p.threshold_text.clone(),
                 evaluation: e,
                 recorded_value: p.recorded_value,
                 recorded_task_probability: p.recorded_task_probability,
