@@ -17,11 +17,12 @@
 #   CASES          "FILE[:VARIANT] ..." (default examples/power_plant.opq
 #                  examples/power_plant_transparency.opq)
 #   THRESHOLDS     default "0.4 0.6 0.8"
-#   PRISM_METHODS  default "vi lp" (vi = PRISM's default; lp = -lp)
+#   PRISM_METHODS  default "vi" (PRISM's default); "vi lp" adds -lp (lp_solve: it had not
+#                  finished the power plant after 10 minutes here)
 #   PRISM_TIMEOUT  seconds per PRISM run (default 600); a row then says "timeout"
 #   PRISM_MEM      PRISM's -javamaxmem and -cuddmaxmem (default 8g)
-#   PRISM_FLAGS    more PRISM options for every run, e.g. "-explicit" (PRISM's explicit
-#                  engine: no MTBDD built from the imported files, much faster to load)
+#   PRISM_FLAGS    more PRISM options for every run, e.g. "-sparse" or "-epsilon 1e-8"
+#                  ("-explicit" refuses multi-objective queries on MDPs)
 #   OPQ_REPEAT     opq runs per row, the fastest kept (default 3)
 #   PRISM_REPEAT   PRISM runs per row, the fastest kept (default 1)
 #   KEEP           a directory to keep the exported files and PRISM's logs in
@@ -31,7 +32,7 @@ PRISM=${PRISM:-/work/prism/prism/bin/prism}
 OPQ=${OPQ:-$here/target/release/opq}
 CASES=${CASES:-"$here/examples/power_plant.opq $here/examples/power_plant_transparency.opq"}
 THRESHOLDS=${THRESHOLDS:-"0.4 0.6 0.8"}
-PRISM_METHODS=${PRISM_METHODS:-"vi lp"}
+PRISM_METHODS=${PRISM_METHODS:-vi}
 PRISM_TIMEOUT=${PRISM_TIMEOUT:-600}
 PRISM_MEM=${PRISM_MEM:-8g}
 read -r -a extra <<< "${PRISM_FLAGS:-}"
