@@ -1,11 +1,14 @@
 //! Determinization by the subset construction, building only reachable subsets.
-//! Subsets are sorted `u32` vectors interned in a hash map; the acceptance of a subset is
+//! Subsets are sorted `u32` lists interned in one arena; a subset's successors on all
+//! letters come from one pass over its members' edges into per-letter buckets; the
+//! acceptance of a subset is
 //! a caller's predicate, so the same code serves ordinary NFA acceptance and the
 //! "both outcomes present" acceptance of the opaque-observation DFA (semantics.md §3).
 
 use super::{Dfa, Nfa};
-use crate::hash::FxMap;
+use crate::hash::{FxHasher, FxMap};
 use crate::limit::{Exceeded, Limits, reserve};
+use std::hash::Hasher;
 
 /// Determinizes `nfa`; `accept(subset)` decides which subsets accept. The empty subset,
 /// if reachable, becomes the rejecting sink (it must not accept).
@@ -34,34 +37,18 @@ pub(super) fn subset_construction(
     const WHAT: &str = "the subset construction of the opaque-observation DFA";
     let k = nfa.n_letters as usize;
     let (max_states, max_entries) = (limits.max_states, limits.max_entries());
-    let mut closure = eps.map(|e| super::epsilon::Closure::new(nfa, e));
-    let mut members = 0usize;
-    let mut index: FxMap<Box<[u32]>, u32> = FxMap::default();
-    let mut subsets: Vec<Box<[u32]>> = Vec::new();
+    let mut subsets = Subsets::default();
     let mut init = nfa.initial.clone();
     init.sort_unstable();
     init.dedup();
-    if let Some(c) = closure.as_mut() {
-        c.close(&mut init);
+    if let Some(e) = eps {
+        super::epsilon::Closure::new(nfa, e).close(&mut init);
     }
-    let init: Box<[u32]> = init.into();
-    index.insert(init.clone(), 0);
-    subsets.push(init);
+    subsets.insert(&init, WHAT)?;
     let mut delta: Vec<u32> = Vec::new();
-    let mut scratch: Vec<(u32, u32)> = Vec::new();
-    let mut target: Vec<u32> = Vec::new();
+    let mut succ = Successors::new(nfa, eps);
     let mut i = 0;
     while i < subsets.len() {
-        scratch.clear();
-        for &q in subsets[i].iter() {
-            let edges = nfa.edges(q);
-            match eps {
-                None => scratch.extend_from_slice(edges),
-                Some(e) => scratch.extend(edges.iter().filter(|x| x.0 != e)),
-            }
-        }
-        scratch.sort_unstable();
-        scratch.dedup();
         let row = delta.len();
         if row + k > max_entries {
             return Err(Exceeded::entries(format!("{WHAT} (its transition table)"), (row + k) as u64, max_entries));
@@ -71,23 +58,17 @@ pub(super) fn subset_construction(
         if let Some(e) = eps {
             delta[row + e as usize] = i as u32;
         }
-        let mut j = 0;
-        while j < scratch.len() {
-            let letter = scratch[j].0;
-            let e = letter_run_end(&scratch, j);
-            target.clear();
-            target.extend(scratch[j..e].iter().map(|x| x.1));
-            if let Some(c) = closure.as_mut() {
-                c.close(&mut target);
-            }
-            let n = subsets.len() as u32;
-            let id = match index.get(target.as_slice()) {
-                Some(&id) => id,
+        // The successors are computed first, then interned (they borrow the arena).
+        let mut next = std::mem::take(&mut succ.out);
+        succ.compute(subsets.get(i), &mut next);
+        for (letter, target) in next.iter() {
+            let id = match subsets.find(target) {
+                Some(id) => id,
                 None => {
                     if subsets.len() >= max_states {
                         return Err(Exceeded::states(WHAT, subsets.len() as u64 + 1, max_states, false));
                     }
-                    members += target.len();
+                    let members = subsets.members.len() + target.len();
                     if members > max_entries {
                         return Err(Exceeded::entries(
                             format!("{WHAT} (its subsets' members)"),
@@ -95,26 +76,182 @@ pub(super) fn subset_construction(
                             max_entries,
                         ));
                     }
-                    reserve(&mut subsets, 1, WHAT)?;
-                    let b: Box<[u32]> = target.as_slice().into();
-                    subsets.push(b.clone());
-                    index.insert(b, n);
-                    n
+                    subsets.insert(target, WHAT)?
                 }
             };
             delta[row + letter as usize] = id;
-            j = e;
         }
+        succ.out = next;
         i += 1;
     }
-    Ok(finish(nfa.n_letters, subsets, index, delta, accept))
+    finish(nfa.n_letters, subsets, delta, accept, WHAT)
 }
 
-/// The end of the run of edges with the letter of `edges[j]` (edges sorted by letter).
-#[inline]
-pub(super) fn letter_run_end(edges: &[(u32, u32)], j: usize) -> usize {
-    let letter = edges[j].0;
-    j + edges[j..].iter().take_while(|e| e.0 == letter).count()
+/// The successor subsets of one subset on every letter, in increasing letter order:
+/// each member's edges are read once and dropped into their letter's bucket, so the
+/// cost is linear in the subset's edges (no sort of the whole edge list); each bucket's
+/// duplicates go by stamps. With `eps`, ε-edges are skipped and every successor is
+/// ε-closed. Shared by the subset construction and whoever walks the same subsets.
+pub struct Successors<'a> {
+    nfa: &'a Nfa,
+    eps: Option<u32>,
+    closure: Option<super::epsilon::Closure<'a>>,
+    buckets: Vec<Vec<u32>>,
+    used: Vec<u32>,
+    seen: Stamps,
+    /// Reusable result storage: `(letter, sorted members)`, only the first `len` valid.
+    out: SuccessorList,
+}
+
+/// The successors of one subset, as [`Successors::compute`] leaves them.
+#[derive(Default)]
+pub struct SuccessorList {
+    lists: Vec<(u32, Vec<u32>)>,
+    len: usize,
+}
+
+impl SuccessorList {
+    pub fn iter(&self) -> impl Iterator<Item = (u32, &[u32])> {
+        self.lists[..self.len].iter().map(|(a, t)| (*a, t.as_slice()))
+    }
+}
+
+impl<'a> Successors<'a> {
+    pub fn new(nfa: &'a Nfa, eps: Option<u32>) -> Self {
+        Successors {
+            nfa,
+            eps,
+            closure: eps.map(|e| super::epsilon::Closure::new(nfa, e)),
+            buckets: vec![Vec::new(); nfa.n_letters as usize],
+            used: Vec::new(),
+            seen: Stamps::new(nfa.n_states()),
+            out: SuccessorList::default(),
+        }
+    }
+
+    /// The non-empty successors of `subset` (sorted members) into `out`.
+    pub fn compute(&mut self, subset: &[u32], out: &mut SuccessorList) {
+        for &q in subset {
+            for &(a, t) in self.nfa.edges(q) {
+                if Some(a) == self.eps {
+                    continue;
+                }
+                let b = &mut self.buckets[a as usize];
+                if b.is_empty() {
+                    self.used.push(a);
+                }
+                b.push(t);
+            }
+        }
+        self.used.sort_unstable();
+        out.len = 0;
+        for &letter in &self.used {
+            if out.len == out.lists.len() {
+                out.lists.push((0, Vec::new()));
+            }
+            let (l, target) = &mut out.lists[out.len];
+            out.len += 1;
+            *l = letter;
+            target.clear();
+            let bucket = &mut self.buckets[letter as usize];
+            match self.closure.as_mut() {
+                // The closure removes duplicates and sorts.
+                Some(c) => {
+                    target.extend_from_slice(bucket);
+                    c.close(target);
+                }
+                None => self.seen.sorted_distinct(bucket, target),
+            }
+            bucket.clear();
+        }
+        self.used.clear();
+    }
+}
+
+/// Interned subsets: every subset's members once, in one arena (`members[start[i]..
+/// start[i + 1]]`), found again by a 64-bit hash of its members whose collisions are
+/// resolved by comparing the members. Half the memory of a map keyed by boxed copies.
+#[derive(Default)]
+struct Subsets {
+    members: Vec<u32>,
+    start: Vec<usize>,
+    /// Hash → the last subset with that hash; `same_hash[i]` → the one before it.
+    by_hash: FxMap<u64, u32>,
+    same_hash: Vec<u32>,
+}
+
+impl Subsets {
+    fn len(&self) -> usize {
+        self.same_hash.len()
+    }
+    fn get(&self, i: usize) -> &[u32] {
+        let end = self.start.get(i + 1).copied().unwrap_or(self.members.len());
+        &self.members[self.start[i]..end]
+    }
+    fn hash(set: &[u32]) -> u64 {
+        let mut h = FxHasher::default();
+        h.write_usize(set.len());
+        for pair in set.chunks(2) {
+            h.write_u64(pair[0] as u64 | (pair.get(1).copied().unwrap_or(u32::MAX) as u64) << 32);
+        }
+        h.finish()
+    }
+    fn find(&self, set: &[u32]) -> Option<u32> {
+        let mut id = *self.by_hash.get(&Self::hash(set))?;
+        while id != u32::MAX {
+            if self.get(id as usize) == set {
+                return Some(id);
+            }
+            id = self.same_hash[id as usize];
+        }
+        None
+    }
+    /// Adds a subset not yet present; its id.
+    fn insert(&mut self, set: &[u32], what: &str) -> Result<u32, Exceeded> {
+        let id = self.len() as u32;
+        reserve(&mut self.members, set.len(), what)?;
+        reserve(&mut self.start, 1, what)?;
+        reserve(&mut self.same_hash, 1, what)?;
+        self.start.push(self.members.len());
+        self.members.extend_from_slice(set);
+        let before = self.by_hash.insert(Self::hash(set), id);
+        self.same_hash.push(before.unwrap_or(u32::MAX));
+        Ok(id)
+    }
+}
+
+/// One stamp per NFA state, to remove duplicates in time linear in a list.
+struct Stamps {
+    mark: Vec<u32>,
+    stamp: u32,
+}
+
+impl Stamps {
+    fn new(n: usize) -> Stamps {
+        Stamps { mark: vec![0; n], stamp: 0 }
+    }
+    /// The distinct members of `list`, sorted, into `out`. A list that covers much of the
+    /// NFA is read off the stamps in order instead of sorted.
+    fn sorted_distinct(&mut self, list: &[u32], out: &mut Vec<u32>) {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.mark.iter_mut().for_each(|m| *m = 0);
+            self.stamp = 1;
+        }
+        let stamp = self.stamp;
+        for &t in list {
+            if self.mark[t as usize] != stamp {
+                self.mark[t as usize] = stamp;
+                out.push(t);
+            }
+        }
+        if out.len().saturating_mul(16) >= self.mark.len() {
+            out.clear();
+            out.extend((0..self.mark.len() as u32).filter(|&t| self.mark[t as usize] == stamp));
+        } else {
+            out.sort_unstable();
+        }
+    }
 }
 
 /// The end of a subset construction: letters with no successor (`u32::MAX` in `delta`)
@@ -122,17 +259,17 @@ pub(super) fn letter_run_end(edges: &[(u32, u32)], j: usize) -> usize {
 /// `accept` decides the other subsets.
 fn finish(
     n_letters: u32,
-    mut subsets: Vec<Box<[u32]>>,
-    mut index: FxMap<Box<[u32]>, u32>,
+    mut subsets: Subsets,
     mut delta: Vec<u32>,
     accept: impl Fn(&[u32]) -> bool,
-) -> Dfa {
+    what: &str,
+) -> Result<Dfa, Exceeded> {
     let k = n_letters as usize;
     if delta.contains(&u32::MAX) {
-        let sink = *index.entry(Box::from([])).or_insert_with(|| {
-            subsets.push(Box::from([]));
-            (subsets.len() - 1) as u32
-        });
+        let sink = match subsets.find(&[]) {
+            Some(id) => id,
+            None => subsets.insert(&[], what)?,
+        };
         if sink as usize * k >= delta.len() {
             delta.resize(delta.len() + k, sink);
         }
@@ -142,8 +279,8 @@ fn finish(
             }
         }
     }
-    let accepting = subsets.iter().map(|s| !s.is_empty() && accept(s)).collect();
-    Dfa { n_letters, initial: 0, accepting, delta }
+    let accepting = (0..subsets.len()).map(|i| !subsets.get(i).is_empty() && accept(subsets.get(i))).collect();
+    Ok(Dfa { n_letters, initial: 0, accepting, delta })
 }
 
 /// Ordinary NFA acceptance: some member accepts.

@@ -129,7 +129,9 @@ pub fn observer_knowledge(mdp: &Mdp, secret: &LtlfDfa, opaque: &OpaqueDfa) -> Ve
     let init: Box<[u32]> = init.into();
     index.insert(init.clone(), ());
     let mut stack: Vec<(Box<[u32]>, u32)> = vec![(init, opaque.dfa.initial)];
-    let mut scratch: Vec<(u32, u32)> = Vec::new();
+    // The subset construction's own successor routine (linear in a subset's edges).
+    let mut succ = crate::automata::powerset::Successors::new(&h.graph, None);
+    let mut next = crate::automata::powerset::SuccessorList::default();
     while let Some((set, qo)) = stack.pop() {
         let k = &mut out[qo as usize];
         let (sat, viol) = (set.iter().any(|&q| can_sat[q as usize]), set.iter().any(|&q| can_viol[q as usize]));
@@ -146,24 +148,12 @@ pub fn observer_knowledge(mdp: &Mdp, secret: &LtlfDfa, opaque: &OpaqueDfa) -> Ve
                 s => states_of[qo as usize].push(s),
             }
         }
-        scratch.clear();
-        for &q in set.iter() {
-            scratch.extend_from_slice(h.graph.edges(q));
-        }
-        scratch.sort_unstable();
-        scratch.dedup();
-        let mut j = 0;
-        while j < scratch.len() {
-            let letter = scratch[j].0;
-            let mut e = j;
-            while e < scratch.len() && scratch[e].0 == letter {
-                e += 1;
-            }
-            let target: Box<[u32]> = scratch[j..e].iter().map(|x| x.1).collect();
-            j = e;
-            if index.contains_key(&target) {
+        succ.compute(&set, &mut next);
+        for (letter, target) in next.iter() {
+            if index.contains_key(target) {
                 continue;
             }
+            let target: Box<[u32]> = target.into();
             index.insert(target.clone(), ());
             stack.push((target, opaque.dfa.next(qo, letter)));
         }
