@@ -169,7 +169,13 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
         // Sign the marked states (and one unmarked one, standing for all of them: group 0).
         keys.clear();
         key_start.clear();
-        by_hash.clear();
+        // Clearing a map costs its capacity: one grown on a big class is dropped, not
+        // cleared again for each of the many small classes that follow.
+        if by_hash.capacity() > 4096 && by_hash.capacity() > 4 * m {
+            by_hash = FxMap::default();
+        } else {
+            by_hash.clear();
+        }
         group_of.clear();
         group_rep.clear();
         group_next.clear();
