@@ -471,9 +471,32 @@ pub fn compile_with(
             warnings.push(fallback_warning(&format!("threshold {}", check::fmt_num(eps)), why));
         }
     }
-    let jobs: Vec<(f64, Result<lp::Occupancy, LpError>)> = thresholds.iter().map(|t| t.0).zip(occupancies).collect();
-    let check_one = |(eps, occ): &(f64, Result<lp::Occupancy, LpError>)| {
-        let eps = *eps;
+    // Lifting and evaluating on the full product costs more than solving: thresholds
+    // with the same occupancy (bit for bit) share one, and the distinct ones run on all
+    // cores. Every threshold's own checks follow.
+    let mut distinct: Vec<&lp::Occupancy> = Vec::new();
+    let job_of: Vec<Option<usize>> = occupancies
+        .iter()
+        .map(|occ| {
+            let occ = occ.as_ref().ok()?;
+            Some(distinct.iter().position(|d| d.m == occ.m).unwrap_or_else(|| {
+                distinct.push(occ);
+                distinct.len() - 1
+            }))
+        })
+        .collect();
+    let lift_one = |occ: &&lp::Occupancy| -> Result<(Policy, policy::evaluate::Evaluation), String> {
+        let t = Instant::now();
+        let pol = policy::extract(&quotient.mdp, occ).and_then(|qp| policy::lift(&product, &quotient, &qp))?;
+        lp::trace_time("extract and lift the policy", t);
+        let t = Instant::now();
+        // Numbers are checked, not trusted: evaluate the lifted policy on the full product.
+        let ev = evaluate(&product, &pol.distributions(product.n_states()))?;
+        lp::trace_time("evaluate the policy on the product", t);
+        Ok((pol, ev))
+    };
+    let lifted = crate::parallel::map(&distinct, lift_one);
+    let check_one = |eps: f64, occ: &Result<lp::Occupancy, LpError>, job: Option<usize>| {
         let occ = match occ {
             Ok(o) => o,
             // Feasible by the task-only product, infeasible on the full one: the two
@@ -485,16 +508,11 @@ pub fn compile_with(
             }
             Err(LpError::Solver(m)) => return Err(vec![solver_error(format!("threshold {eps}: {m}"))]),
         };
-        let t = Instant::now();
-        let pol = policy::extract(&quotient.mdp, occ)
-            .and_then(|qp| policy::lift(&product, &quotient, &qp))
-            .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
-        lp::trace_time("extract and lift the policy", t);
-        let t = Instant::now();
-        // Numbers are checked, not trusted: evaluate the lifted policy on the full product.
-        let ev = evaluate(&product, &pol.distributions(product.n_states()))
-            .map_err(|m| vec![solver_error(format!("threshold {eps}: {m}"))])?;
-        lp::trace_time("evaluate the policy on the product", t);
+        let (pol, ev) = match job.and_then(|j| lifted.get(j)) {
+            Some(Ok((pol, ev))) => (pol.clone(), *ev),
+            Some(Err(m)) => return Err(vec![solver_error(format!("threshold {eps}: {m}"))]),
+            None => return Err(vec![solver_error(format!("threshold {eps}: its policy was not lifted (a bug)"))]),
+        };
         if (ev.opacity - occ.opacity).abs() > TOLERANCE
             || (ev.task_probability - occ.task_probability).abs() > TOLERANCE
         {
@@ -517,8 +535,8 @@ pub fn compile_with(
         Ok(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol })
     };
     let mut results = Vec::new();
-    for r in crate::parallel::map(&jobs, check_one) {
-        results.push(r?);
+    for ((&(eps, _), occ), &job) in thresholds.iter().zip(&occupancies).zip(&job_of) {
+        results.push(check_one(eps, occ, job)?);
     }
     timings.lp = max_task_ms + ms(t);
     timings.total = timings.parse + timings.automata + timings.opaque + timings.product + timings.lp;

@@ -63,3 +63,23 @@ fn two_drones_agree_with_clarabel() {
         }
     }
 }
+
+/// Thresholds below the objective's own task probability share one optimum: the sweep
+/// recovers and checks its occupancy once and the pipeline lifts and evaluates it once,
+/// and each threshold still gets exactly what it gets compiled alone.
+#[test]
+fn thresholds_with_one_optimum_share_their_work() {
+    let compiled = |thresholds: &[f64]| {
+        let opts = Options { thresholds: Some(thresholds.to_vec()), ..Options::default() };
+        compile(RUNNING, &opts).unwrap_or_else(|d| panic!("{d:?}")).0
+    };
+    let both = compiled(&[0.05, 0.1]);
+    let (a, b) = (&both.results[0], &both.results[1]);
+    assert_eq!(a.policy, b.policy, "one optimum below both thresholds");
+    for (i, eps) in [0.05, 0.1].into_iter().enumerate() {
+        let alone = compiled(&[eps]);
+        let (r, s) = (&both.results[i], &alone.results[0]);
+        assert_eq!((r.value, r.task_probability), (s.value, s.task_probability), "at {eps}");
+        assert_eq!(r.policy, s.policy, "at {eps}");
+    }
+}

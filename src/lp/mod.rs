@@ -200,6 +200,10 @@ impl<'a> Lp<'a> {
                 let start = std::time::Instant::now();
                 let mut f = frontier::Frontier::new(t, sign);
                 trace_time("the two ends of the frontier", start);
+                // Thresholds whose quotient solution is the same (bit for bit: several
+                // thresholds below the objective's own task probability share its
+                // optimum) share the recovered, checked occupancy too.
+                let mut finished: Vec<(Vec<f64>, Occupancy)> = Vec::new();
                 eps.iter()
                     .map(|&e| {
                         let exact = f.as_mut().map_err(|e| e.clone()).and_then(|f| {
@@ -216,7 +220,14 @@ impl<'a> Lp<'a> {
                                     f.evaluations - before
                                 );
                             }
-                            let occ = self.finish(&s.x)?;
+                            let occ = match finished.iter().find(|(x, _)| *x == s.x) {
+                                Some((_, occ)) => occ.clone(),
+                                None => {
+                                    let occ = self.finish(&s.x)?;
+                                    finished.push((s.x, occ.clone()));
+                                    occ
+                                }
+                            };
                             certify(sign * occ.opacity, s.bound)?;
                             self.task_bound(&occ, e)?;
                             Ok(occ)

@@ -29,9 +29,12 @@ use crate::sparse::chain::{self, Chain};
 /// chain to solve than `σ`'s.
 const FEW: usize = 4;
 
-/// Carries `share` of the MEC's inflow to `mem[s]` by the backward breadth-first policy
-/// toward it (each state takes a choice that can move it one layer closer, so every run
-/// reaches `mem[s]`): the visits of that policy's chain, cut at `mem[s]`.
+/// Carries `share` of the MEC's inflow to `mem[s]` by a policy that surely reaches it:
+/// breadth-first layers toward `mem[s]`, and each state takes, among its choices that
+/// can move it one layer closer, the one most likely to (so every run reaches `mem[s]`,
+/// and soon: taking the first such choice, however unlikely its step, made chains that
+/// took thousands of moves to arrive, slow to solve and slow to evaluate again on the
+/// product). The flow is the visits of that policy's chain, cut at `mem[s]`.
 #[allow(clippy::too_many_arguments)]
 fn gather(
     p: &ProductMdp,
@@ -44,32 +47,47 @@ fn gather(
     m: &mut [f64],
 ) -> Result<(), String> {
     let k = mem.len();
-    let mut preds: Vec<Vec<(u32, u32)>> = vec![Vec::new(); k];
+    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); k];
     for (a, &v) in mem.iter().enumerate() {
         for c in p.choices(v).filter(|&c| mecs.internal[c]) {
             for e in p.succs(c) {
-                preds[local[p.succ_target[e] as usize] as usize].push((a as u32, c as u32));
+                preds[local[p.succ_target[e] as usize] as usize].push(a as u32);
             }
         }
     }
-    let mut policy = vec![u32::MAX; k];
-    let mut seen = vec![false; k];
-    seen[s] = true;
+    let mut layer = vec![u32::MAX; k];
+    layer[s] = 0;
     let mut queue = std::collections::VecDeque::from([s as u32]);
-    // The breadth-first order, nearest to `mem[s]` first.
-    let mut order = Vec::with_capacity(k);
     while let Some(w) = queue.pop_front() {
-        order.push(w);
-        for &(u, c) in &preds[w as usize] {
-            if !seen[u as usize] {
-                seen[u as usize] = true;
-                policy[u as usize] = c;
+        for &u in &preds[w as usize] {
+            if layer[u as usize] == u32::MAX {
+                layer[u as usize] = layer[w as usize] + 1;
                 queue.push_back(u);
             }
         }
     }
-    if seen.contains(&false) {
+    if layer.contains(&u32::MAX) {
         return Err("an end component is not strongly connected".into());
+    }
+    let mut policy = vec![u32::MAX; k];
+    for (a, &v) in mem.iter().enumerate().filter(|&(a, _)| a != s) {
+        let closer = |c: usize| -> f64 {
+            p.succs(c)
+                .filter(|&e| layer[local[p.succ_target[e] as usize] as usize] < layer[a])
+                .map(|e| p.succ_prob[e])
+                .sum()
+        };
+        let mut best = (0.0, u32::MAX);
+        for c in p.choices(v).filter(|&c| mecs.internal[c]) {
+            let pr = closer(c);
+            if pr > best.0 {
+                best = (pr, c as u32);
+            }
+        }
+        if best.1 == u32::MAX {
+            return Err("an end component is not strongly connected".into());
+        }
+        policy[a] = best.1;
     }
     let mut cut = Chain::new();
     let mut row: Vec<(u32, f64)> = Vec::new();
@@ -82,10 +100,11 @@ fn gather(
         cut.push_row(row.iter().copied());
     }
     let b: Vec<f64> = mem.iter().map(|&v| share * inflow[v as usize]).collect();
-    let x = match sweeps(&cut, &b, &order) {
-        Some(x) => x,
-        None => chain::visits(&cut, &b)?,
-    };
+    let t0 = std::time::Instant::now();
+    let x = chain::visits(&cut, &b)?;
+    if super::trace() && k > chain::ITERATIVE {
+        eprintln!("recover: MEC of {k} states, one exit: {:.3} s", t0.elapsed().as_secs_f64());
+    }
     for (a, &c) in policy.iter().enumerate() {
         if a != s && x[a] > 0.0 {
             if !x[a].is_finite() {
@@ -95,62 +114,6 @@ fn gather(
         }
     }
     Ok(())
-}
-
-/// The visits `x = b + Pᵀ x` of a chain whose runs all drift to one state, by
-/// Gauss–Seidel sweeps from the farthest states in: each state's flow comes mostly from
-/// states farther out, already updated in the same sweep, so a few sweeps reach
-/// rounding level, where a sparse LU of such a chain fills in nearly densely (minutes
-/// for 10,000 states). Accepted only when the equations hold to rounding (relative
-/// 1e-13, far below the 1e-6 the flow is checked to); `None` otherwise, for the LU.
-fn sweeps(c: &Chain, b: &[f64], order: &[u32]) -> Option<Vec<f64>> {
-    const SWEEPS: usize = 5_000;
-    let k = c.n();
-    if k <= crate::sparse::lu::DENSE {
-        return None;
-    }
-    let mut incoming: Vec<Vec<(u32, f64)>> = vec![Vec::new(); k];
-    let mut stay = vec![0.0; k];
-    for u in 0..k {
-        for e in c.row(u) {
-            let t = c.target[e] as usize;
-            if t == u {
-                stay[u] += c.prob[e];
-            } else {
-                incoming[t].push((u as u32, c.prob[e]));
-            }
-        }
-    }
-    if stay.iter().any(|&p| p >= 1.0 - 1e-12) {
-        return None;
-    }
-    let mut x = b.to_vec();
-    let residual = |x: &[f64]| {
-        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let worst = (0..k).fold(0.0f64, |m, v| {
-            let inflow: f64 = incoming[v].iter().map(|&(u, p)| p * x[u as usize]).sum();
-            m.max((x[v] * (1.0 - stay[v]) - b[v] - inflow).abs())
-        });
-        worst <= 1e-13 * scale.max(1e-300)
-    };
-    for round in 0..SWEEPS {
-        let mut change = 0.0f64;
-        for &v in order.iter().rev() {
-            let v = v as usize;
-            let inflow: f64 = incoming[v].iter().map(|&(u, p)| p * x[u as usize]).sum();
-            let new = (b[v] + inflow) / (1.0 - stay[v]);
-            change = change.max((new - x[v]).abs());
-            x[v] = new;
-        }
-        let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        if !scale.is_finite() {
-            return None;
-        }
-        if (change <= 1e-15 * scale || round % 64 == 63) && residual(&x) {
-            return Some(x);
-        }
-    }
-    None
 }
 
 pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String> {
@@ -216,7 +179,16 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
                 rhs[a][0] = inflow[v as usize] - out[v as usize];
             }
         }
+        let t0 = std::time::Instant::now();
         let x = chain::visits_many(&cut, &rhs)?;
+        if super::trace() && mem.len() > chain::ITERATIVE {
+            eprintln!(
+                "recover: MEC of {} states, {} exits: circulation, {:.3} s",
+                mem.len(),
+                exits.len(),
+                t0.elapsed().as_secs_f64()
+            );
+        }
         // z + c·π ≥ 0 with the least c (π(r) = 1, z(r) = 0).
         let mut c = 0.0f64;
         for (_, xa) in x.iter().enumerate().filter(|&(a, _)| a != r) {
@@ -259,12 +231,20 @@ mod tests {
     /// Three exits take the deterministic routes, six the circulation.
     #[test]
     fn the_flow_reaches_every_exit_in_its_amount() {
-        check_exits(&[(2, 0.25), (5, 0.6), (7, 0.15)]);
-        check_exits(&[(1, 0.1), (2, 0.3), (3, 0.05), (5, 0.2), (6, 0.15), (7, 0.2)]);
+        check_exits(7, &[(2, 0.25), (5, 0.6), (7, 0.15)]);
+        check_exits(7, &[(1, 0.1), (2, 0.3), (3, 0.05), (5, 0.2), (6, 0.15), (7, 0.2)]);
     }
 
-    fn check_exits(exits: &[(u32, f64)]) {
-        let k = 7u32;
+    /// A ring far larger than the dense elimination, so the solves inside are the
+    /// certified iterative ones: the same flow equations hold, with few exits and many.
+    #[test]
+    fn a_large_end_component_carries_its_flow_too() {
+        check_exits(400, &[(150, 0.7), (390, 0.3)]);
+        let many: Vec<(u32, f64)> = (1..=10).map(|i| (i * 37, 0.1)).collect();
+        check_exits(400, &many);
+    }
+
+    fn check_exits(k: u32, exits: &[(u32, f64)]) {
         let states = (0..=k).map(|i| ProductState { mdp: i, task: 0, opaque: 0 }).collect();
         let mut p = ProductMdp::with_states(states);
         let choice = |p: &mut ProductMdp, action: u32, to: &[(u32, f64)]| {
@@ -306,7 +286,9 @@ mod tests {
                 }
             }
         }
-        assert!(balance.iter().all(|b| b.abs() < 1e-12), "flow residuals {balance:?}");
+        // Exact elimination in a small MEC; a certified iterative solve in a large one.
+        let tolerance = if k as usize <= crate::sparse::lu::DENSE { 1e-12 } else { 1e-10 };
+        assert!(balance.iter().all(|b| b.abs() < tolerance), "flow residuals {balance:?}");
         assert!(exits.iter().all(|&(v, amount)| m[stop(v)] == amount), "the exits are as given");
     }
 }

@@ -173,6 +173,20 @@ fn never_stops() -> String {
     "the policy does not stop with probability 1 (a closed cycle never takes the stop action)".into()
 }
 
+/// Above this many states (where the dense elimination stops), a component without a
+/// cached factorization is solved by
+/// the certified iterative method first ([`super::krylov`]): the LU of a lattice-like
+/// component fills in nearly densely.
+pub const ITERATIVE: usize = DENSE;
+
+/// `(I − Q) x = b` (or the transpose) for one component, each vector of `rhs` in place.
+fn solve_component(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> Result<(), String> {
+    if q.len() > ITERATIVE && super::krylov::solve(q, transpose, rhs) {
+        return Ok(());
+    }
+    super::lu::solve(q, transpose, rhs)
+}
+
 /// Expected total rewards `h = r + P h` for `K` reward vectors at once. Fails if some
 /// component is closed (its runs never stop).
 pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>, String> {
@@ -322,7 +336,7 @@ pub fn values_after<const K: usize>(
                     entry.factor.solve(&mut rhs)?;
                 }
             }
-            _ => Factor::new(&q, false)?.solve(&mut rhs)?,
+            _ => solve_component(&q, false, &mut rhs)?,
         }
         for (a, &u) in order.iter().enumerate() {
             (0..K).for_each(|j| h[u as usize][j] = rhs[j][a]);
@@ -398,7 +412,7 @@ pub fn visits_many<const K: usize>(c: &Chain, b: &[[f64; K]]) -> Result<Vec<[f64
         if !leaks {
             return Err(never_stops());
         }
-        super::lu::solve(&q, true, &mut rhs)?;
+        solve_component(&q, true, &mut rhs)?;
         for (a, &u) in mem.iter().enumerate() {
             (0..K).for_each(|j| x[u as usize][j] = rhs[j][a]);
         }
@@ -491,13 +505,16 @@ mod tests {
         assert_eq!(factors.entries.len(), 1, "the ring is one large component");
         let again = values_after(&c, &r, None, Some((&mut factors, &names))).unwrap();
         assert_eq!(first, again);
-        let fresh = values(&c, &r).unwrap();
+        // A fresh factorization, and the certified iterative solve (no cache).
+        let fresh = values_after(&c, &r, None, Some((&mut Factors::default(), &names))).unwrap();
         assert!(first.iter().zip(&fresh).all(|(a, b)| (a[0] - b[0]).abs() < 1e-12));
+        let iterative = values(&c, &r).unwrap();
+        assert!(first.iter().zip(&iterative).all(|(a, b)| (a[0] - b[0]).abs() < 1e-9 * a[0].abs().max(1.0)));
         // Another chain whose rows carry other names: a miss, then the right answer.
         let other = ring(k, 0.4, 0.4);
         let renamed: Vec<u32> = (k..2 * k).collect();
         let got = values_after(&other, &r, None, Some((&mut factors, &renamed))).unwrap();
-        let want = values(&other, &r).unwrap();
+        let want = values_after(&other, &r, None, Some((&mut Factors::default(), &renamed))).unwrap();
         assert!(got.iter().zip(&want).all(|(a, b)| (a[0] - b[0]).abs() < 1e-12));
         assert_eq!(factors.entries.len(), 1, "the stale entry is gone");
     }

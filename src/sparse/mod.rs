@@ -1,8 +1,9 @@
 //! Sparse linear algebra shared by the stages: the one sparse-vector operation every
-//! assembly needs, a sparse LU ([`lu`]) and the Markov-chain solves built on it
-//! ([`chain`]).
+//! assembly needs, a sparse LU ([`lu`]), certified iterative solves for large
+//! components ([`krylov`]) and the Markov-chain solves built on them ([`chain`]).
 
 pub mod chain;
+pub mod krylov;
 pub mod lu;
 
 /// Sorts `(index, value)` entries by index and adds up the values of equal indices, in

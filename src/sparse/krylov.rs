@@ -1,0 +1,324 @@
+//! Iterative solves of `(I − Q) x = b` (or its transpose) for one large strongly
+//! connected component of a chain that leaks: BiCGSTAB preconditioned by an incomplete
+//! LU factorization with no fill (ILU(0)), each answer certified by an error bound.
+//!
+//! Why: the components of policies on grids with drones are 3- and 4-dimensional
+//! lattices (robot cell × drone phases), where a sparse LU fills in nearly densely
+//! whatever the ordering (minutes at 10^4 states), while each Krylov step costs a
+//! multiplication by the sparse matrix.
+//!
+//! The certificate: `A = I − Q` is a nonsingular M-matrix (`Q ≥ 0`, rows summing to at
+//! most 1, every state leading to a leak), so `A⁻¹ ≥ 0` and `‖A⁻¹‖∞ = ‖A⁻¹ 1‖∞`. With
+//! `τ̃` an approximate solution of `A τ = 1` and `ρ = ‖1 − A τ̃‖∞ < 1`,
+//! `‖A⁻¹‖∞ ≤ ‖τ̃‖∞ / (1 − ρ)`, and the error of any `x̃` is at most
+//! `‖A⁻¹‖∞ · ‖b − A x̃‖∞`. An answer is returned only when that bound is below
+//! [`ACCEPT`] times the size of the solution; otherwise `None`, for the exact LU.
+
+/// The largest error accepted, relative to the largest entry of the solution: far below
+/// the 1e-6 of every check downstream, and above what rounding leaves on chains whose
+/// runs take 10^4 moves to leave (`‖A⁻¹‖∞ ≈ 10^4` times a relative residual of 1e-14).
+pub const ACCEPT: f64 = 1e-9;
+
+/// Restarts from the true residual (iterative refinement) after a run stops short.
+const RESTARTS: usize = 3;
+
+/// BiCGSTAB steps per solve before giving up (each is two multiplications and two
+/// preconditioner solves).
+const MAX_STEPS: usize = 2_000;
+
+/// Steps without a better residual after which a run counts as stalled.
+const STALL: usize = 100;
+
+/// `A = I − Q` (or `I − Qᵀ`) in CSR form, columns sorted, with its ILU(0) factors in
+/// the same pattern.
+pub struct System {
+    start: Vec<usize>,
+    col: Vec<u32>,
+    val: Vec<f64>,
+    /// Index of the diagonal entry of each row.
+    diag: Vec<usize>,
+    /// ILU(0): `L` (unit, strictly below the diagonal) and `U` in `A`'s pattern.
+    lu: Vec<f64>,
+    /// `‖A⁻¹‖∞`, bounded once per system.
+    inverse_norm: Option<f64>,
+}
+
+impl System {
+    /// `q[a]` lists `(b, prob)`, moves from local state `a` to `b` (as in [`super::lu`]).
+    pub fn new(q: &[Vec<(usize, f64)>], transpose: bool) -> Option<System> {
+        let k = q.len();
+        let mut rows: Vec<Vec<(u32, f64)>> = (0..k).map(|a| vec![(a as u32, 1.0)]).collect();
+        for (a, row) in q.iter().enumerate() {
+            for &(b, pr) in row {
+                let (r, c) = if transpose { (b, a) } else { (a, b) };
+                rows[r].push((c as u32, -pr));
+            }
+        }
+        let mut start = Vec::with_capacity(k + 1);
+        start.push(0);
+        let (mut col, mut val, mut diag) = (Vec::new(), Vec::new(), Vec::with_capacity(k));
+        for (r, row) in rows.iter_mut().enumerate() {
+            crate::sparse::sum_duplicates(row);
+            for &(c, v) in row.iter() {
+                if c as usize == r {
+                    diag.push(col.len());
+                }
+                col.push(c);
+                val.push(v);
+            }
+            start.push(col.len());
+        }
+        let mut s = System { start, col, val, diag, lu: Vec::new(), inverse_norm: None };
+        s.lu = s.ilu0()?;
+        Some(s)
+    }
+
+    pub fn n(&self) -> usize {
+        self.diag.len()
+    }
+
+    fn ilu0(&self) -> Option<Vec<f64>> {
+        let n = self.n();
+        let mut lu = self.val.clone();
+        // Where each column of the current row sits, for the eliminations.
+        let mut pos = vec![usize::MAX; n];
+        for i in 0..n {
+            let row = self.start[i]..self.start[i + 1];
+            for e in row.clone() {
+                pos[self.col[e] as usize] = e;
+            }
+            for e in self.start[i]..self.diag[i] {
+                let k = self.col[e] as usize;
+                let f = lu[e] / lu[self.diag[k]];
+                lu[e] = f;
+                for g in self.diag[k] + 1..self.start[k + 1] {
+                    let j = pos[self.col[g] as usize];
+                    if j != usize::MAX {
+                        lu[j] -= f * lu[g];
+                    }
+                }
+            }
+            for e in row {
+                pos[self.col[e] as usize] = usize::MAX;
+            }
+            if !(lu[self.diag[i]].abs() > 1e-300) || !lu[self.diag[i]].is_finite() {
+                return None;
+            }
+        }
+        Some(lu)
+    }
+
+    /// `y = A x`.
+    fn apply(&self, x: &[f64], y: &mut [f64]) {
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi = (self.start[i]..self.start[i + 1]).map(|e| self.val[e] * x[self.col[e] as usize]).sum();
+        }
+    }
+
+    /// `z = (LU)⁻¹ r`.
+    fn precondition(&self, r: &[f64], z: &mut [f64]) {
+        let n = self.n();
+        for i in 0..n {
+            let s: f64 = (self.start[i]..self.diag[i]).map(|e| self.lu[e] * z[self.col[e] as usize]).sum();
+            z[i] = r[i] - s;
+        }
+        for i in (0..n).rev() {
+            let s: f64 = (self.diag[i] + 1..self.start[i + 1]).map(|e| self.lu[e] * z[self.col[e] as usize]).sum();
+            z[i] = (z[i] - s) / self.lu[self.diag[i]];
+        }
+    }
+
+    /// `‖b − A x‖∞`.
+    fn residual(&self, b: &[f64], x: &[f64], scratch: &mut [f64]) -> f64 {
+        self.apply(x, scratch);
+        b.iter().zip(scratch.iter()).fold(0.0f64, |m, (bi, ai)| m.max((bi - ai).abs()))
+    }
+
+    /// BiCGSTAB from `x = 0` until the residual is below `goal` (or it stalls).
+    fn bicgstab(&self, b: &[f64], goal: f64) -> Vec<f64> {
+        let n = self.n();
+        let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+        let mut x = vec![0.0; n];
+        let mut r = b.to_vec();
+        let r0 = r.clone();
+        let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+        let (mut v, mut p) = (vec![0.0; n], vec![0.0; n]);
+        let (mut ph, mut sh, mut s, mut t) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        // The best residual so far and when: a run that stops improving is given up.
+        let (mut best, mut best_step) = (f64::INFINITY, 0);
+        for step in 0..MAX_STEPS {
+            let size = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if size < best {
+                (best, best_step) = (size, step);
+            } else if step - best_step > STALL {
+                break;
+            }
+            let rho1 = dot(&r0, &r);
+            if rho1 == 0.0 || !rho1.is_finite() {
+                break;
+            }
+            let beta = (rho1 / rho) * (alpha / omega);
+            for i in 0..n {
+                p[i] = r[i] + beta * (p[i] - omega * v[i]);
+            }
+            self.precondition(&p, &mut ph);
+            self.apply(&ph, &mut v);
+            let rv = dot(&r0, &v);
+            if rv == 0.0 || !rv.is_finite() {
+                break;
+            }
+            alpha = rho1 / rv;
+            for i in 0..n {
+                s[i] = r[i] - alpha * v[i];
+            }
+            if s.iter().fold(0.0f64, |m, v| m.max(v.abs())) <= goal {
+                for i in 0..n {
+                    x[i] += alpha * ph[i];
+                }
+                break;
+            }
+            self.precondition(&s, &mut sh);
+            self.apply(&sh, &mut t);
+            let tt = dot(&t, &t);
+            if tt == 0.0 || !tt.is_finite() {
+                break;
+            }
+            omega = dot(&t, &s) / tt;
+            for i in 0..n {
+                x[i] += alpha * ph[i] + omega * sh[i];
+                r[i] = s[i] - omega * t[i];
+            }
+            rho = rho1;
+            if r.iter().fold(0.0f64, |m, v| m.max(v.abs())) <= goal || omega == 0.0 {
+                break;
+            }
+        }
+        x
+    }
+
+    /// A bound on `‖A⁻¹‖∞` (see the module comment), or `None` if it cannot be shown.
+    fn inverse_norm(&mut self) -> Option<f64> {
+        if self.inverse_norm.is_none() {
+            let ones = vec![1.0; self.n()];
+            let tau = self.bicgstab(&ones, 1e-9);
+            let mut scratch = vec![0.0; self.n()];
+            let rho = self.residual(&ones, &tau, &mut scratch);
+            let top = tau.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if !(rho < 0.5) || !top.is_finite() {
+                return None;
+            }
+            self.inverse_norm = Some(top / (1.0 - rho));
+        }
+        self.inverse_norm
+    }
+
+    /// Solves `A x = b` for each vector in `rhs` in place; `false` (with `rhs` as it
+    /// was) when some answer cannot be certified to [`ACCEPT`].
+    pub fn solve(&mut self, rhs: &mut [Vec<f64>]) -> bool {
+        let Some(norm) = self.inverse_norm() else {
+            return false;
+        };
+        let mut out = Vec::with_capacity(rhs.len());
+        let mut scratch = vec![0.0; self.n()];
+        for b in rhs.iter() {
+            let size = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if size == 0.0 {
+                out.push(vec![0.0; b.len()]);
+                continue;
+            }
+            // The solution is at least `size / ‖A‖∞ ≥ size / 2` in size, so this
+            // residual shows half the error accepted.
+            let goal = 0.25 * ACCEPT * size / norm;
+            let mut x = self.bicgstab(b, goal);
+            let mut res = self.residual(b, &x, &mut scratch);
+            for _ in 0..RESTARTS {
+                if res <= goal {
+                    break;
+                }
+                // The recurrence's residual drifts from the true one: solve for the
+                // correction from the true residual.
+                let r: Vec<f64> = b.iter().zip(&scratch).map(|(bi, ai)| bi - ai).collect();
+                let d = self.bicgstab(&r, goal);
+                let better: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + b).collect();
+                let res2 = self.residual(b, &better, &mut scratch);
+                if !(res2 < res) {
+                    break;
+                }
+                (x, res) = (better, res2);
+            }
+            let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let err = norm * res;
+            if !(err <= ACCEPT * top) {
+                return false;
+            }
+            out.push(x);
+        }
+        for (b, x) in rhs.iter_mut().zip(out) {
+            *b = x;
+        }
+        true
+    }
+}
+
+/// Solves `(I − Q) x = b` (or the transpose) for each vector of `rhs` in place,
+/// certified as above; `false` (with `rhs` untouched) when it cannot.
+pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> bool {
+    System::new(q, transpose).is_some_and(|mut s| s.solve(rhs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 2-D lattice walk that leaks at the border: the kind of component whose LU fills.
+    fn lattice(w: usize) -> Vec<Vec<(usize, f64)>> {
+        let id = |r: usize, c: usize| r * w + c;
+        (0..w * w)
+            .map(|a| {
+                let (r, c) = (a / w, a % w);
+                let mut row = Vec::new();
+                if r + 1 < w {
+                    row.push((id(r + 1, c), 0.3));
+                }
+                if r > 0 {
+                    row.push((id(r - 1, c), 0.2));
+                }
+                if c + 1 < w {
+                    row.push((id(r, c + 1), 0.25));
+                }
+                if c > 0 {
+                    row.push((id(r, c - 1), 0.2));
+                }
+                row
+            })
+            .collect()
+    }
+
+    /// The certified iterative answer agrees with the sparse LU's, both ways round.
+    #[test]
+    fn agrees_with_the_lu() {
+        let q = lattice(30);
+        for transpose in [false, true] {
+            let b: Vec<f64> = (0..q.len()).map(|i| ((i * 7) % 11) as f64 - 3.0).collect();
+            let mut it = vec![b.clone()];
+            assert!(solve(&q, transpose, &mut it), "certified");
+            let mut lu = vec![b];
+            crate::sparse::lu::solve(&q, transpose, &mut lu).unwrap();
+            let top = lu[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for i in 0..q.len() {
+                assert!((it[0][i] - lu[0][i]).abs() <= 1e-9 * top, "{i}: {} vs {}", it[0][i], lu[0][i]);
+            }
+        }
+    }
+
+    /// A chain that barely leaks cannot be certified to the bound: `false`, untouched.
+    #[test]
+    fn refuses_what_it_cannot_certify() {
+        let k = 200;
+        // A ring that leaks 1e-15 per step: ‖A⁻¹‖ is about 1e15.
+        let q: Vec<Vec<(usize, f64)>> = (0..k).map(|a| vec![((a + 1) % k, 1.0 - 1e-15)]).collect();
+        let mut rhs = vec![vec![1.0; k]];
+        assert!(!solve(&q, false, &mut rhs));
+        assert_eq!(rhs[0], vec![1.0; k]);
+    }
+}
