@@ -181,8 +181,13 @@ pub const ITERATIVE: usize = DENSE;
 
 /// `(I − Q) x = b` (or the transpose) for one component, each vector of `rhs` in place.
 fn solve_component(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> Result<(), String> {
-    if q.len() > ITERATIVE && super::krylov::solve(q, transpose, rhs) {
-        return Ok(());
+    if q.len() > ITERATIVE {
+        if super::krylov::solve(q, transpose, rhs) {
+            return Ok(());
+        }
+        if std::env::var_os("OPQ_LP_TRACE").is_some() {
+            eprintln!("solve: the iterative answer on {} states is not certified: sparse LU", q.len());
+        }
     }
     super::lu::solve(q, transpose, rhs)
 }

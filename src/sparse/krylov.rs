@@ -218,6 +218,14 @@ impl System {
         let Some(norm) = self.inverse_norm() else {
             return false;
         };
+        self.solve_bounded(rhs, norm, false)
+    }
+
+    /// [`Self::solve`] with the error bounded by `norm` times the residual's sup norm,
+    /// or (`l1`) its sum: for the transpose `Aᵀ`, `‖A⁻ᵀ‖₁ = ‖A⁻¹‖∞` is the expected
+    /// time to leave from the worst state, where `‖A⁻ᵀ‖∞` sums the visits from every
+    /// state and grows with the component (visits from one entry are far smaller).
+    fn solve_bounded(&mut self, rhs: &mut [Vec<f64>], norm: f64, l1: bool) -> bool {
         let mut out = Vec::with_capacity(rhs.len());
         let mut scratch = vec![0.0; self.n()];
         for b in rhs.iter() {
@@ -228,7 +236,7 @@ impl System {
             }
             // The solution is at least `size / ‖A‖∞ ≥ size / 2` in size, so this
             // residual shows half the error accepted.
-            let goal = 0.25 * ACCEPT * size / norm;
+            let goal = 0.25 * ACCEPT * size / norm / if l1 { self.n() as f64 } else { 1.0 };
             let mut x = self.bicgstab(b, goal);
             let mut res = self.residual(b, &x, &mut scratch);
             for _ in 0..RESTARTS {
@@ -246,8 +254,10 @@ impl System {
                 }
                 (x, res) = (better, res2);
             }
+            // `scratch` may hold a rejected correction's product: recompute `A x`.
+            res = self.residual(b, &x, &mut scratch);
             let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let err = norm * res;
+            let err = norm * if l1 { scratch.iter().zip(b).map(|(ai, bi)| (bi - ai).abs()).sum() } else { res };
             if !(err <= ACCEPT * top) {
                 return false;
             }
@@ -263,7 +273,16 @@ impl System {
 /// Solves `(I − Q) x = b` (or the transpose) for each vector of `rhs` in place,
 /// certified as above; `false` (with `rhs` untouched) when it cannot.
 pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> bool {
-    System::new(q, transpose).is_some_and(|mut s| s.solve(rhs))
+    let Some(mut a) = System::new(q, false) else {
+        return false;
+    };
+    if !transpose {
+        return a.solve(rhs);
+    }
+    let Some(norm) = a.inverse_norm() else {
+        return false;
+    };
+    System::new(q, true).is_some_and(|mut at| at.solve_bounded(rhs, norm, true))
 }
 
 #[cfg(test)]
