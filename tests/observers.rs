@@ -378,3 +378,35 @@ fn observer_is_a_variant_item_and_defaults_to_clock() {
     let (_, d) = opq::pipeline::front_end(&format!("{GRID}observer events\nobserver changes\n"), None);
     assert!(d.iter().any(|d| d.code == opq::diag::Code::DuplicateDecl), "{d:?}");
 }
+
+/// The observer's knowledge that reports and policy files print (`report::knowledge`) walks
+/// the same ε-closed subsets as the opaque DFA: wherever the robot truly is, the observer
+/// considers that state possible — after silent moves too, which leave the opaque state
+/// unchanged (semantics.md §3b).
+#[test]
+fn the_observer_always_considers_the_true_state_possible() {
+    let mut rng = Rng::new(17);
+    let mut sources: Vec<String> =
+        ["clock", "changes", "events"].iter().map(|o| format!("{GRID}observer {o}\n")).collect();
+    sources.extend((0..60).map(|_| random_scenario(&mut rng, None).src));
+    let mut silent_checked = 0;
+    for src in &sources {
+        let (b, _) = build(src, None).unwrap();
+        let knowledge = opq::report::knowledge::observer_knowledge(&b.mdp, &b.secret, &b.opaque);
+        for v in &b.product.states {
+            if v.mdp == opq::product::TOP {
+                continue;
+            }
+            let k = &knowledge[v.opaque as usize];
+            assert!(
+                k.states.binary_search(&v.mdp).is_ok(),
+                "{}: the observer in opaque state {} does not consider {} possible\n{src}",
+                b.checked.name,
+                v.opaque,
+                b.mdp.state_names[v.mdp as usize]
+            );
+        }
+        silent_checked += usize::from(b.opaque.silent.is_some());
+    }
+    assert!(silent_checked > 10, "too few scenarios with silent moves: {silent_checked}");
+}

@@ -129,6 +129,18 @@ impl<'a> Successors<'a> {
         }
     }
 
+    /// Makes `set` a subset as the construction holds it: sorted, duplicates removed,
+    /// and ε-closed when there is an ε letter (the initial subset, say).
+    pub fn close(&mut self, set: &mut Vec<u32>) {
+        match self.closure.as_mut() {
+            Some(c) => c.close(set),
+            None => {
+                set.sort_unstable();
+                set.dedup();
+            }
+        }
+    }
+
     /// The non-empty successors of `subset` (sorted members) into `out`.
     pub fn compute(&mut self, subset: &[u32], out: &mut SuccessorList) {
         for &q in subset {

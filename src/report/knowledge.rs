@@ -151,14 +151,15 @@ pub fn observer_knowledge(mdp: &Mdp, secret: &LtlfDfa, opaque: &OpaqueDfa) -> Ve
     let mut out = vec![Knowledge::default(); opaque.dfa.n_states()];
     let mut states_of: Vec<Vec<u32>> = vec![Vec::new(); opaque.dfa.n_states()];
     let mut index: FxMap<Box<[u32]>, ()> = FxMap::default();
+    // The subset construction's own successor routine (linear in a subset's edges),
+    // with the same ε-closure as the opaque DFA's for observers with silent moves
+    // (semantics.md §3b), so the subsets walked are the ones that DFA was built from.
+    let mut succ = crate::automata::powerset::Successors::new(&h.graph, opaque.silent);
     let mut init = h.graph.initial.clone();
-    init.sort_unstable();
-    init.dedup();
+    succ.close(&mut init);
     let init: Box<[u32]> = init.into();
     index.insert(init.clone(), ());
     let mut stack: Vec<(Box<[u32]>, u32)> = vec![(init, opaque.dfa.initial)];
-    // The subset construction's own successor routine (linear in a subset's edges).
-    let mut succ = crate::automata::powerset::Successors::new(&h.graph, None);
     let mut next = crate::automata::powerset::SuccessorList::default();
     while let Some((set, qo)) = stack.pop() {
         let k = &mut out[qo as usize];
