@@ -27,6 +27,7 @@ const text = [
   '}',
   'label extra = s3',
   'observe {s1|s2 s3}',
+  'objective opacity',
   'task   F s2',
   'secret F s3',
   'thresholds 0.9',
