@@ -817,9 +817,7 @@ fn evaluate_command(
                 recorded_task_probability: p.recorded_task_probability,
             }),
             Err(m) => {
-                let which =
-                    p.threshold.map(|t| format!("threshold {}: ", crate::check::fmt_num(t))).unwrap_or_default();
-                report(&[Diagnostic::error(Code::Policy, format!("{which}{m}"))], &label, &text);
+                report(&[p.error(&m)], &label, &text);
                 return 1;
             }
         }

@@ -84,9 +84,7 @@ pub fn simulate_policy_file(
         match super::simulate_loaded(&mut sim, &built.product, objective, p, runs, seed) {
             Ok(r) => reports.push(r),
             Err(m) => {
-                let which =
-                    p.threshold.map(|t| format!("threshold {}: ", crate::check::fmt_num(t))).unwrap_or_default();
-                report(&[Diagnostic::error(Code::Policy, format!("{which}{m}"))], &pname, &text);
+                report(&[p.error(&m)], &pname, &text);
                 return 1;
             }
         }

@@ -34,6 +34,14 @@ pub struct LoadedPolicy {
     pub dist: Vec<Vec<(u32, f64)>>,
 }
 
+impl LoadedPolicy {
+    /// An `opq::policy` error about this policy (`threshold 0.6: …` when it has one).
+    pub fn error(&self, message: &str) -> Diagnostic {
+        let which = self.threshold.map(|t| format!("threshold {}: ", crate::check::fmt_num(t))).unwrap_or_default();
+        Diagnostic::error(Code::Policy, format!("{which}{message}"))
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct PolicyFile {
     pub scenario: Option<String>,
