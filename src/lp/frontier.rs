@@ -12,7 +12,8 @@
 //! vertices (the objective alone, the task alone), and the vertex found between two
 //! vertices depends on those two only: so it is remembered for the next threshold of a
 //! sweep, and still a threshold's policy does not depend on which other thresholds are
-//! solved with it.
+//! solved with it. So is the final step's walk between two vertices (below), with the
+//! task probability of every policy on it evaluated so far.
 //!
 //! At `λ*` both `lo` and `hi` are optimal. Their choices that are not optimal at `λ*`
 //! (at nodes they never reach) are replaced by an optimal policy's, so every policy that
@@ -105,10 +106,18 @@ pub struct Frontier<'a> {
     /// `T`, one of greatest `A` (the two ends of the hull).
     free: Vertex,
     top: Vertex,
+    /// `free`'s values. When `top` loses nothing of the objective, the lines of `free`
+    /// and `top` meet at `λ ≤ 0`, and the optimum asked for between them is `free`.
+    free_values: Vec<[f64; 2]>,
     /// Vertices found between two others, by the ids of those two (`free` is 0, `top`
     /// is 1, `found[i]` is `i + 2`): the optimum at their multiplier and its values.
     between: crate::hash::FxMap<(usize, usize), usize>,
     found: Vec<(Vertex, Vec<[f64; 2]>)>,
+    /// The final step's walk from `lo` to `hi` at their `λ*`, by the pair's ids: every
+    /// threshold between the same two vertices bisects the same sequence of policies,
+    /// and each task probability there is a fresh evaluation of its policy (so a
+    /// threshold's answer still does not depend on the others solved with it).
+    walks: crate::hash::FxMap<(usize, usize), Walk>,
     /// Components and factorizations shared by all the policy iterations.
     cache: iterate::Cache,
     /// Policy evaluations so far, for the trace.
@@ -122,13 +131,15 @@ impl<'a> Frontier<'a> {
             sign,
             free: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
             top: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
+            free_values: Vec::new(),
             between: Default::default(),
             found: Vec::new(),
+            walks: Default::default(),
             cache: iterate::Cache::default(),
             evaluations: 0,
         };
         let mut policy = stop_at_once(t);
-        f.free = f.optimize([sign, 0.0], &mut policy, None)?.0;
+        (f.free, f.free_values) = f.optimize([sign, 0.0], &mut policy, None)?;
         let (top, h) = f.optimize([0.0, 1.0], &mut policy, None)?;
         let tol = slack(0.0);
         let allowed: Vec<bool> = (0..t.n_nodes())
@@ -194,7 +205,7 @@ impl<'a> Frontier<'a> {
             let bound = g - lambda * eps;
             if g <= line + slack(lambda) {
                 let (values, best) = (values.clone(), v.policy.clone());
-                return self.mix(lambda, &values, &best, &l, &h, eps, bound);
+                return self.mix((lo, hi), lambda, &values, &best, &l, &h, eps, bound);
             }
             if (v.t - eps).abs() <= ON_THRESHOLD {
                 let policy = v.policy.clone();
@@ -224,8 +235,13 @@ impl<'a> Frontier<'a> {
         if let Some(&id) = self.between.get(&(lo, hi)) {
             return Ok(id);
         }
-        let mut policy = self.vertex(lo).policy.clone();
-        let found = self.optimize([self.sign, lambda], &mut policy, None)?;
+        // At `λ = 0` the optimum is `free`, already solved for the same weights.
+        let found = if lambda == 0.0 && lo == 0 {
+            (self.free.clone(), self.free_values.clone())
+        } else {
+            let mut policy = self.vertex(lo).policy.clone();
+            self.optimize([self.sign, lambda], &mut policy, None)?
+        };
         self.found.push(found);
         let id = self.found.len() + 1;
         self.between.insert((lo, hi), id);
@@ -237,6 +253,7 @@ impl<'a> Frontier<'a> {
     #[allow(clippy::too_many_arguments)]
     fn mix(
         &mut self,
+        pair: (usize, usize),
         lambda: f64,
         h: &[[f64; 2]],
         best: &[u32],
@@ -246,30 +263,34 @@ impl<'a> Frontier<'a> {
         bound: f64,
     ) -> Result<Solution, LpError> {
         let t = self.t;
-        let w = [self.sign, lambda];
-        let tol = slack(lambda);
-        let optimal = |u: usize, c: u32| {
-            let hu = h[u];
-            iterate::q_value(t, w, h, c as usize) >= w[0] * hu[0] + w[1] * hu[1] - tol
-        };
-        let clean = |p: &[u32]| -> Vec<u32> {
-            p.iter().enumerate().map(|(u, &c)| if optimal(u, c) { c } else { best[u] }).collect()
-        };
-        let (a, b) = (clean(&lo.policy), clean(&hi.policy));
-        let differ: Vec<usize> = (0..t.n_nodes()).filter(|&u| a[u] != b[u]).collect();
-        let between = |k: usize| -> Vec<u32> {
-            let mut p = a.clone();
-            for &u in &differ[..k] {
-                p[u] = b[u];
+        if !self.walks.contains_key(&pair) {
+            let w = [self.sign, lambda];
+            let tol = slack(lambda);
+            let optimal = |u: usize, c: u32| {
+                let hu = h[u];
+                iterate::q_value(t, w, h, c as usize) >= w[0] * hu[0] + w[1] * hu[1] - tol
+            };
+            let clean = |p: &[u32]| -> Vec<u32> {
+                p.iter().enumerate().map(|(u, &c)| if optimal(u, c) { c } else { best[u] }).collect()
+            };
+            let (a, b) = (clean(&lo.policy), clean(&hi.policy));
+            let differ: Vec<usize> = (0..t.n_nodes()).filter(|&u| a[u] != b[u]).collect();
+            self.walks.insert(pair, Walk { a, b, differ, tasks: Default::default() });
+        }
+        let walk = self.walks.get_mut(&pair).expect("inserted above");
+        let n = walk.differ.len();
+        let evaluations = &mut self.evaluations;
+        let mut task_of = |k: usize| -> Result<f64, String> {
+            if let Some(&tk) = walk.tasks.get(&k) {
+                return Ok(tk);
             }
-            p
-        };
-        let task_of = |p: &[u32], evaluations: &mut usize| -> Result<f64, String> {
             *evaluations += 1;
-            Ok(iterate::evaluate(t, p)?[t.initial as usize][1])
+            let tk = iterate::evaluate(t, &walk.between(k))?[t.initial as usize][1];
+            walk.tasks.insert(k, tk);
+            Ok(tk)
         };
-        let (mut k0, mut k1) = (0, differ.len());
-        let (mut t0, mut t1) = (task_of(&a, &mut self.evaluations)?, task_of(&b, &mut self.evaluations)?);
+        let (mut k0, mut k1) = (0, n);
+        let (mut t0, mut t1) = (task_of(k0)?, task_of(k1)?);
         if !(t0 < eps && eps <= t1) {
             // Rounding put a cleaned policy on the other side: mix `lo` and `hi` as they
             // are (both optimal at `λ*`, so the mix is too).
@@ -278,7 +299,7 @@ impl<'a> Frontier<'a> {
         }
         while k1 - k0 > 1 {
             let k = (k0 + k1) / 2;
-            let tk = task_of(&between(k), &mut self.evaluations)?;
+            let tk = task_of(k)?;
             if tk < eps {
                 (k0, t0) = (k, tk);
             } else {
@@ -286,7 +307,81 @@ impl<'a> Frontier<'a> {
             }
         }
         let p = ((eps - t0) / (t1 - t0)).clamp(0.0, 1.0);
-        let x = self.occupancy(&between(k0), Some(&between(k1)), p)?;
+        let (first, second) = (walk.between(k0), walk.between(k1));
+        let x = self.occupancy(&first, Some(&second), p)?;
         Ok(Solution { x, bound, lambda })
+    }
+}
+
+/// Policies from `a` to `b`: `between(k)` takes `b`'s choice at the first `k` nodes
+/// where they differ and `a`'s elsewhere; with the task probabilities evaluated so far.
+struct Walk {
+    a: Vec<u32>,
+    b: Vec<u32>,
+    differ: Vec<usize>,
+    tasks: crate::hash::FxMap<usize, f64>,
+}
+
+impl Walk {
+    fn between(&self, k: usize) -> Vec<u32> {
+        let mut p = self.a.clone();
+        for &u in &self.differ[..k] {
+            p[u] = self.b[u];
+        }
+        p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A line of `n` nodes, each with three choices: stop, go on, or go on collecting
+    /// `1/n` of task. No choice has opacity, so the two ends share the multiplier 0 and
+    /// every threshold strictly between them is met by the final step's bisection.
+    fn line(n: u32) -> Transient {
+        let mut t = Transient::empty(0);
+        for u in 0..n {
+            let next: Vec<(u32, f64)> = if u + 1 < n { vec![(u + 1, 1.0)] } else { vec![] };
+            t.push_choice(&[], [0.0, 0.0]);
+            t.push_choice(&next, [0.0, 0.0]);
+            t.push_choice(&next, [0.0, 1.0 / n as f64]);
+            t.end_node();
+        }
+        t
+    }
+
+    fn task(t: &Transient, x: &[f64]) -> f64 {
+        x.iter().zip(&t.reward).map(|(x, r)| x * r[1]).sum()
+    }
+
+    /// A sweep reuses the walk of the final step between the same two vertices, and
+    /// each threshold's answer is still the one it gets when solved alone.
+    #[test]
+    fn sweep_reuses_the_final_walk_and_answers_as_alone() {
+        let t = line(8);
+        let eps = [0.3, 0.7, 0.3];
+        let mut sweep = Frontier::new(&t, 1.0).unwrap();
+        let (mut in_sweep, mut alone) = (0, 0);
+        for &e in &eps {
+            let before = sweep.evaluations;
+            let s = sweep.solve(e).unwrap();
+            in_sweep += sweep.evaluations - before;
+            let mut f = Frontier::new(&t, 1.0).unwrap();
+            let before = f.evaluations;
+            let one = f.solve(e).unwrap();
+            alone += f.evaluations - before;
+            assert_eq!(s.x, one.x, "threshold {e}");
+            assert_eq!((s.bound, s.lambda), (0.0, 0.0), "threshold {e}");
+            assert!((task(&t, &s.x) - e).abs() < 1e-12, "threshold {e}: task {}", task(&t, &s.x));
+            // Randomized at one node only: two choices of one node have occupancy.
+            let mixed = (0..t.n_nodes()).filter(|&u| t.choices(u).filter(|&c| s.x[c] > 0.0).count() > 1).count();
+            assert_eq!(mixed, 1, "threshold {e}: {:?}", s.x);
+        }
+        // Alone, each threshold evaluates both ends of the walk, three bisection steps and
+        // the two policies it mixes (7); in the sweep the second shares the ends and the
+        // first step, and the third repeats the first's walk entirely.
+        assert_eq!(alone, 21);
+        assert_eq!(in_sweep, 7 + 4 + 2);
     }
 }
