@@ -99,7 +99,7 @@ pub fn determinize_closed_nfa(nfa: &Nfa, eps: u32) -> Dfa {
 mod tests {
     use super::*;
     use crate::automata::minimize::minimize;
-    use crate::sim::Rng;
+    use crate::rng::Rng;
 
     /// Whether the ε-NFA accepts `word`, by the definition: some run whose non-ε labels
     /// spell `word` ends in an accepting state (a breadth-first search over (state,

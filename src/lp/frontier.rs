@@ -25,6 +25,12 @@
 //! rounding trouble mix `lo` and `hi` as they are: still optimal, but randomized at more
 //! nodes.) Its value equals the dual bound `g(λ*) − λ* ε`, which is returned as the
 //! certificate of optimality.
+//!
+//! Where the bound costs nothing (`λ* = 0`: an optimum of the objective alone meets
+//! `ε`), it does not bind and nothing is mixed: the answer is that deterministic
+//! optimum, `top` itself when it loses no objective (it then has both the best value and
+//! the largest task probability, so it answers every threshold, and a sweep lifts and
+//! checks one policy). Lowering its task probability to `ε` would gain nothing.
 
 use super::LpError;
 use super::iterate::{self, GAIN};
@@ -183,6 +189,14 @@ impl<'a> Frontier<'a> {
             return Err(LpError::Infeasible);
         }
         let eps = eps.min(self.top.t);
+        // The task bound binds only when meeting it costs objective (`λ* > 0`). Where it
+        // costs nothing, the optimum of the objective alone is the answer, and of those
+        // the one of larger task probability: `top` when it loses nothing (it then
+        // dominates every other policy), else `free`.
+        if self.top.a >= self.free.a - slack(0.0) {
+            let x = self.occupancy(&self.top.policy.clone(), None, 0.0)?;
+            return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
+        }
         if self.free.t >= eps - ON_THRESHOLD {
             let x = self.occupancy(&self.free.policy.clone(), None, 0.0)?;
             return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
@@ -204,6 +218,12 @@ impl<'a> Frontier<'a> {
             let line = l.a + lambda * l.t;
             let bound = g - lambda * eps;
             if g <= line + slack(lambda) {
+                if lambda == 0.0 {
+                    // `hi` is optimal for the objective alone and meets `eps`: the bound
+                    // does not bind, and `hi` is the answer as it is (as above).
+                    let x = self.occupancy(&h.policy, None, 0.0)?;
+                    return Ok(Solution { x, bound, lambda });
+                }
                 let (values, best) = (values.clone(), v.policy.clone());
                 return self.mix((lo, hi), lambda, &values, &best, &l, &h, eps, bound);
             }
@@ -336,19 +356,44 @@ impl Walk {
 mod tests {
     use super::*;
 
-    /// A line of `n` nodes, each with three choices: stop, go on, or go on collecting
-    /// `1/n` of task. No choice has opacity, so the two ends share the multiplier 0 and
-    /// every threshold strictly between them is met by the final step's bisection.
+    /// A line of `n` nodes, each with three choices: stop, go on collecting `1/n` of
+    /// opacity, or go on collecting `1/n` of task. Opacity and task add up to 1 on every
+    /// play that goes to the end, so the hull is one segment, every threshold strictly
+    /// inside it has the multiplier 1, and each is met by the final step's bisection.
     fn line(n: u32) -> Transient {
         let mut t = Transient::empty(0);
         for u in 0..n {
             let next: Vec<(u32, f64)> = if u + 1 < n { vec![(u + 1, 1.0)] } else { vec![] };
             t.push_choice(&[], [0.0, 0.0]);
-            t.push_choice(&next, [0.0, 0.0]);
+            t.push_choice(&next, [1.0 / n as f64, 0.0]);
             t.push_choice(&next, [0.0, 1.0 / n as f64]);
             t.end_node();
         }
         t
+    }
+
+    /// Where the task bound costs nothing, the answer is the deterministic optimum of
+    /// the objective alone with the larger task probability, not a mix that meets the
+    /// bound with equality: here stopping early and going on cost no opacity, so the
+    /// policy that collects all the task is the answer at every threshold.
+    #[test]
+    fn a_bound_that_costs_nothing_gets_the_dominating_policy() {
+        let mut t = Transient::empty(0);
+        for u in 0..4u32 {
+            let next: Vec<(u32, f64)> = if u + 1 < 4 { vec![(u + 1, 1.0)] } else { vec![] };
+            t.push_choice(&[], [0.0, 0.0]);
+            t.push_choice(&next, [0.0, 0.0]);
+            t.push_choice(&next, [0.0, 0.25]);
+            t.end_node();
+        }
+        let mut f = Frontier::new(&t, 1.0).unwrap();
+        for e in [0.0, 0.3, 0.75, 1.0] {
+            let s = f.solve(e).unwrap();
+            assert_eq!((s.bound, s.lambda), (0.0, 0.0), "threshold {e}");
+            assert_eq!(task(&t, &s.x), 1.0, "threshold {e}");
+            let mixed = (0..t.n_nodes()).filter(|&u| t.choices(u).filter(|&c| s.x[c] > 0.0).count() > 1).count();
+            assert_eq!(mixed, 0, "threshold {e}: deterministic");
+        }
     }
 
     fn task(t: &Transient, x: &[f64]) -> f64 {
@@ -372,16 +417,18 @@ mod tests {
             let one = f.solve(e).unwrap();
             alone += f.evaluations - before;
             assert_eq!(s.x, one.x, "threshold {e}");
-            assert_eq!((s.bound, s.lambda), (0.0, 0.0), "threshold {e}");
+            assert_eq!(s.lambda, 1.0, "threshold {e}");
+            assert!((s.bound - (1.0 - e)).abs() < 1e-12, "threshold {e}: bound {}", s.bound);
             assert!((task(&t, &s.x) - e).abs() < 1e-12, "threshold {e}: task {}", task(&t, &s.x));
             // Randomized at one node only: two choices of one node have occupancy.
             let mixed = (0..t.n_nodes()).filter(|&u| t.choices(u).filter(|&c| s.x[c] > 0.0).count() > 1).count();
             assert_eq!(mixed, 1, "threshold {e}: {:?}", s.x);
         }
-        // Alone, each threshold evaluates both ends of the walk, three bisection steps and
-        // the two policies it mixes (7); in the sweep the second shares the ends and the
-        // first step, and the third repeats the first's walk entirely.
-        assert_eq!(alone, 21);
-        assert_eq!(in_sweep, 7 + 4 + 2);
+        // Alone, each threshold solves the multiplier's optimum (one round), evaluates
+        // both ends of the walk, three bisection steps and the two policies it mixes (8);
+        // in the sweep the second shares the optimum, the ends and the first step, and
+        // the third repeats the first's walk entirely.
+        assert_eq!(alone, 24);
+        assert_eq!(in_sweep, 8 + 4 + 2);
     }
 }
