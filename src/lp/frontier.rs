@@ -124,6 +124,8 @@ pub struct Frontier<'a> {
     /// and each task probability there is a fresh evaluation of its policy (so a
     /// threshold's answer still does not depend on the others solved with it).
     walks: crate::hash::FxMap<(usize, usize), Walk>,
+    /// The occupancies of `free` and `top`, once a threshold is answered by one of them.
+    end_occupancy: [Option<Vec<f64>>; 2],
     /// Components and factorizations shared by all the policy iterations.
     cache: iterate::Cache,
     /// Policy evaluations so far, for the trace.
@@ -141,6 +143,7 @@ impl<'a> Frontier<'a> {
             between: Default::default(),
             found: Vec::new(),
             walks: Default::default(),
+            end_occupancy: [None, None],
             cache: iterate::Cache::default(),
             evaluations: 0,
         };
@@ -193,12 +196,20 @@ impl<'a> Frontier<'a> {
         // costs nothing, the optimum of the objective alone is the answer, and of those
         // the one of larger task probability: `top` when it loses nothing (it then
         // dominates every other policy), else `free`.
-        if self.top.a >= self.free.a - slack(0.0) {
-            let x = self.occupancy(&self.top.policy.clone(), None, 0.0)?;
-            return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
-        }
-        if self.free.t >= eps - ON_THRESHOLD {
-            let x = self.occupancy(&self.free.policy.clone(), None, 0.0)?;
+        let end = match () {
+            _ if self.top.a >= self.free.a - slack(0.0) => Some(1),
+            _ if self.free.t >= eps - ON_THRESHOLD => Some(0),
+            _ => None,
+        };
+        if let Some(end) = end {
+            let x = match &self.end_occupancy[end] {
+                Some(x) => x.clone(),
+                None => {
+                    let policy = self.vertex(end).policy.clone();
+                    let x = self.occupancy(&policy, None, 0.0)?;
+                    self.end_occupancy[end].insert(x).clone()
+                }
+            };
             return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
         }
         let (mut lo, mut hi) = (0, 1);
@@ -387,8 +398,10 @@ mod tests {
             t.end_node();
         }
         let mut f = Frontier::new(&t, 1.0).unwrap();
+        let before = f.evaluations;
         for e in [0.0, 0.3, 0.75, 1.0] {
             let s = f.solve(e).unwrap();
+            assert_eq!(f.evaluations - before, 1, "threshold {e}: one occupancy, shared by all");
             assert_eq!((s.bound, s.lambda), (0.0, 0.0), "threshold {e}");
             assert_eq!(task(&t, &s.x), 1.0, "threshold {e}");
             let mixed = (0..t.n_nodes()).filter(|&u| t.choices(u).filter(|&c| s.x[c] > 0.0).count() > 1).count();
