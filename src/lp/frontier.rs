@@ -215,6 +215,12 @@ impl<'a> Frontier<'a> {
         let (mut lo, mut hi) = (0, 1);
         for _ in 0..1000 {
             let (l, h) = (self.vertex(lo).clone(), self.vertex(hi).clone());
+            if h.a >= self.free.a - slack(0.0) {
+                // `hi` meets `eps` and loses nothing of the objective alone: the bound does
+                // not bind, and `hi` is the answer as it is (as above).
+                let x = self.occupancy(&h.policy, None, 0.0)?;
+                return Ok(Solution { x, bound: self.free.a, lambda: 0.0 });
+            }
             if h.t - l.t <= ON_THRESHOLD {
                 // Too close for a multiplier: mix the two. `lo` is optimal for some
                 // `λ ≥ 0`, so no policy with `T ≥ eps > T_lo` beats `A_lo`: a valid bound
@@ -229,12 +235,6 @@ impl<'a> Frontier<'a> {
             let line = l.a + lambda * l.t;
             let bound = g - lambda * eps;
             if g <= line + slack(lambda) {
-                if lambda == 0.0 {
-                    // `hi` is optimal for the objective alone and meets `eps`: the bound
-                    // does not bind, and `hi` is the answer as it is (as above).
-                    let x = self.occupancy(&h.policy, None, 0.0)?;
-                    return Ok(Solution { x, bound, lambda });
-                }
                 let (values, best) = (values.clone(), v.policy.clone());
                 return self.mix((lo, hi), lambda, &values, &best, &l, &h, eps, bound);
             }
