@@ -16,7 +16,13 @@ pub fn minimize(dfa: &Dfa) -> Dfa {
         local[q as usize] = i as u32;
     }
     let n = states.len();
-    let succ = |i: usize, a: usize| local[dfa.delta[states[i] as usize * k + a] as usize];
+    // The successor table in local numbers, built once rather than looked up through
+    // two indirections in every round.
+    let local_delta: Vec<u32> = states
+        .iter()
+        .flat_map(|&q| dfa.delta[q as usize * k..q as usize * k + k].iter().map(|&t| local[t as usize]))
+        .collect();
+    let succ = |i: usize, a: usize| local_delta[i * k + a];
 
     let mut block: Vec<u32> = states.iter().map(|&q| u32::from(dfa.accepting[q as usize])).collect();
     let mut n_blocks = {
@@ -32,9 +38,16 @@ pub fn minimize(dfa: &Dfa) -> Dfa {
         for i in 0..n {
             key.clear();
             key.push(block[i]);
-            key.extend((0..k).map(|a| block[succ(i, a) as usize]));
-            let fresh = sig.len() as u32;
-            next[i] = *sig.entry(key.clone()).or_insert(fresh);
+            key.extend(local_delta[i * k..i * k + k].iter().map(|&t| block[t as usize]));
+            // A key is copied into the map only when it is new (most are not).
+            next[i] = match sig.get(&key) {
+                Some(&b) => b,
+                None => {
+                    let fresh = sig.len() as u32;
+                    sig.insert(key.clone(), fresh);
+                    fresh
+                }
+            };
         }
         let count = sig.len();
         block = next;
