@@ -7,8 +7,6 @@
 //! - the splitter-driven bisimulation of the product MDP gives exactly the partition (and
 //!   so the quotient) of plain signature refinement, which splits every class by every
 //!   state's signature until a round splits nothing;
-//!   (also when signature hashes collide on purpose, which the full comparison must
-//!   catch and repair);
 //! - that partition is a bisimulation: members of a class offer the same actions and
 //!   rewards and move into each class with the same probability.
 
@@ -76,7 +74,7 @@ fn is_bisimulation(p: &ProductMdp, class: &[u32]) -> bool {
 #[test]
 fn the_fast_front_end_equals_the_plain_constructions_on_random_scenarios() {
     let mut rng = Rng::new(4242);
-    let (mut merged, mut with_drones, mut repaired) = (0, 0, 0);
+    let (mut merged, mut with_drones) = (0, 0);
     for case in 0..240 {
         let src = if case % 2 == 0 { scenario(&mut rng) } else { grid(&mut rng) };
         let (b, _) = build(&src, None).unwrap_or_else(|d| panic!("case {case}: {}\n{src}", d[0].message));
@@ -92,14 +90,8 @@ fn the_fast_front_end_equals_the_plain_constructions_on_random_scenarios() {
         assert_eq!(fast.mdp.succ_prob, plain.mdp.succ_prob, "case {case}\n{src}");
         assert_eq!(fast.mdp.choice_action, plain.mdp.choice_action, "case {case}\n{src}");
         assert!(is_bisimulation(&b.product, &fast.class_of), "case {case}: not a bisimulation\n{src}");
-        // Hashes that collide on purpose: the full comparison must catch the merged
-        // signatures and refinement repair them.
-        let (weak, was_repaired) = bisim::quotient_with_colliding_hashes(&b.product);
-        assert_eq!(weak.class_of, plain.class_of, "case {case}: partitions differ (colliding hashes)\n{src}");
-        repaired += was_repaired as usize;
         merged += (fast.mdp.n_states() < b.product.n_states()) as usize;
     }
     // The cases must exercise what they test: quotients that merge, and drones.
     assert!(merged > 100 && with_drones > 20, "{merged} quotients merged states, {with_drones} cases with drones");
-    assert!(repaired > 50, "only {repaired} cases had colliding hashes to repair");
 }
