@@ -71,9 +71,9 @@ impl Exceeded {
         Exceeded { what: what.into(), size, limit: 0, unit: "bytes", estimate: false, out_of_memory: true }
     }
 
-    /// The diagnostic, pointing at the declarations that drive the size.
-    pub fn diagnostic(&self, drivers: &[(Span, String)], limits: Limits) -> Diagnostic {
-        let message = if self.out_of_memory {
+    /// What was refused, in one line (the diagnostic's message).
+    pub fn message(&self) -> String {
+        if self.out_of_memory {
             format!("{}: out of memory reserving {} {}", self.what, group(self.size), self.unit)
         } else if self.estimate {
             format!(
@@ -85,7 +85,12 @@ impl Exceeded {
             )
         } else {
             format!("{} passed the limit of {} {} while being built", self.what, group(self.limit), self.unit)
-        };
+        }
+    }
+
+    /// The diagnostic, pointing at the declarations that drive the size.
+    pub fn diagnostic(&self, drivers: &[(Span, String)], limits: Limits) -> Diagnostic {
+        let message = self.message();
         let mut d = Diagnostic::error(Code::Limit, message);
         let mut drivers = drivers.iter();
         if let Some((sp, label)) = drivers.next() {

@@ -9,7 +9,7 @@ use crate::lp::{self, Goal, Lp, LpError, Solver, TOLERANCE};
 use crate::ltlf::{self, LtlfDfa};
 use crate::model::{self, Mdp};
 use crate::opacity::{self, OpaqueDfa};
-use crate::policy::{self, Policy, evaluate::evaluate};
+use crate::policy::{self, Policy};
 use crate::product::{self, ProductMdp};
 use crate::syntax::{self, ast::Objective};
 use std::time::Instant;
@@ -509,13 +509,11 @@ pub fn compile_with(
         .collect();
     let lift_one = |occ: &&lp::Occupancy| -> Result<(Policy, policy::evaluate::Evaluation), String> {
         let t = Instant::now();
-        let pol = policy::extract(&quotient.mdp, occ).and_then(|qp| policy::lift(&product, &quotient, &qp))?;
-        lp::trace_time("extract and lift the policy", t);
-        let t = Instant::now();
-        // Numbers are checked, not trusted: evaluate the lifted policy on the full product.
-        let ev = evaluate(&product, &pol.distributions(product.n_states()))?;
-        lp::trace_time("evaluate the policy on the product", t);
-        Ok((pol, ev))
+        // Numbers are checked, not trusted: the lift evaluates the lifted policy on the
+        // full product (on the Markov chain that also gives its visits).
+        let lifted = policy::extract(&quotient.mdp, occ).and_then(|qp| policy::lift(&product, &quotient, &qp))?;
+        lp::trace_time("extract and lift the policy, evaluate it on the product", t);
+        Ok(lifted)
     };
     let lifted = crate::parallel::map(&distinct, lift_one);
     let check_one = |eps: f64, occ: &Result<lp::Occupancy, LpError>, job: Option<usize>| {

@@ -197,7 +197,7 @@ fn the_induced_chain_gives_the_policy_values() {
         assert!((task - r.task_probability).abs() < 1e-7);
         // The scheduler: one line per state the policy reaches, distributions summing to 1.
         let rows: Vec<&str> = f["policy.sched"].lines().filter(|l| !l.starts_with('#')).collect();
-        assert_eq!(rows.len(), r.policy.rows.len());
+        assert_eq!(rows.len(), r.policy.len());
         for l in rows {
             let dist = l.split('{').nth(1).unwrap().trim_end_matches('}');
             let sum: f64 = dist.split(", ").map(|e| e.split(": ").next().unwrap().parse::<f64>().unwrap()).sum();

@@ -241,7 +241,7 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
         num(r.threshold),
         c.scenario
     );
-    for row in &r.policy.rows {
+    for row in r.policy.rows() {
         let acts: Vec<String> = row
             .actions
             .iter()

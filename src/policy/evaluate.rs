@@ -4,6 +4,7 @@
 //! is split into strongly connected components, solved from the sinks back; each
 //! component by a sparse LU factorization ([`crate::sparse::chain`]).
 
+use crate::limit::reserve;
 use crate::product::ProductMdp;
 use crate::sparse::chain::{self, Chain};
 
@@ -29,6 +30,25 @@ pub fn uniform(p: &ProductMdp) -> Vec<Vec<(u32, f64)>> {
         .collect()
 }
 
+/// A policy's distribution at each product state: `[(choice, probability)]`, empty where
+/// it is not defined. Implemented by the dense `Vec<Vec<_>>` form the simulator and the
+/// tests build, and by [`super::Policy`] through its index ([`super::Indexed`]).
+pub trait Distribution {
+    fn at(&self, v: u32) -> &[(u32, f64)];
+}
+
+impl Distribution for [Vec<(u32, f64)>] {
+    fn at(&self, v: u32) -> &[(u32, f64)] {
+        self.get(v as usize).map_or(&[], Vec::as_slice)
+    }
+}
+
+impl Distribution for Vec<Vec<(u32, f64)>> {
+    fn at(&self, v: u32) -> &[(u32, f64)] {
+        self.as_slice().at(v)
+    }
+}
+
 /// The Markov chain a policy induces on the product states it reaches, numbered in the
 /// order they are first reached (`order[0]` is `v0`), with `dist` checked on the way.
 pub(crate) struct Induced {
@@ -36,7 +56,8 @@ pub(crate) struct Induced {
     pub chain: Chain,
 }
 
-pub(crate) fn induced(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Induced, String> {
+pub(crate) fn induced<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D) -> Result<Induced, String> {
+    const WHAT: &str = "the Markov chain of the policy";
     let n = p.n_states();
     let mut local = vec![u32::MAX; n];
     let mut order = vec![ProductMdp::INITIAL];
@@ -45,12 +66,13 @@ pub(crate) fn induced(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Induce
     let mut row: Vec<(u32, f64)> = Vec::new();
     let mut i = 0;
     while i < order.len() {
-        let v = order[i] as usize;
-        if dist[v].is_empty() {
+        let v = order[i];
+        let d = dist.at(v);
+        if d.is_empty() {
             return Err(format!("the policy reaches product state {v} but gives no action there"));
         }
         row.clear();
-        for &(c, pr) in dist[v].iter().filter(|x| x.1 > 0.0) {
+        for &(c, pr) in d.iter().filter(|x| x.1 > 0.0) {
             for e in p.succs(c as usize) {
                 let t = p.succ_target[e] as usize;
                 if local[t] == u32::MAX {
@@ -61,10 +83,67 @@ pub(crate) fn induced(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Induce
             }
         }
         crate::sparse::sum_duplicates(&mut row);
+        // The chain grows with the states reached: its tables are reserved fallibly.
+        if chain.target.capacity() - chain.target.len() < row.len() {
+            let room = chain.target.len().max(1024);
+            reserve(&mut chain.target, room, WHAT).map_err(|e| e.message())?;
+            reserve(&mut chain.prob, room, WHAT).map_err(|e| e.message())?;
+        }
         chain.push_row(row.iter().copied());
         i += 1;
     }
+    drop(local);
+    chain.target.shrink_to_fit();
+    chain.prob.shrink_to_fit();
     Ok(Induced { order, chain })
+}
+
+/// Per state of the induced chain: the expected immediate opacity, task and
+/// transparency rewards of `dist`.
+fn rewards<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D, order: &[u32]) -> Vec<[f64; 3]> {
+    order
+        .iter()
+        .map(|&v| {
+            let mut r = [0.0; 3];
+            for &(c, pr) in dist.at(v) {
+                let c = c as usize;
+                r[0] += pr * p.opaque_reward[c] as u8 as f64;
+                r[1] += pr * p.task_reward[c] as u8 as f64;
+                if p.choice_action[c] == crate::product::STOP && !p.opaque_reward[c] {
+                    r[2] += pr;
+                }
+            }
+            r
+        })
+        .collect()
+}
+
+/// The evaluation from the values `h` of the induced chain (`h[0]` is `v0`'s).
+fn of_values(h: &[[f64; 3]]) -> Evaluation {
+    Evaluation { opacity: h[0][0], transparency: h[0][2], task_probability: h[0][1] }
+}
+
+/// [`evaluate`] together with the expected visits of every product state (0 where the
+/// policy never goes), both solved on the one Markov chain the policy induces.
+pub fn evaluate_with_visits<D: Distribution + ?Sized>(
+    p: &ProductMdp,
+    dist: &D,
+) -> Result<(Evaluation, Vec<f64>), String> {
+    let Induced { order, chain } = induced(p, dist)?;
+    let reward = rewards(p, dist, &order);
+    let h = chain::values(&chain, &reward)?;
+    drop(reward);
+    let ev = of_values(&h);
+    drop(h);
+    let mut b = vec![0.0; order.len()];
+    b[0] = 1.0;
+    let local = chain::visits(&chain, &b)?;
+    drop((b, chain));
+    let mut x = vec![0.0; p.n_states()];
+    for (a, &v) in order.iter().enumerate() {
+        x[v as usize] = local[a];
+    }
+    Ok((ev, x))
 }
 
 /// Stops with probability `stop` at every state where it can also move, else picks one
@@ -92,24 +171,8 @@ pub fn stopping_with(p: &ProductMdp, stop: f64) -> Vec<Vec<(u32, f64)>> {
 
 /// Evaluates the policy `dist[v] = [(choice, probability)]`. Fails if the policy is
 /// undefined at a state it reaches, or does not stop with probability 1.
-pub fn evaluate(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Evaluation, String> {
+pub fn evaluate<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D) -> Result<Evaluation, String> {
     let Induced { order, chain } = induced(p, dist)?;
-    // Per reached state: the expected immediate opacity, task and transparency rewards.
-    let reward: Vec<[f64; 3]> = order
-        .iter()
-        .map(|&v| {
-            let mut r = [0.0; 3];
-            for &(c, pr) in &dist[v as usize] {
-                let c = c as usize;
-                r[0] += pr * p.opaque_reward[c] as u8 as f64;
-                r[1] += pr * p.task_reward[c] as u8 as f64;
-                if p.choice_action[c] == crate::product::STOP && !p.opaque_reward[c] {
-                    r[2] += pr;
-                }
-            }
-            r
-        })
-        .collect();
-    let h = chain::values(&chain, &reward)?;
-    Ok(Evaluation { opacity: h[0][0], transparency: h[0][2], task_probability: h[0][1] })
+    let reward = rewards(p, dist, &order);
+    Ok(of_values(&chain::values(&chain, &reward)?))
 }

@@ -2,11 +2,11 @@
 //! `x(w) = [w = v0] + Σ_v x(v) Σ_a π(a | v) P(w | v, a)` of the chain the policy induces
 //! ([`crate::sparse::chain::visits`]).
 
-use super::evaluate::{Induced, induced};
+use super::evaluate::{Distribution, Induced, induced};
 use crate::product::ProductMdp;
 
 /// Visits of every product state (0 where the policy never goes).
-pub fn visits(p: &ProductMdp, dist: &[Vec<(u32, f64)>]) -> Result<Vec<f64>, String> {
+pub fn visits<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D) -> Result<Vec<f64>, String> {
     let Induced { order, chain } = induced(p, dist)?;
     let mut b = vec![0.0; order.len()];
     b[0] = 1.0;

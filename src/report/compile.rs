@@ -350,8 +350,7 @@ fn observer_name(view: &View, q: u32) -> ObserverName {
 
 pub(crate) fn policy_rows(c: &Compiled, r: &ThresholdResult) -> Vec<RowView> {
     r.policy
-        .rows
-        .iter()
+        .rows()
         .map(|row| {
             let v = c.product.states[row.state as usize];
             RowView {

@@ -196,7 +196,7 @@ impl Plan {
         let r = &c.results[0];
         let cells: Vec<Option<(u32, Vec<u32>)>> = c.mdp.state_names.iter().map(|s| grid_state(s)).collect();
         let sensed: Vec<bool> = (0..n as u32).map(|x| g.sensors.iter().any(|s| s.cover.contains(&x))).collect();
-        for row in &r.policy.rows {
+        for row in r.policy.rows() {
             let s = c.product.states[row.state as usize].mdp;
             if s == TOP {
                 continue;
@@ -208,7 +208,7 @@ impl Plan {
             if sensed[k] || by_drone {
                 seen[k] += row.occupancy;
             }
-            for &(ch, p) in &row.actions {
+            for &(ch, p) in row.actions {
                 let slot = match c.product.choice_action[ch as usize] {
                     START => continue,
                     STOP => 4,
@@ -544,13 +544,13 @@ pub fn explicit_dot(
             r.value,
             r.task_probability
         );
-        for row in &r.policy.rows {
+        for row in r.policy.rows() {
             let s = c.product.states[row.state as usize].mdp;
             if s == TOP {
                 continue;
             }
             visits[s as usize] += row.occupancy;
-            for &(ch, p) in &row.actions {
+            for &(ch, p) in row.actions {
                 let a = c.product.choice_action[ch as usize];
                 let m = &mut mass[s as usize];
                 match m.iter_mut().find(|x| x.0 == a) {
