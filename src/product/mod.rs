@@ -7,7 +7,6 @@
 
 pub mod bisim;
 
-use crate::hash::FxMap;
 use crate::limit::{Exceeded, Limits, reserve};
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
@@ -85,16 +84,10 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
     const WHAT: &str = "the product MDP";
     let letters = task.letters(mdp);
     let (tdfa, odfa) = (&task.dfa, &opaque.dfa);
-    let mut index: FxMap<ProductState, u32> = FxMap::default();
     let v0 = ProductState { mdp: TOP, task: tdfa.initial, opaque: odfa.initial };
-    let mut p = ProductMdp::with_states(vec![v0]);
-    index.insert(v0, 0);
-    let mut id = |v: ProductState, states: &mut Vec<ProductState>| -> u32 {
-        *index.entry(v).or_insert_with(|| {
-            states.push(v);
-            (states.len() - 1) as u32
-        })
-    };
+    let mut p = ProductMdp::with_states(Vec::new());
+    let mut index = Index::new();
+    index.id(v0, &mut p.states)?;
     let mut i = 0;
     while i < p.states.len() {
         let v = p.states[i];
@@ -108,7 +101,7 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
             let qo = odfa.next(v.opaque, opaque.start_letter());
             for &(s0, pr) in &mdp.initial {
                 let w = ProductState { mdp: s0, task: tdfa.next(v.task, letters[s0 as usize]), opaque: qo };
-                let t = id(w, &mut p.states);
+                let t = index.id(w, &mut p.states)?;
                 p.succ_target.push(t);
                 p.succ_prob.push(pr);
             }
@@ -122,7 +115,7 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
                         task: tdfa.next(v.task, letters[s2 as usize]),
                         opaque: odfa.next(v.opaque, mdp.succ_obs[e]),
                     };
-                    let t = id(w, &mut p.states);
+                    let t = index.id(w, &mut p.states)?;
                     p.succ_target.push(t);
                     p.succ_prob.push(mdp.succ_prob[e]);
                 }
@@ -136,9 +129,11 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
         if p.states.len() > limits.max_states {
             return Err(Exceeded::states(WHAT, p.states.len() as u64, limits.max_states, false));
         }
-        if p.succ_target.len() > limits.max_entries() {
+        // The CSR offsets are u32: whatever the limits, no table may pass u32::MAX.
+        let max_entries = limits.max_entries().min(u32::MAX as usize);
+        if p.succ_target.len() > max_entries || p.choice_action.len() > max_entries {
             let what = format!("{WHAT} (its transitions)");
-            return Err(Exceeded::entries(what, p.succ_target.len() as u64, limits.max_entries()));
+            return Err(Exceeded::entries(what, p.succ_target.len() as u64, max_entries));
         }
         // Room for the next state's transitions, reserved fallibly.
         let room = p.succ_target.len().max(1024) / 8;
@@ -148,5 +143,82 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
         }
         i += 1;
     }
+    // The index is no longer needed, and the tables' spare room is given back before
+    // the later stages allocate.
+    drop(index);
+    p.succ_target.shrink_to_fit();
+    p.succ_prob.shrink_to_fit();
+    p.states.shrink_to_fit();
     Ok(p)
+}
+
+/// The build's index from product state to id: open addressing over the ids themselves
+/// (4 bytes a slot; the states are looked up in the list being built), linear probing,
+/// at most half full. A map from state to id would hold 16 bytes and a control byte per
+/// slot, and both tables at once while it grows.
+struct Index {
+    slots: Vec<u32>,
+}
+
+const EMPTY: u32 = u32::MAX;
+
+impl Index {
+    fn new() -> Index {
+        Index { slots: vec![EMPTY; 1024] }
+    }
+
+    fn slot(&self, v: ProductState) -> usize {
+        let mut h = (v.mdp as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+            ^ (v.task as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f)
+            ^ (v.opaque as u64).wrapping_mul(0x1656_67b1_9e37_79f9);
+        h ^= h >> 29;
+        h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h ^= h >> 32;
+        h as usize & (self.slots.len() - 1)
+    }
+
+    /// The id of `v`, listed in `states` (as the next id) if it is new.
+    fn id(&mut self, v: ProductState, states: &mut Vec<ProductState>) -> Result<u32, Exceeded> {
+        const WHAT: &str = "the product MDP's states";
+        let mask = self.slots.len() - 1;
+        let mut i = self.slot(v);
+        loop {
+            match self.slots[i] {
+                EMPTY => break,
+                id if states[id as usize] == v => return Ok(id),
+                _ => i = (i + 1) & mask,
+            }
+        }
+        let id = states.len();
+        if id >= EMPTY as usize {
+            return Err(Exceeded::states(WHAT, id as u64, EMPTY as usize - 1, false));
+        }
+        if states.len() == states.capacity() {
+            reserve(states, states.len().max(1024), WHAT)?;
+        }
+        states.push(v);
+        self.slots[i] = id as u32;
+        if 2 * states.len() > self.slots.len() {
+            self.grow(states)?;
+        }
+        Ok(id as u32)
+    }
+
+    /// Doubles the table and places every id again.
+    fn grow(&mut self, states: &[ProductState]) -> Result<(), Exceeded> {
+        let n = self.slots.len() * 2;
+        let mut slots = Vec::new();
+        reserve(&mut slots, n, "the product MDP's index")?;
+        slots.resize(n, EMPTY);
+        drop(std::mem::replace(&mut self.slots, slots));
+        let mask = n - 1;
+        for (id, &v) in states.iter().enumerate() {
+            let mut i = self.slot(v);
+            while self.slots[i] != EMPTY {
+                i = (i + 1) & mask;
+            }
+            self.slots[i] = id as u32;
+        }
+        Ok(())
+    }
 }
