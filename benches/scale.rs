@@ -39,8 +39,9 @@
 //! - `OPQ_SCALE_REPEAT`: runs per case (default 1); the fastest is reported (the machine
 //!   is shared).
 //!
-//! `-- --case FAMILY N D --print` prints one case's scenario; without `--print` it
-//! compiles it and prints the child's result line.
+//! `-- --case FAMILY N D --print` prints one case's scenario; `--front` builds its front
+//! end only (up to the product and its bisimulation quotient) and prints sizes, times and
+//! peak memory; without either it compiles it and prints the child's result line.
 
 use opq::limit::Limits;
 use opq::pipeline::{Options, compile};
@@ -162,6 +163,36 @@ fn child(family: &str, n: usize, drones: usize) {
     }
 }
 
+/// `--case FAMILY N D --front`: only the front end (every stage up to the product, then
+/// its bisimulation quotient), with the sizes, the seconds and the peak memory.
+fn front(family: &str, n: usize, drones: usize) {
+    let src = scenario(family, n, drones);
+    let start = Instant::now();
+    match opq::pipeline::build_within(&src, None, max_states()) {
+        Ok((b, _)) => {
+            let built = start.elapsed().as_secs_f64();
+            let peak_built = peak_mb("self").unwrap_or(f64::NAN);
+            let t = Instant::now();
+            let q = opq::product::bisim::quotient(&b.product);
+            println!(
+                "front end: MDP {}, opaque DFA {}, product {} ({} choices, {} transitions) in {built:.3} s, peak {peak_built:.0} MB; bisimulation to {} in {:.3} s, peak {:.0} MB",
+                b.mdp.n_states(),
+                b.opaque.dfa.n_states(),
+                b.product.n_states(),
+                b.product.n_choices(),
+                b.product.succ_target.len(),
+                q.mdp.n_states(),
+                t.elapsed().as_secs_f64(),
+                peak_mb("self").unwrap_or(f64::NAN)
+            );
+        }
+        Err(d) => {
+            let first = d.first().map(|d| format!("{}: {}", d.code.as_str(), d.message)).unwrap_or_default();
+            println!("err {}", first.replace(['\n', '|'], " "));
+        }
+    }
+}
+
 fn sizes(var: &str, default: &str) -> Vec<usize> {
     let v = std::env::var(var).unwrap_or_else(|_| default.into());
     v.split(',').filter_map(|s| s.trim().parse().ok()).collect()
@@ -272,9 +303,10 @@ fn main() {
         let family = args.get(i + 1).cloned().unwrap_or_else(|| "issue".into());
         let n = args.get(i + 2).and_then(|v| v.parse().ok()).unwrap_or(6usize);
         let d = args.get(i + 3).and_then(|v| v.parse().ok()).unwrap_or(1usize).clamp(1, 2);
-        return match args.iter().any(|a| a == "--print") {
-            true => print!("{}", scenario(&family, n, d)),
-            false => child(&family, n, d),
+        return match (args.iter().any(|a| a == "--print"), args.iter().any(|a| a == "--front")) {
+            (true, _) => print!("{}", scenario(&family, n, d)),
+            (false, true) => front(&family, n, d),
+            (false, false) => child(&family, n, d),
         };
     }
     let env = |k: &str, d: u64| std::env::var(k).ok().and_then(|v| v.parse().ok()).unwrap_or(d);
