@@ -30,13 +30,14 @@ const MAX_ROUNDS: usize = 1_000;
 const CLOSED: f64 = 1e-12;
 
 /// What policy iteration keeps between calls on the same MDP: the components of its
-/// graph and, per large component, the factorizations of its policies' chains and the
-/// last values and leave times found there (where the next call's solves start).
+/// graph and, per large component, the factorizations of its policies' chains (the
+/// same matrix factors the same way whenever it is met, so a call's answer does not
+/// depend on the calls before it; warm starts from another call's values would make it
+/// so, as the switches decided depend on the errors of the values).
 #[derive(Default)]
 pub struct Cache {
     comps: Option<Components>,
     factors: FxMap<u32, Factors>,
-    warm: FxMap<u32, Warm<2>>,
 }
 
 /// The chain of the deterministic policy `policy[u]` (a choice of node `u`).
@@ -127,13 +128,13 @@ pub fn optimize_among(
     let n = t.n_nodes();
     let ok = |c: usize| allowed.is_none_or(|a| a[c]);
     let owned;
-    let (comps, mut factors, mut warm) = match cache {
-        Some(Cache { comps, factors, warm }) if allowed.is_none() => {
-            (&*comps.get_or_insert_with(|| self::components(t, None)), Some(factors), Some(warm))
+    let (comps, mut factors) = match cache {
+        Some(Cache { comps, factors }) if allowed.is_none() => {
+            (&*comps.get_or_insert_with(|| self::components(t, None)), Some(factors))
         }
         _ => {
             owned = self::components(t, allowed);
-            (&owned, None, None)
+            (&owned, None)
         }
     };
     let mut h = vec![[0.0f64; 2]; n];
@@ -213,8 +214,7 @@ pub fn optimize_among(
             None => &mut own,
         };
         let sub_ok = allowed.map(|_| &sub_allowed[..]);
-        let carry = warm.as_deref_mut().map(|m| m.entry(k as u32).or_insert_with(|| Warm::new(0, 0.0)));
-        let (sh, r) = settle(&sub, w, &mut sub_policy, sub_ok, f, carry)?;
+        let (sh, r) = settle(&sub, w, &mut sub_policy, sub_ok, f)?;
         rounds = rounds.max(r);
         for (a, &u) in mem.iter().enumerate() {
             let u = u as usize;
@@ -250,20 +250,14 @@ fn settle(
     policy: &mut [u32],
     allowed: Option<&[bool]>,
     factors: &mut Factors,
-    carry: Option<&mut Warm<2>>,
 ) -> Result<(Vec<[f64; 2]>, usize), String> {
     let n = t.n_nodes();
     let scale = (w[0].abs() + w[1].abs()).max(1.0);
     let floor = GAIN * scale;
     // Below the dense size every solve is direct. The iterative solves aim at a tenth
-    // of the floor, so that ties (gain exactly `-tolerance`) are decided; they start
-    // from the last call's values and leave times on this component, if any.
-    let target = 0.1 * GAIN / 2.0;
-    let mut carry = carry;
-    let mut warm = (n > chain::ITERATIVE).then(|| match carry.as_deref_mut() {
-        Some(c) if c.start.len() == n => std::mem::replace(c, Warm::new(0, 0.0)),
-        _ => Warm::<2>::new(n, target),
-    });
+    // of the floor, so that ties (gain exactly `-tolerance`) are decided; the first
+    // round starts from 0, later ones from the round before.
+    let mut warm = (n > chain::ITERATIVE).then(|| Warm::<2>::new(n, 0.1 * GAIN / 2.0));
     let mut h = evaluate_after(t, policy, None, Some(factors), warm.as_mut())?;
     let mut switched = vec![false; n];
     let mut err = vec![0.0f64; n];
@@ -308,21 +302,9 @@ fn settle(
         let inexact = err.iter().any(|&e| e > floor);
         if warm.is_some() && (undecided || inexact) {
             // Decide on direct solves from here on: every row counts as changed once.
-            if let Some(c) = carry.as_deref_mut() {
-                *c = warm.take().expect("warm");
-                c.start = h.clone();
-            }
             warm = None;
             switched.fill(true);
             continue;
-        }
-        if let Some(c) = carry {
-            if let Some(mut wm) = warm.take() {
-                wm.start = h.clone();
-                *c = wm;
-            } else if c.start.len() == n {
-                c.start = h.clone();
-            }
         }
         return Ok((h, round));
     }

@@ -275,6 +275,12 @@ impl System {
             res = self.residual(b, &x, &mut scratch);
             let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let err = norm * if l1 { scratch.iter().zip(b).map(|(ai, bi)| (bi - ai).abs()).sum() } else { res };
+            if !(err <= ACCEPT * top)
+                && let Some(better) = self.refine_extended(b, &x, norm, l1, ACCEPT * top)
+            {
+                out.push(better);
+                continue;
+            }
             if !(err <= ACCEPT * top) {
                 trace(|| {
                     format!(
@@ -290,6 +296,68 @@ impl System {
             *b = x;
         }
         true
+    }
+}
+
+/// `a + b` as a rounded sum and its exact error.
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+impl System {
+    /// Iterative refinement with the residual computed in double-double and `x` kept as
+    /// a pair of doubles, from `x`: for a component whose runs take long to leave
+    /// (`‖A⁻¹‖∞` of 10^5 and more, where a policy stops with a tiny probability), the
+    /// error bound `‖A⁻¹‖∞ · ‖b − A x̃‖` needs a residual below what a residual rounded
+    /// to doubles can show (`ε ‖A‖ ‖x‖`). The bound counts the double-double
+    /// residual's own rounding and the final rounding of `x`. `Some` once it is below
+    /// `want`.
+    fn refine_extended(&self, b: &[f64], x: &[f64], norm: f64, l1: bool, want: f64) -> Option<Vec<f64>> {
+        const STEPS: usize = 12;
+        let n = self.n();
+        let (mut hi, mut lo) = (x.to_vec(), vec![0.0; n]);
+        let mut r = vec![0.0; n];
+        for _ in 0..STEPS {
+            let mut size = 0.0f64;
+            for (i, ri) in r.iter_mut().enumerate() {
+                let (mut acc, mut tail) = (b[i], 0.0f64);
+                let mut magnitude = b[i].abs();
+                let row = self.start[i]..self.start[i + 1];
+                for e in row.clone() {
+                    let (a, j) = (self.val[e], self.col[e] as usize);
+                    let p = a * hi[j];
+                    let pe = a.mul_add(hi[j], -p);
+                    let (s, se) = two_sum(acc, -p);
+                    acc = s;
+                    tail += se - pe - a * lo[j];
+                    magnitude += a.abs() * (hi[j].abs() + lo[j].abs());
+                }
+                *ri = acc + tail;
+                // What the double-double sum may have lost, generously.
+                let lost =
+                    4.0 * (row.len() + 4) as f64 * f64::EPSILON * f64::EPSILON * magnitude + f64::EPSILON * ri.abs();
+                size = if l1 { size + ri.abs() + lost } else { size.max(ri.abs() + lost) };
+            }
+            let top = hi.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            // Rounding `hi + lo` to doubles moves each entry by at most `ε |x|`.
+            let err = norm * size + f64::EPSILON * top;
+            if !err.is_finite() {
+                return None;
+            }
+            if err <= want {
+                return Some(hi.iter().zip(&lo).map(|(h, l)| h + l).collect());
+            }
+            let rtop = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let d = self.bicgstab(&r, 1e-6 * rtop);
+            for i in 0..n {
+                let (s, e) = two_sum(hi[i], d[i]);
+                let (s2, e2) = two_sum(s, lo[i] + e);
+                (hi[i], lo[i]) = (s2, e2);
+            }
+        }
+        None
     }
 }
 
@@ -418,6 +486,34 @@ mod tests {
             for i in 0..q.len() {
                 assert!((it[0][i] - lu[0][i]).abs() <= 1e-9 * top, "{i}: {} vs {}", it[0][i], lu[0][i]);
             }
+        }
+    }
+
+    /// A walk that leaks 1e-6 per move (runs take 10^6 moves to leave, as where a
+    /// lifted policy stops with a tiny probability): the visits are certified through
+    /// the double-double refinement, and agree with the LU's.
+    #[test]
+    fn certifies_visits_on_a_chain_that_takes_long_to_leave() {
+        let q: Vec<Vec<(usize, f64)>> = lattice(25)
+            .into_iter()
+            .enumerate()
+            .map(|(a, mut row)| {
+                let sum: f64 = row.iter().map(|e| e.1).sum();
+                row.iter_mut().for_each(|e| e.1 *= 0.9 * (1.0 - 1e-6) / sum);
+                row.push((a, 0.1 * (1.0 - 1e-6)));
+                row
+            })
+            .collect();
+        let mut b = vec![0.0; q.len()];
+        b[0] = 1.0;
+        let mut it = vec![b.clone()];
+        assert!(solve(&q, true, &mut it), "certified");
+        let mut lu = vec![b];
+        crate::sparse::lu::solve(&q, true, &mut lu).unwrap();
+        let top = lu[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(top > 1e3, "the runs stay long: {top}");
+        for i in 0..q.len() {
+            assert!((it[0][i] - lu[0][i]).abs() <= 1e-8 * top, "{i}: {} vs {}", it[0][i], lu[0][i]);
         }
     }
 
