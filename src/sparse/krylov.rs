@@ -319,6 +319,7 @@ impl System {
         let n = self.n();
         let (mut hi, mut lo) = (x.to_vec(), vec![0.0; n]);
         let mut r = vec![0.0; n];
+        let mut best: Option<(f64, Vec<f64>)> = None;
         for _ in 0..STEPS {
             let mut size = 0.0f64;
             for (i, ri) in r.iter_mut().enumerate() {
@@ -346,8 +347,14 @@ impl System {
             if !err.is_finite() {
                 return None;
             }
+            // Certified at `want`; going on to far below it (while it still improves)
+            // costs little and leaves the answer as close as the doubles can hold it.
             if err <= want {
-                return Some(hi.iter().zip(&lo).map(|(h, l)| h + l).collect());
+                let x: Vec<f64> = hi.iter().zip(&lo).map(|(h, l)| h + l).collect();
+                if err <= 1e-6 * want || best.as_ref().is_some_and(|b: &(f64, Vec<f64>)| !(err < 0.5 * b.0)) {
+                    return Some(best.filter(|b| b.0 < err).map_or(x, |b| b.1));
+                }
+                best = Some((err, x));
             }
             let rtop = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let d = self.bicgstab(&r, 1e-6 * rtop);
@@ -357,7 +364,7 @@ impl System {
                 (hi[i], lo[i]) = (s2, e2);
             }
         }
-        None
+        best.map(|b| b.1)
     }
 }
 
