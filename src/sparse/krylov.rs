@@ -29,6 +29,13 @@ const MAX_STEPS: usize = 2_000;
 /// Steps without a better residual after which a run counts as stalled.
 const STALL: usize = 100;
 
+/// Why an answer was refused, on stderr under `OPQ_LP_TRACE`.
+fn trace(why: impl FnOnce() -> String) {
+    if std::env::var_os("OPQ_LP_TRACE").is_some() {
+        eprintln!("krylov: {}", why());
+    }
+}
+
 /// `A = I − Q` (or `I − Qᵀ`) in CSR form, columns sorted, with its ILU(0) factors in
 /// the same pattern.
 pub struct System {
@@ -136,10 +143,19 @@ impl System {
 
     /// BiCGSTAB from `x = 0` until the residual is below `goal` (or it stalls).
     fn bicgstab(&self, b: &[f64], goal: f64) -> Vec<f64> {
+        self.bicgstab_from(b, vec![0.0; self.n()], goal)
+    }
+
+    /// [`Self::bicgstab`] from the guess `x` (from `0`, the residual is `b` itself).
+    fn bicgstab_from(&self, b: &[f64], mut x: Vec<f64>, goal: f64) -> Vec<f64> {
         let n = self.n();
         let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
-        let mut x = vec![0.0; n];
         let mut r = b.to_vec();
+        if x.iter().any(|&v| v != 0.0) {
+            let mut ax = vec![0.0; n];
+            self.apply(&x, &mut ax);
+            r.iter_mut().zip(&ax).for_each(|(ri, ai)| *ri -= ai);
+        }
         let r0 = r.clone();
         let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
         let (mut v, mut p) = (vec![0.0; n], vec![0.0; n]);
@@ -205,6 +221,7 @@ impl System {
             let rho = self.residual(&ones, &tau, &mut scratch);
             let top = tau.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             if !(rho < 0.5) || !top.is_finite() {
+                trace(|| format!("‖A⁻¹‖∞ not bounded on {} states: ρ = {rho:e}, ‖τ̃‖∞ = {top:e}", self.n()));
                 return None;
             }
             self.inverse_norm = Some(top / (1.0 - rho));
@@ -258,7 +275,19 @@ impl System {
             res = self.residual(b, &x, &mut scratch);
             let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let err = norm * if l1 { scratch.iter().zip(b).map(|(ai, bi)| (bi - ai).abs()).sum() } else { res };
+            if !(err <= ACCEPT * top)
+                && let Some(better) = self.refine_extended(b, &x, norm, l1, ACCEPT * top)
+            {
+                out.push(better);
+                continue;
+            }
             if !(err <= ACCEPT * top) {
+                trace(|| {
+                    format!(
+                        "not certified on {} states (transpose {l1}): bound {err:e} > {ACCEPT:e} · {top:e}, ‖A⁻¹‖∞ ≤ {norm:e}, residual {res:e} (goal {goal:e})",
+                        self.n()
+                    )
+                });
                 return false;
             }
             out.push(x);
@@ -267,6 +296,75 @@ impl System {
             *b = x;
         }
         true
+    }
+}
+
+/// `a + b` as a rounded sum and its exact error.
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+impl System {
+    /// Iterative refinement with the residual computed in double-double and `x` kept as
+    /// a pair of doubles, from `x`: for a component whose runs take long to leave
+    /// (`‖A⁻¹‖∞` of 10^5 and more, where a policy stops with a tiny probability), the
+    /// error bound `‖A⁻¹‖∞ · ‖b − A x̃‖` needs a residual below what a residual rounded
+    /// to doubles can show (`ε ‖A‖ ‖x‖`). The bound counts the double-double
+    /// residual's own rounding and the final rounding of `x`. `Some` once it is below
+    /// `want`.
+    fn refine_extended(&self, b: &[f64], x: &[f64], norm: f64, l1: bool, want: f64) -> Option<Vec<f64>> {
+        const STEPS: usize = 12;
+        let n = self.n();
+        let (mut hi, mut lo) = (x.to_vec(), vec![0.0; n]);
+        let mut r = vec![0.0; n];
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        for _ in 0..STEPS {
+            let mut size = 0.0f64;
+            for (i, ri) in r.iter_mut().enumerate() {
+                let (mut acc, mut tail) = (b[i], 0.0f64);
+                let mut magnitude = b[i].abs();
+                let row = self.start[i]..self.start[i + 1];
+                for e in row.clone() {
+                    let (a, j) = (self.val[e], self.col[e] as usize);
+                    let p = a * hi[j];
+                    let pe = a.mul_add(hi[j], -p);
+                    let (s, se) = two_sum(acc, -p);
+                    acc = s;
+                    tail += se - pe - a * lo[j];
+                    magnitude += a.abs() * (hi[j].abs() + lo[j].abs());
+                }
+                *ri = acc + tail;
+                // What the double-double sum may have lost, generously.
+                let lost =
+                    4.0 * (row.len() + 4) as f64 * f64::EPSILON * f64::EPSILON * magnitude + f64::EPSILON * ri.abs();
+                size = if l1 { size + ri.abs() + lost } else { size.max(ri.abs() + lost) };
+            }
+            let top = hi.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            // Rounding `hi + lo` to doubles moves each entry by at most `ε |x|`.
+            let err = norm * size + f64::EPSILON * top;
+            if !err.is_finite() {
+                return None;
+            }
+            // Certified at `want`; going on to far below it (while it still improves)
+            // costs little and leaves the answer as close as the doubles can hold it.
+            if err <= want {
+                let x: Vec<f64> = hi.iter().zip(&lo).map(|(h, l)| h + l).collect();
+                if err <= 1e-6 * want || best.as_ref().is_some_and(|b: &(f64, Vec<f64>)| !(err < 0.5 * b.0)) {
+                    return Some(best.filter(|b| b.0 < err).map_or(x, |b| b.1));
+                }
+                best = Some((err, x));
+            }
+            let rtop = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let d = self.bicgstab(&r, 1e-6 * rtop);
+            for i in 0..n {
+                let (s, e) = two_sum(hi[i], d[i]);
+                let (s2, e2) = two_sum(s, lo[i] + e);
+                (hi[i], lo[i]) = (s2, e2);
+            }
+        }
+        best.map(|b| b.1)
     }
 }
 
@@ -327,6 +425,34 @@ mod tests {
             for i in 0..q.len() {
                 assert!((it[0][i] - lu[0][i]).abs() <= 1e-9 * top, "{i}: {} vs {}", it[0][i], lu[0][i]);
             }
+        }
+    }
+
+    /// A walk that leaks 1e-6 per move (runs take 10^6 moves to leave, as where a
+    /// lifted policy stops with a tiny probability): the visits are certified through
+    /// the double-double refinement, and agree with the LU's.
+    #[test]
+    fn certifies_visits_on_a_chain_that_takes_long_to_leave() {
+        let q: Vec<Vec<(usize, f64)>> = lattice(25)
+            .into_iter()
+            .enumerate()
+            .map(|(a, mut row)| {
+                let sum: f64 = row.iter().map(|e| e.1).sum();
+                row.iter_mut().for_each(|e| e.1 *= 0.9 * (1.0 - 1e-6) / sum);
+                row.push((a, 0.1 * (1.0 - 1e-6)));
+                row
+            })
+            .collect();
+        let mut b = vec![0.0; q.len()];
+        b[0] = 1.0;
+        let mut it = vec![b.clone()];
+        assert!(solve(&q, true, &mut it), "certified");
+        let mut lu = vec![b];
+        crate::sparse::lu::solve(&q, true, &mut lu).unwrap();
+        let top = lu[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(top > 1e3, "the runs stay long: {top}");
+        for i in 0..q.len() {
+            assert!((it[0][i] - lu[0][i]).abs() <= 1e-8 * top, "{i}: {} vs {}", it[0][i], lu[0][i]);
         }
     }
 
