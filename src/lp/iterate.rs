@@ -13,7 +13,7 @@
 
 use super::quotient::Transient;
 use crate::hash::FxMap;
-use crate::sparse::chain::{self, Chain, Components, Earlier, Factors};
+use crate::sparse::chain::{self, Chain, Components, Earlier, Factors, Warm};
 
 /// A switch must gain more than this, relative to the size of the weights and of the
 /// values, to be taken, so rounding noise in the values can never make the iteration
@@ -30,7 +30,10 @@ const MAX_ROUNDS: usize = 1_000;
 const CLOSED: f64 = 1e-12;
 
 /// What policy iteration keeps between calls on the same MDP: the components of its
-/// graph and, per large component, the factorizations of its policies' chains.
+/// graph and, per large component, the factorizations of its policies' chains (the
+/// same matrix factors the same way whenever it is met, so a call's answer does not
+/// depend on the calls before it; warm starts from another call's values would make it
+/// so, as the switches decided depend on the errors of the values).
 #[derive(Default)]
 pub struct Cache {
     comps: Option<Components>,
@@ -63,7 +66,7 @@ fn components(t: &Transient, allowed: Option<&[bool]>) -> Components {
 
 /// The values `[opacity, task]` of a deterministic policy at every node.
 pub fn evaluate(t: &Transient, policy: &[u32]) -> Result<Vec<[f64; 2]>, String> {
-    evaluate_after(t, policy, None, None)
+    evaluate_after(t, policy, None, None, None)
 }
 
 fn evaluate_after(
@@ -71,10 +74,11 @@ fn evaluate_after(
     policy: &[u32],
     earlier: Option<Earlier<'_, 2>>,
     factors: Option<&mut Factors>,
+    warm: Option<&mut Warm<2>>,
 ) -> Result<Vec<[f64; 2]>, String> {
     let r: Vec<[f64; 2]> = policy.iter().map(|&c| t.reward[c as usize]).collect();
     // A node's row is its choice's: the choice names it for the factorization cache.
-    chain::values_after(&chain_of(t, policy), &r, earlier, factors.map(|f| (f, policy)))
+    chain::values_after(&chain_of(t, policy), &r, earlier, factors.map(|f| (f, policy)), warm)
 }
 
 /// Expected visits of every node under a deterministic policy, from the initial node.
@@ -203,7 +207,12 @@ pub fn optimize_among(
         for &u in &mem {
             local[u as usize] = u32::MAX;
         }
-        let f = factors.as_deref_mut().map(|f| f.entry(k as u32).or_default());
+        // Without a cache (the restricted optimization), the factorizations of this call.
+        let mut own = Factors::default();
+        let f = match factors.as_deref_mut() {
+            Some(f) => f.entry(k as u32).or_default(),
+            None => &mut own,
+        };
         let sub_ok = allowed.map(|_| &sub_allowed[..]);
         let (sh, r) = settle(&sub, w, &mut sub_policy, sub_ok, f)?;
         rounds = rounds.max(r);
@@ -221,34 +230,63 @@ fn never_stops() -> String {
 }
 
 /// Policy iteration on one strongly connected MDP.
+///
+/// Rounds are evaluated by warm-started iterative solves ([`Warm`]): each value comes
+/// with a proven error `e(v)` (in `w · h`), and a choice `c` at `u` is taken only when
+/// its gain over the current choice `cur`, less [`tolerance`], exceeds what the errors
+/// can explain: `|q̃(c) − q(c)| ≤ max e` over `c`'s successors (rewards are exact, the
+/// probabilities sum to at most 1), the same for `cur`, and the tolerance moves by at
+/// most `GAIN · scale` times the error of `q(cur)`. So every switch taken gains more than
+/// the tolerance on the exact values (the iteration cannot cycle), as with exact
+/// values. When no switch is certain but some gain is within the errors of the
+/// tolerance, or the values at the end are less accurate than the tolerance's floor
+/// `GAIN · scale`, the rounds go on with direct solves (sparse LU, factored once per
+/// policy, the old way): the stopping rule "no choice gains more than the tolerance"
+/// is then decided on those, as before. Otherwise it holds on the exact values, and the
+/// values returned are within `GAIN · scale` of them.
 fn settle(
     t: &Transient,
     w: [f64; 2],
     policy: &mut [u32],
     allowed: Option<&[bool]>,
-    mut factors: Option<&mut Factors>,
+    factors: &mut Factors,
 ) -> Result<(Vec<[f64; 2]>, usize), String> {
-    // After the first round only the part of the chain that the switches reach is solved
-    // again.
-    let mut h = evaluate_after(t, policy, None, factors.as_deref_mut())?;
-    let mut switched = vec![false; t.n_nodes()];
-    let max_rounds = MAX_ROUNDS.max(t.n_nodes());
+    let n = t.n_nodes();
+    let scale = (w[0].abs() + w[1].abs()).max(1.0);
+    let floor = GAIN * scale;
+    // Below the dense size every solve is direct. The iterative solves aim at a tenth
+    // of the floor, so that ties (gain exactly `-tolerance`) are decided; the first
+    // round starts from 0, later ones from the round before.
+    let mut warm = (n > chain::ITERATIVE).then(|| Warm::<2>::new(n, 0.1 * GAIN / 2.0));
+    let mut h = evaluate_after(t, policy, None, Some(factors), warm.as_mut())?;
+    let mut switched = vec![false; n];
+    let mut err = vec![0.0f64; n];
+    let max_rounds = MAX_ROUNDS.max(n);
     for round in 1..=max_rounds {
         if round > 1 {
             let earlier = Some(Earlier { values: &h, changed: &switched });
-            h = evaluate_after(t, policy, earlier, factors.as_deref_mut())?;
+            h = evaluate_after(t, policy, earlier, Some(factors), warm.as_mut())?;
         }
+        match &warm {
+            Some(wm) => err.iter_mut().zip(&wm.err).for_each(|(e, v)| *e = w[0].abs() * v[0] + w[1].abs() * v[1]),
+            None => err.fill(0.0),
+        }
+        let off = |c: usize| t.succs(c).fold(0.0f64, |m, e| m.max(err[t.succ_node[e] as usize]));
         switched.fill(false);
-        let mut changed = false;
+        let (mut changed, mut undecided) = (false, false);
         for (u, pol) in policy.iter_mut().enumerate() {
             let cur = *pol as usize;
             let q = q_value(t, w, &h, cur);
-            let mut best = (cur, q + tolerance(w, q));
+            let (line, e_cur) = (q + tolerance(w, q), off(cur));
+            let mut best = (cur, line);
             for c in t.choices(u) {
                 if c != cur && allowed.is_none_or(|a| a[c]) {
-                    let q = q_value(t, w, &h, c);
-                    if q > best.1 {
-                        best = (c, q);
+                    let qc = q_value(t, w, &h, c);
+                    let margin = off(c) + e_cur * (1.0 + floor);
+                    if qc - margin > line && qc > best.1 {
+                        best = (c, qc);
+                    } else if margin > 0.0 && qc + margin > line {
+                        undecided = true;
                     }
                 }
             }
@@ -258,9 +296,109 @@ fn settle(
                 changed = true;
             }
         }
-        if !changed {
-            return Ok((h, round));
+        if changed {
+            continue;
+        }
+        let inexact = err.iter().any(|&e| e > floor);
+        if warm.is_some() && (undecided || inexact) {
+            // Decide on direct solves from here on: every row counts as changed once.
+            warm = None;
+            switched.fill(true);
+            continue;
+        }
+        return Ok((h, round));
+    }
+    Err(format!("policy iteration did not settle within {max_rounds} rounds on a component of {n} nodes"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A `w × w` lattice, each node with a stop choice paying `[a, b]` and four moves
+    /// (to a neighbour with 0.85, staying with 0.1, the rest leaks) paying a little: one
+    /// strongly connected MDP above the dense size, whose policies' chains are lattices.
+    fn lattice(w: u32) -> Transient {
+        let mut t = Transient::empty(0);
+        let id = |r: u32, c: u32| r * w + c;
+        for u in 0..w * w {
+            let (r, c) = (u / w, u % w);
+            let f = |k: u32| ((u * 7 + k * 13) % 17) as f64 / 17.0;
+            t.push_choice(&[], [f(1), f(2) * 0.5]);
+            let moves = [
+                (r + 1 < w, (r + 1, c)),
+                (r > 0, (r.wrapping_sub(1), c)),
+                (c + 1 < w, (r, c + 1)),
+                (c > 0, (r, c.wrapping_sub(1))),
+            ];
+            for (k, &(ok, (r2, c2))) in moves.iter().enumerate() {
+                let to = if ok { id(r2, c2) } else { u };
+                let succ = if to == u { vec![(u, 0.95)] } else { vec![(to, 0.85), (u, 0.1)] };
+                t.push_choice(&succ, [0.01 * f(k as u32 + 3), 0.02 * f(k as u32 + 5)]);
+            }
+            t.end_node();
+        }
+        t
+    }
+
+    /// Howard's policy iteration as it was: every round evaluated afresh by the sparse LU.
+    fn reference(t: &Transient, w: [f64; 2], policy: &mut [u32]) -> Vec<[f64; 2]> {
+        loop {
+            let h = evaluate_after(t, policy, None, Some(&mut Factors::default()), None).unwrap();
+            let mut changed = false;
+            for (u, pol) in policy.iter_mut().enumerate() {
+                let cur = *pol as usize;
+                let q = q_value(t, w, &h, cur);
+                let mut best = (cur, q + tolerance(w, q));
+                for c in t.choices(u).filter(|&c| c != cur) {
+                    let qc = q_value(t, w, &h, c);
+                    if qc > best.1 {
+                        best = (c, qc);
+                    }
+                }
+                changed |= best.0 != cur;
+                *pol = best.0 as u32;
+            }
+            if !changed {
+                return h;
+            }
         }
     }
-    Err(format!("policy iteration did not settle within {max_rounds} rounds on a component of {} nodes", t.n_nodes()))
+
+    /// On lattice components (where the rounds are solved iteratively) policy iteration
+    /// ends on the values the LU-evaluated iteration ends on, for several weights and
+    /// restricted to some choices, and the policy it returns evaluates (by the LU) to them.
+    #[test]
+    fn warm_rounds_end_where_the_exact_rounds_end() {
+        let t = lattice(14);
+        assert!(t.n_nodes() > chain::ITERATIVE);
+        for w in [[1.0, 0.0], [0.0, 1.0], [-1.0, 2.5], [1.0, 40.0]] {
+            let start: Vec<u32> = (0..t.n_nodes()).map(|u| t.choices(u).start as u32).collect();
+            let (mut fast, mut slow) = (start.clone(), start.clone());
+            let (h, _) = optimize(&t, w, &mut fast).unwrap();
+            let want = reference(&t, w, &mut slow);
+            let exact = evaluate_after(&t, &fast, None, Some(&mut Factors::default()), None).unwrap();
+            for u in 0..t.n_nodes() {
+                let (a, b, e) = (dot(w, h[u]), dot(w, want[u]), dot(w, exact[u]));
+                assert!((a - b).abs() <= 1e-10 && (a - e).abs() <= 1e-10, "w {w:?}, node {u}: {a} vs {b}, {e}");
+            }
+            // Restricted: no node may stop at even nodes.
+            let allowed: Vec<bool> = (0..t.n_nodes())
+                .flat_map(|u| t.choices(u).map(move |c| (u, c)))
+                .map(|(u, c)| !(u % 2 == 0 && c == t.choices(u).start))
+                .collect();
+            let mut fast: Vec<u32> = (0..t.n_nodes()).map(|u| t.choices(u).start as u32 + 1).collect();
+            let (h, _) = optimize_among(&t, w, &mut fast, Some(&allowed), None).unwrap();
+            assert!(fast.iter().all(|&c| allowed[c as usize]));
+            let exact = evaluate_after(&t, &fast, None, Some(&mut Factors::default()), None).unwrap();
+            // No allowed choice gains on the exact values of the policy returned.
+            for u in 0..t.n_nodes() {
+                assert!((dot(w, h[u]) - dot(w, exact[u])).abs() <= 1e-10);
+                for c in t.choices(u).filter(|&c| allowed[c]) {
+                    let gain = q_value(&t, w, &exact, c) - dot(w, exact[u]);
+                    assert!(gain <= 2.0 * tolerance(w, dot(w, exact[u])), "w {w:?}, node {u}, choice {c} gains {gain}");
+                }
+            }
+        }
+    }
 }

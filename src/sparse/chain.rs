@@ -195,7 +195,36 @@ fn solve_component(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>
 /// Expected total rewards `h = r + P h` for `K` reward vectors at once. Fails if some
 /// component is closed (its runs never stop).
 pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>, String> {
-    values_after(c, r, None, None)
+    values_after(c, r, None, None, None)
+}
+
+/// What warm-started evaluations ([`values_after`] with `warm`) keep per state from one
+/// policy-iteration round to the next, and the errors they prove. A large component is
+/// solved iteratively from the earlier values ([`super::krylov::solve_warm`]), its error
+/// bounded; the error of a value is its own component's plus the largest carried by a
+/// successor outside it (the chain leaks, so `(I − Q)⁻¹` times the moves out of a
+/// component sums to at most 1 per row: errors coming in do not grow). Components solved
+/// directly (one state, the dense elimination, the sparse LU where the iterative answer
+/// is refused) add nothing, as in [`values`].
+pub struct Warm<const K: usize> {
+    /// The last `τ̃` (expected time to leave) of each state's component, the start of
+    /// the next `‖A⁻¹‖∞` bound.
+    tau: Vec<f64>,
+    /// The error of each state's own component solve.
+    own: Vec<[f64; K]>,
+    /// The proven error of each value, against the exact values of the chain.
+    pub err: Vec<[f64; K]>,
+    /// The error each iterative solve aims at, relative to `max(1, ‖x‖∞)`.
+    target: f64,
+    /// Where a solve without earlier values starts (empty: from 0), such as the values
+    /// of another policy on the same chain's states.
+    pub start: Vec<[f64; K]>,
+}
+
+impl<const K: usize> Warm<K> {
+    pub fn new(n: usize, target: f64) -> Self {
+        Warm { tau: vec![0.0; n], own: vec![[0.0; K]; n], err: vec![[0.0; K]; n], target, start: Vec::new() }
+    }
 }
 
 /// Factorizations of large components, kept from one solve to the next: policy
@@ -234,6 +263,7 @@ pub fn values_after<const K: usize>(
     r: &[[f64; K]],
     earlier: Option<Earlier<'_, K>>,
     mut factors: Option<(&mut Factors, &[u32])>,
+    mut warm: Option<&mut Warm<K>>,
 ) -> Result<Vec<[f64; K]>, String> {
     if let Some((f, _)) = &mut factors {
         f.generation += 1;
@@ -246,6 +276,35 @@ pub fn values_after<const K: usize>(
     let mut moved = vec![true; n];
     for k in 0..comps.count() {
         let mem = comps.of(k);
+        // The largest error carried into this component from outside.
+        let inherited = warm.as_deref().map(|wm| {
+            let mut most = [0.0f64; K];
+            for &u in mem {
+                for x in c.row(u as usize) {
+                    let t = c.target[x] as usize;
+                    if comps.comp_of[t] != k as u32 {
+                        (0..K).for_each(|j| most[j] = most[j].max(wm.err[t][j]));
+                    }
+                }
+            }
+            most
+        });
+        // Each member's error: its own solve's plus what comes in.
+        let settle_err = |wm: &mut Option<&mut Warm<K>>| {
+            if let (Some(wm), Some(inh)) = (wm.as_deref_mut(), inherited) {
+                for &u in mem {
+                    let u = u as usize;
+                    (0..K).for_each(|j| wm.err[u][j] = wm.own[u][j] + inh[j]);
+                }
+            }
+        };
+        let set_own = |wm: &mut Option<&mut Warm<K>>, own: &[f64]| {
+            if let Some(wm) = wm.as_deref_mut() {
+                for &u in mem {
+                    (0..K).for_each(|j| wm.own[u as usize][j] = own[j]);
+                }
+            }
+        };
         if let Some(e) = &earlier {
             let clean = mem.iter().all(|&u| {
                 !e.changed[u as usize]
@@ -262,6 +321,7 @@ pub fn values_after<const K: usize>(
                 {
                     entry.used = f.generation;
                 }
+                settle_err(&mut warm);
                 continue;
             }
         }
@@ -288,6 +348,8 @@ pub fn values_after<const K: usize>(
             }
             h[u] = acc.map(|a| a / (1.0 - stay));
             mark(&h, &mut moved);
+            set_own(&mut warm, &[0.0; K]);
+            settle_err(&mut warm);
             continue;
         }
         // A large component with a cache: numbered in sorted order, factorization looked up.
@@ -328,7 +390,32 @@ pub fn values_after<const K: usize>(
         if !leaks {
             return Err(never_stops());
         }
+        let mut solved = false;
+        if let Some(wm) = warm.as_deref_mut()
+            && order.len() > ITERATIVE
+            && !hit
+        {
+            let start: Vec<Vec<f64>> = (0..K)
+                .map(|j| {
+                    let from = earlier.as_ref().map_or(&wm.start[..], |e| e.values);
+                    order.iter().map(|&u| from.get(u as usize).map_or(0.0, |v| v[j])).collect()
+                })
+                .collect();
+            let mut tau: Vec<f64> = order.iter().map(|&u| wm.tau[u as usize]).collect();
+            let taken = std::mem::take(&mut q);
+            if let Some(errs) = super::krylov::solve_warm(&taken, &mut rhs, &start, &mut tau, wm.target) {
+                for (a, &u) in order.iter().enumerate() {
+                    wm.tau[u as usize] = tau[a];
+                }
+                set_own(&mut warm, &errs);
+                solved = true;
+            } else {
+                // Refused: the direct solve below needs the rows back.
+                q = taken;
+            }
+        }
         match (&cached, &mut factors) {
+            _ if solved => {}
             (Some((members, rows, hit)), Some((f, _))) => {
                 let generation = f.generation;
                 if !hit {
@@ -341,12 +428,17 @@ pub fn values_after<const K: usize>(
                     entry.factor.solve(&mut rhs)?;
                 }
             }
+            _ if warm.is_some() => super::lu::solve(&q, false, &mut rhs)?,
             _ => solve_component(&q, false, &mut rhs)?,
+        }
+        if !solved {
+            set_own(&mut warm, &[0.0; K]);
         }
         for (a, &u) in order.iter().enumerate() {
             (0..K).for_each(|j| h[u as usize][j] = rhs[j][a]);
         }
         mark(&h, &mut moved);
+        settle_err(&mut warm);
     }
     if let Some((f, _)) = factors {
         let g = f.generation;
@@ -479,7 +571,7 @@ mod tests {
         after.push_row([]);
         let r2 = [[0.0], [1.0], [0.4], [2.0]];
         let changed = [false, false, true, false];
-        let reused = values_after(&after, &r2, Some(Earlier { values: &h, changed: &changed }), None).unwrap();
+        let reused = values_after(&after, &r2, Some(Earlier { values: &h, changed: &changed }), None, None).unwrap();
         let fresh = values(&after, &r2).unwrap();
         for u in 0..4 {
             assert!((reused[u][0] - fresh[u][0]).abs() < 1e-12, "{u}: {} vs {}", reused[u][0], fresh[u][0]);
@@ -506,22 +598,81 @@ mod tests {
         let mut factors = Factors::default();
         let names: Vec<u32> = (0..k).collect();
         let c = ring(k, 0.5, 0.3);
-        let first = values_after(&c, &r, None, Some((&mut factors, &names))).unwrap();
+        let first = values_after(&c, &r, None, Some((&mut factors, &names)), None).unwrap();
         assert_eq!(factors.entries.len(), 1, "the ring is one large component");
-        let again = values_after(&c, &r, None, Some((&mut factors, &names))).unwrap();
+        let again = values_after(&c, &r, None, Some((&mut factors, &names)), None).unwrap();
         assert_eq!(first, again);
         // A fresh factorization, and the certified iterative solve (no cache).
-        let fresh = values_after(&c, &r, None, Some((&mut Factors::default(), &names))).unwrap();
+        let fresh = values_after(&c, &r, None, Some((&mut Factors::default(), &names)), None).unwrap();
         assert!(first.iter().zip(&fresh).all(|(a, b)| (a[0] - b[0]).abs() < 1e-12));
         let iterative = values(&c, &r).unwrap();
         assert!(first.iter().zip(&iterative).all(|(a, b)| (a[0] - b[0]).abs() < 1e-9 * a[0].abs().max(1.0)));
         // Another chain whose rows carry other names: a miss, then the right answer.
         let other = ring(k, 0.4, 0.4);
         let renamed: Vec<u32> = (k..2 * k).collect();
-        let got = values_after(&other, &r, None, Some((&mut factors, &renamed))).unwrap();
-        let want = values_after(&other, &r, None, Some((&mut Factors::default(), &renamed))).unwrap();
+        let got = values_after(&other, &r, None, Some((&mut factors, &renamed)), None).unwrap();
+        let want = values_after(&other, &r, None, Some((&mut Factors::default(), &renamed)), None).unwrap();
         assert!(got.iter().zip(&want).all(|(a, b)| (a[0] - b[0]).abs() < 1e-12));
         assert_eq!(factors.entries.len(), 1, "the stale entry is gone");
+    }
+
+    /// A `w × w` lattice walk leaking at the border, above the dense size.
+    fn lattice(w: u32) -> Chain {
+        let mut c = Chain::new();
+        for u in 0..w * w {
+            let (r, col) = (u / w, u % w);
+            let mut row = Vec::new();
+            (r + 1 < w).then(|| row.push((u + w, 0.3)));
+            (r > 0).then(|| row.push((u - w, 0.2)));
+            (col + 1 < w).then(|| row.push((u + 1, 0.25)));
+            (col > 0).then(|| row.push((u - 1, 0.2)));
+            c.push_row(row);
+        }
+        c
+    }
+
+    /// Warm-started iterative values agree with the LU's within the error they prove,
+    /// and that error is far below the policy-iteration tolerance; again after a change
+    /// of rows, from the earlier values.
+    #[test]
+    fn warm_values_are_within_their_proven_error() {
+        let c = lattice(20);
+        let n = c.n();
+        assert!(n > ITERATIVE);
+        let r: Vec<[f64; 2]> = (0..n).map(|u| [(u % 7) as f64 / 7.0, (u % 3) as f64]).collect();
+        let mut warm = Warm::new(n, 1e-13);
+        let got = values_after(&c, &r, None, None, Some(&mut warm)).unwrap();
+        let lu = values_after(&c, &r, None, Some((&mut Factors::default(), &vec![0; n])), None).unwrap();
+        let check = |got: &[[f64; 2]], lu: &[[f64; 2]], warm: &Warm<2>| {
+            for u in 0..n {
+                for j in 0..2 {
+                    let d = (got[u][j] - lu[u][j]).abs();
+                    assert!(
+                        d <= warm.err[u][j] + 1e-14,
+                        "{u}/{j}: {} vs {}, bound {}",
+                        got[u][j],
+                        lu[u][j],
+                        warm.err[u][j]
+                    );
+                    assert!(warm.err[u][j] < 1e-11, "bound {}", warm.err[u][j]);
+                }
+            }
+            assert!(warm.err.iter().any(|e| e[0] > 0.0), "solved iteratively, with a bound");
+        };
+        check(&got, &lu, &warm);
+        // Row 5 now stops at once, with another reward.
+        let mut after = Chain::new();
+        for u in 0..n {
+            after.push_row(if u == 5 { vec![] } else { c.row(u).map(|e| (c.target[e], c.prob[e])).collect() });
+        }
+        let mut r2 = r.clone();
+        r2[5] = [3.0, -1.0];
+        let mut changed = vec![false; n];
+        changed[5] = true;
+        let earlier = Some(Earlier { values: &got, changed: &changed });
+        let again = values_after(&after, &r2, earlier, None, Some(&mut warm)).unwrap();
+        let lu = values_after(&after, &r2, None, Some((&mut Factors::default(), &vec![0; n])), None).unwrap();
+        check(&again, &lu, &warm);
     }
 
     #[test]

@@ -368,6 +368,74 @@ impl System {
     }
 }
 
+/// A warm-started solve of `(I − Q) x = b` for each vector of `rhs` in place, from the
+/// guesses `start` (a policy-iteration round changes few rows, so the last round's
+/// values are close), each answer with its proven error: `‖x̃ − x‖∞ ≤ ‖A⁻¹‖∞ ·
+/// ‖b − A x̃‖∞`, `‖A⁻¹‖∞` bounded as above from `tau`, the last `τ̃` (updated). Each run
+/// aims at an error of `target · max(1, ‖x̃‖∞)`; the caller judges the errors (they
+/// are absolute). `None` (with `rhs` untouched) when `‖A⁻¹‖∞` cannot be bounded or an
+/// error is not below [`ACCEPT`] of `max(1, ‖x̃‖∞)`.
+pub fn solve_warm(
+    q: &[Vec<(usize, f64)>],
+    rhs: &mut [Vec<f64>],
+    start: &[Vec<f64>],
+    tau: &mut [f64],
+    target: f64,
+) -> Option<Vec<f64>> {
+    let a = System::new(q, false)?;
+    let n = a.n();
+    let mut scratch = vec![0.0; n];
+    let ones = vec![1.0; n];
+    let top = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    // `‖A⁻¹‖∞` needs `ρ < 1` only (the bound is within `1/(1 − ρ)` of `‖τ̃‖∞`).
+    let mut t = a.bicgstab_from(&ones, tau.to_vec(), 1e-6);
+    let mut rho = a.residual(&ones, &t, &mut scratch);
+    if !(rho < 0.5) {
+        t = a.bicgstab(&ones, 1e-9);
+        rho = a.residual(&ones, &t, &mut scratch);
+    }
+    let norm = top(&t) / (1.0 - rho);
+    if !(rho < 0.5) || !norm.is_finite() {
+        trace(|| format!("‖A⁻¹‖∞ not bounded on {n} states (warm): ρ = {rho:e}"));
+        return None;
+    }
+    tau.copy_from_slice(&t);
+    let mut out = Vec::with_capacity(rhs.len());
+    for (b, x0) in rhs.iter().zip(start) {
+        let size = top(b).max(0.5 * top(x0)).max(1.0);
+        let goal = target * size / norm;
+        let mut x = x0.clone();
+        let mut res = a.residual(b, &x, &mut scratch);
+        for _ in 0..=RESTARTS {
+            if res <= goal {
+                break;
+            }
+            // The correction from the true residual (iterative refinement).
+            let r: Vec<f64> = b.iter().zip(&scratch).map(|(bi, ai)| bi - ai).collect();
+            let d = a.bicgstab(&r, goal);
+            let better: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + b).collect();
+            let res2 = a.residual(b, &better, &mut scratch);
+            if !(res2 < res) {
+                break;
+            }
+            (x, res) = (better, res2);
+        }
+        let res = a.residual(b, &x, &mut scratch);
+        let err = norm * res;
+        if !(err <= ACCEPT * top(&x).max(1.0)) {
+            trace(|| format!("not certified on {n} states (warm): bound {err:e}, ‖A⁻¹‖∞ ≤ {norm:e}"));
+            return None;
+        }
+        out.push((x, err));
+    }
+    let mut errs = Vec::with_capacity(out.len());
+    for (b, (x, err)) in rhs.iter_mut().zip(out) {
+        *b = x;
+        errs.push(err);
+    }
+    Some(errs)
+}
+
 /// Solves `(I − Q) x = b` (or the transpose) for each vector of `rhs` in place,
 /// certified as above; `false` (with `rhs` untouched) when it cannot.
 pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> bool {
