@@ -141,6 +141,27 @@ impl System {
         b.iter().zip(scratch.iter()).fold(0.0f64, |m, (bi, ai)| m.max((bi - ai).abs()))
     }
 
+    /// Iterative refinement of `x` for `A x = b`, at most `rounds` corrections: the
+    /// recurrence's residual drifts from the true one, so each correction is solved for
+    /// from the true residual, and kept only while the true residual falls.
+    fn refine(&self, b: &[f64], mut x: Vec<f64>, goal: f64, rounds: usize, scratch: &mut [f64]) -> Vec<f64> {
+        let mut res = self.residual(b, &x, scratch);
+        for _ in 0..rounds {
+            if res <= goal {
+                break;
+            }
+            let r: Vec<f64> = b.iter().zip(scratch.iter()).map(|(bi, ai)| bi - ai).collect();
+            let d = self.bicgstab(&r, goal);
+            let better: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + b).collect();
+            let res2 = self.residual(b, &better, scratch);
+            if !(res2 < res) {
+                break;
+            }
+            (x, res) = (better, res2);
+        }
+        x
+    }
+
     /// BiCGSTAB from `x = 0` until the residual is below `goal` (or it stalls).
     fn bicgstab(&self, b: &[f64], goal: f64) -> Vec<f64> {
         self.bicgstab_from(b, vec![0.0; self.n()], goal)
@@ -254,25 +275,9 @@ impl System {
             // The solution is at least `size / ‖A‖∞ ≥ size / 2` in size, so this
             // residual shows half the error accepted.
             let goal = 0.25 * ACCEPT * size / norm / if l1 { self.n() as f64 } else { 1.0 };
-            let mut x = self.bicgstab(b, goal);
-            let mut res = self.residual(b, &x, &mut scratch);
-            for _ in 0..RESTARTS {
-                if res <= goal {
-                    break;
-                }
-                // The recurrence's residual drifts from the true one: solve for the
-                // correction from the true residual.
-                let r: Vec<f64> = b.iter().zip(&scratch).map(|(bi, ai)| bi - ai).collect();
-                let d = self.bicgstab(&r, goal);
-                let better: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + b).collect();
-                let res2 = self.residual(b, &better, &mut scratch);
-                if !(res2 < res) {
-                    break;
-                }
-                (x, res) = (better, res2);
-            }
+            let x = self.refine(b, self.bicgstab(b, goal), goal, RESTARTS, &mut scratch);
             // `scratch` may hold a rejected correction's product: recompute `A x`.
-            res = self.residual(b, &x, &mut scratch);
+            let res = self.residual(b, &x, &mut scratch);
             let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let err = norm * if l1 { scratch.iter().zip(b).map(|(ai, bi)| (bi - ai).abs()).sum() } else { res };
             if !(err <= ACCEPT * top)
@@ -404,22 +409,7 @@ pub fn solve_warm(
     for (b, x0) in rhs.iter().zip(start) {
         let size = top(b).max(0.5 * top(x0)).max(1.0);
         let goal = target * size / norm;
-        let mut x = x0.clone();
-        let mut res = a.residual(b, &x, &mut scratch);
-        for _ in 0..=RESTARTS {
-            if res <= goal {
-                break;
-            }
-            // The correction from the true residual (iterative refinement).
-            let r: Vec<f64> = b.iter().zip(&scratch).map(|(bi, ai)| bi - ai).collect();
-            let d = a.bicgstab(&r, goal);
-            let better: Vec<f64> = x.iter().zip(&d).map(|(a, b)| a + b).collect();
-            let res2 = a.residual(b, &better, &mut scratch);
-            if !(res2 < res) {
-                break;
-            }
-            (x, res) = (better, res2);
-        }
+        let x = a.refine(b, x0.clone(), goal, RESTARTS + 1, &mut scratch);
         let res = a.residual(b, &x, &mut scratch);
         let err = norm * res;
         if !(err <= ACCEPT * top(&x).max(1.0)) {
