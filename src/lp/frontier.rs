@@ -196,10 +196,12 @@ impl<'a> Frontier<'a> {
         // costs nothing, the optimum of the objective alone is the answer, and of those
         // the one of larger task probability: `top` when it loses nothing (it then
         // dominates every other policy), else `free`.
-        let end = match () {
-            _ if self.top.a >= self.free.a - slack(0.0) => Some(1),
-            _ if self.free.t >= eps - ON_THRESHOLD => Some(0),
-            _ => None,
+        let end = if self.top.a >= self.free.a - slack(0.0) {
+            Some(1)
+        } else if self.free.t >= eps - ON_THRESHOLD {
+            Some(0)
+        } else {
+            None
         };
         if let Some(end) = end {
             let x = match &self.end_occupancy[end] {
