@@ -15,12 +15,15 @@
 //! states are signed again: its unmarked ones kept the signature they all shared when
 //! they last were. The largest part of a split keeps the class and the others move, so a
 //! state moves at most log2(n) times and its predecessors are signed again only then.
-//! Signatures are written into one flat buffer and grouped by a 64-bit hash, collisions
+//! Signatures are written into flat buffers and grouped by a 64-bit hash, collisions
 //! resolved by comparing them, so nothing is allocated per state. Probabilities are
 //! compared after rounding to 2^-40, far below the 1e-6 at which results are checked.
 //!
-//! The result is the coarsest such partition, whatever the order of the splits, so it is
-//! deterministic; [`quotient_by_rounds`] computes it the plain way (split every class by
+//! Signing is most of the work and only reads the partition, so classes are taken from
+//! the queue in batches, signed on both cores against the partition as it stands, and
+//! then split one after the other. The result is the coarsest such partition, whatever
+//! the order of the splits (a split only separates states that differ), so it is
+//! deterministic, with or without threads; [`quotient_by_rounds`] computes it the plain way (split every class by
 //! signature until nothing changes), for cross-checking.
 
 use super::ProductMdp;
@@ -75,20 +78,23 @@ fn hash(key: &[i64]) -> u64 {
     h.finish()
 }
 
-/// Predecessors in CSR form (each predecessor once per state): `pred[start[v]..start[v+1]]`.
+/// Predecessors in CSR form, each predecessor once per state: `pred[start[v]..start[v+1]]`.
+/// A state reaches the same successor from several choices (the robot's actions share
+/// outcomes); listing it once cuts the marking work about threefold.
 fn predecessors(p: &ProductMdp) -> (Vec<u32>, Vec<u32>) {
     let n = p.n_states();
     let mut start = vec![0u32; n + 1];
-    let each = |f: &mut dyn FnMut(u32, usize)| {
+    // `last[t] == v`: t already has v as a predecessor.
+    let mut last = vec![u32::MAX; n];
+    let mut each = |f: &mut dyn FnMut(u32, usize)| {
+        last.fill(u32::MAX);
         for v in 0..n as u32 {
-            let mut last = u32::MAX;
             for c in p.choices(v) {
                 for e in p.succs(c) {
-                    let t = p.succ_target[e];
-                    // Successors of one state often repeat; a repeat only costs a re-sign.
-                    if t != last {
-                        f(v, t as usize);
-                        last = t;
+                    let t = p.succ_target[e] as usize;
+                    if last[t] != v {
+                        last[t] = v;
+                        f(v, t);
                     }
                 }
             }
@@ -140,7 +146,138 @@ impl Partition {
     }
 }
 
+/// States signed at once: enough to keep both cores busy, few enough that their
+/// signatures stay in cache.
+const BATCH: usize = 1 << 14;
+/// Below this many states a batch is signed on one core (a thread costs more).
+const PARALLEL_FROM: usize = 1 << 10;
+
+/// The signatures of a run of states, flat, with each one's hash.
+#[derive(Default)]
+struct Signatures {
+    keys: Vec<i64>,
+    start: Vec<usize>,
+    hash: Vec<u64>,
+    acc: Vec<(u32, f64)>,
+}
+
+impl Signatures {
+    fn sign(&mut self, p: &ProductMdp, class: &[u32], states: &[u32]) {
+        self.keys.clear();
+        self.start.clear();
+        self.hash.clear();
+        for &v in states {
+            let at = self.keys.len();
+            self.start.push(at);
+            signature(p, class, v, &mut self.keys, &mut self.acc);
+            self.hash.push(hash(&self.keys[at..]));
+        }
+        self.start.push(self.keys.len());
+    }
+
+    fn get(&self, i: usize) -> (&[i64], u64) {
+        (&self.keys[self.start[i]..self.start[i + 1]], self.hash[i])
+    }
+}
+
+/// Signs `states` into two halves, the second on another thread when there are enough
+/// of them (and a thread can be had): signing only reads, so the result is the same.
+fn sign_on_all_cores(
+    p: &ProductMdp,
+    class: &[u32],
+    states: &[u32],
+    parallel_from: usize,
+    halves: &mut [Signatures; 2],
+) {
+    let [a, b] = halves;
+    if states.len() < parallel_from.max(2) {
+        a.sign(p, class, states);
+        b.sign(p, class, &[]);
+        return;
+    }
+    let (first, second) = states.split_at(states.len() / 2);
+    let ran = std::thread::scope(|scope| {
+        let other = std::thread::Builder::new().spawn_scoped(scope, || b.sign(p, class, second));
+        a.sign(p, class, first);
+        match other {
+            Ok(h) => h.join().map_err(std::panic::resume_unwind).is_ok(),
+            Err(_) => false,
+        }
+    });
+    if !ran {
+        b.sign(p, class, second);
+    }
+}
+
+/// The distinct signatures of one class, in order of first appearance, with how many
+/// states have each.
+#[derive(Default)]
+struct Groups {
+    keys: Vec<i64>,
+    start: Vec<usize>,
+    next: Vec<u32>,
+    size: Vec<u32>,
+    by_hash: FxMap<u64, u32>,
+}
+
+impl Groups {
+    fn clear(&mut self, expected: usize) {
+        self.keys.clear();
+        self.start.clear();
+        self.next.clear();
+        self.size.clear();
+        // Clearing a map costs its capacity: one grown on a big class is dropped, not
+        // cleared again for each of the many small classes that follow.
+        if self.by_hash.capacity() > 4096 && self.by_hash.capacity() > 4 * expected {
+            self.by_hash = FxMap::default();
+        } else {
+            self.by_hash.clear();
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.size.len()
+    }
+
+    /// The group of a signature, a new one if it is new; hashes that collide are told
+    /// apart by comparing the signatures.
+    fn of(&mut self, key: &[i64], h: u64) -> u32 {
+        let mut g = self.by_hash.get(&h).copied().unwrap_or(u32::MAX);
+        while g != u32::MAX {
+            let (a, b) = (self.start[g as usize], self.start.get(g as usize + 1).copied().unwrap_or(self.keys.len()));
+            if self.keys[a..b] == *key {
+                self.size[g as usize] += 1;
+                return g;
+            }
+            g = self.next[g as usize];
+        }
+        let g = self.size.len() as u32;
+        self.start.push(self.keys.len());
+        self.keys.extend_from_slice(key);
+        self.next.push(self.by_hash.insert(h, g).unwrap_or(u32::MAX));
+        self.size.push(1);
+        g
+    }
+}
+
+/// A class taken from the queue: `signed[from..to]` are the states to sign (its marked
+/// ones, after one unmarked one standing for the `clean` others, if any).
+struct Job {
+    class: usize,
+    from: usize,
+    to: usize,
+    clean: usize,
+}
+
 pub fn quotient(p: &ProductMdp) -> Quotient {
+    quotient_in_batches(p, BATCH, PARALLEL_FROM)
+}
+
+/// [`quotient`] with other batch sizes: `batch` states signed at once, on two threads
+/// from `parallel_from` states. They change the schedule, never the result (which the
+/// tests check with tiny batches).
+pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -> Quotient {
+    let batch = batch.max(1);
     let n = p.n_states();
     let (pred_start, pred) = predecessors(p);
     let mut part = Partition {
@@ -153,118 +290,53 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
         queued: vec![true],
         queue: [0].into(),
     };
-    // Scratch: the signatures of one class's marked states, flat, and their groups.
-    let (mut keys, mut key_start, mut acc): (Vec<i64>, Vec<usize>, Vec<(u32, f64)>) = Default::default();
-    let mut by_hash: FxMap<u64, u32> = FxMap::default();
-    let (mut group_of, mut group_rep, mut group_next, mut group_size): (Vec<u32>, Vec<u32>, Vec<u32>, Vec<u32>) =
-        Default::default();
-    let mut signed: Vec<u32> = Vec::new();
-    let mut moved: Vec<u32> = Vec::new();
-    while let Some(b) = part.queue.pop_front() {
-        let b = b as usize;
-        part.queued[b] = false;
-        let (lo, hi, m) = (part.first[b] as usize, part.end[b] as usize, part.marked[b] as usize);
-        part.marked[b] = 0;
-        let clean = hi - lo - m;
-        // Sign the marked states (and one unmarked one, standing for all of them: group 0).
-        keys.clear();
-        key_start.clear();
-        // Clearing a map costs its capacity: one grown on a big class is dropped, not
-        // cleared again for each of the many small classes that follow.
-        if by_hash.capacity() > 4096 && by_hash.capacity() > 4 * m {
-            by_hash = FxMap::default();
-        } else {
-            by_hash.clear();
-        }
-        group_of.clear();
-        group_rep.clear();
-        group_next.clear();
-        group_size.clear();
+    let mut halves: [Signatures; 2] = Default::default();
+    let mut groups = Groups::default();
+    let (mut jobs, mut signed, mut group_of, mut moved): (Vec<Job>, Vec<u32>, Vec<u32>, Vec<u32>) = Default::default();
+    while !part.queue.is_empty() {
+        // A batch: the classes at the front of the queue, as many as fit in `batch` states
+        // to sign (at least one, however big). All are signed against the partition as
+        // it is now, then split one after the other, then the predecessors of the moved
+        // states are marked: a split only ever separates states that differ, so the
+        // order of the splits changes nothing in the result.
+        jobs.clear();
         signed.clear();
-        if clean > 0 {
-            signed.push(part.elems[lo]);
+        while let Some(&b) = part.queue.front() {
+            let b = b as usize;
+            let (lo, hi, m) = (part.first[b] as usize, part.end[b] as usize, part.marked[b] as usize);
+            let clean = hi - lo - m;
+            let count = if clean > 0 { m + 1 } else { m };
+            if !jobs.is_empty() && signed.len() + count > batch {
+                break;
+            }
+            part.queue.pop_front();
+            part.queued[b] = false;
+            part.marked[b] = 0;
+            let from = signed.len();
+            if clean > 0 {
+                signed.push(part.elems[lo]);
+            }
             signed.extend_from_slice(&part.elems[hi - m..hi]);
-        } else {
-            signed.extend_from_slice(&part.elems[lo..hi]);
+            jobs.push(Job { class: b, from, to: signed.len(), clean });
         }
-        for (j, &v) in signed.iter().enumerate() {
-            key_start.push(keys.len());
-            signature(p, &part.class, v, &mut keys, &mut acc);
-            let key = &keys[key_start[j]..];
-            let h = hash(key);
-            let mut g = by_hash.get(&h).copied().unwrap_or(u32::MAX);
-            while g != u32::MAX {
-                let r = group_rep[g as usize] as usize;
-                let end = key_start.get(r + 1).copied().unwrap_or(key_start[j]);
-                if keys[key_start[r]..end] == *key {
-                    break;
-                }
-                g = group_next[g as usize];
-            }
-            if g == u32::MAX {
-                g = group_rep.len() as u32;
-                group_rep.push(j as u32);
-                group_next.push(by_hash.insert(h, g).unwrap_or(u32::MAX));
-                group_size.push(0);
-            } else {
-                // Same signature as the group's first: drop this copy.
-                keys.truncate(key_start[j]);
-            }
-            group_of.push(g);
-            group_size[g as usize] += 1;
-        }
-        if clean > 0 {
-            // The unmarked states stood in as one: count them all.
-            group_size[group_of[0] as usize] += clean as u32 - 1;
-        }
-        if group_rep.len() == 1 {
-            continue;
-        }
-        // Lay the groups out as consecutive ranges: the unmarked states (already first)
-        // with their group, then the other groups. The largest keeps the class.
-        let n_groups = group_rep.len();
-        let g0 = if clean > 0 { group_of[0] } else { u32::MAX };
-        let mut range_start = vec![0u32; n_groups];
-        let mut at = lo as u32;
-        let mut rank: Vec<u32> = (0..n_groups as u32).collect();
-        if g0 != u32::MAX {
-            rank.retain(|&g| g != g0);
-            rank.insert(0, g0);
-        }
-        for &g in &rank {
-            range_start[g as usize] = at;
-            at += group_size[g as usize];
-        }
-        let marked_from = if clean > 0 { 1 } else { 0 };
-        let mut fill = range_start.clone();
-        if g0 != u32::MAX {
-            fill[g0 as usize] += clean as u32;
-        }
-        for j in marked_from..signed.len() {
-            let g = group_of[j] as usize;
-            let v = signed[j];
-            part.elems[fill[g] as usize] = v;
-            part.pos[v as usize] = fill[g];
-            fill[g] += 1;
-        }
-        let keep = (0..n_groups).fold(0, |k, g| if group_size[g] > group_size[k] { g } else { k });
+        // Signed in chunks of `batch`: one chunk unless the batch is one big class.
+        let (mut chunk_lo, mut chunk_hi) = (0, 0);
         moved.clear();
-        for g in 0..n_groups {
-            let (s, e) = (range_start[g], range_start[g] + group_size[g]);
-            if g == keep {
-                part.first[b] = s;
-                part.end[b] = e;
-                continue;
+        for job in &jobs {
+            groups.clear(job.to - job.from);
+            group_of.clear();
+            for j in job.from..job.to {
+                if j >= chunk_hi {
+                    (chunk_lo, chunk_hi) = (j, (j + batch).min(signed.len()));
+                    sign_on_all_cores(p, &part.class, &signed[chunk_lo..chunk_hi], parallel_from, &mut halves);
+                }
+                let i = j - chunk_lo;
+                let first_half = halves[0].hash.len();
+                let (key, h) = if i < first_half { halves[0].get(i) } else { halves[1].get(i - first_half) };
+                group_of.push(groups.of(key, h));
             }
-            let id = part.first.len() as u32;
-            part.first.push(s);
-            part.end.push(e);
-            part.marked.push(0);
-            part.queued.push(false);
-            for i in s..e {
-                let v = part.elems[i as usize];
-                part.class[v as usize] = id;
-                moved.push(v);
+            if groups.len() > 1 {
+                split(&mut part, job, &signed[job.from..job.to], &group_of, &mut groups, &mut moved);
             }
         }
         for &w in &moved {
@@ -274,6 +346,62 @@ pub fn quotient(p: &ProductMdp) -> Quotient {
         }
     }
     finish(p, part.class, part.first.len())
+}
+
+/// Splits a job's class by its states' groups: the groups are laid out as consecutive
+/// ranges (the unmarked states, already first, with their group); the largest keeps the
+/// class, the others become new classes and their states are `moved`.
+fn split(part: &mut Partition, job: &Job, signed: &[u32], group_of: &[u32], groups: &mut Groups, moved: &mut Vec<u32>) {
+    let (b, clean) = (job.class, job.clean);
+    let lo = part.first[b];
+    if clean > 0 {
+        // The unmarked states stood in as one: count them all.
+        groups.size[group_of[0] as usize] += clean as u32 - 1;
+    }
+    let n_groups = groups.len();
+    let g0 = if clean > 0 { group_of[0] as usize } else { usize::MAX };
+    let mut range_start = vec![0u32; n_groups];
+    let mut at = lo;
+    if g0 != usize::MAX {
+        range_start[g0] = at;
+        at += groups.size[g0];
+    }
+    for g in (0..n_groups).filter(|&g| g != g0) {
+        range_start[g] = at;
+        at += groups.size[g];
+    }
+    let mut fill = range_start.clone();
+    let marked_from = if clean > 0 {
+        fill[g0] += clean as u32;
+        1
+    } else {
+        0
+    };
+    for (&v, &g) in signed.iter().zip(group_of).skip(marked_from) {
+        let g = g as usize;
+        part.elems[fill[g] as usize] = v;
+        part.pos[v as usize] = fill[g];
+        fill[g] += 1;
+    }
+    let keep = (0..n_groups).fold(0, |k, g| if groups.size[g] > groups.size[k] { g } else { k });
+    for g in 0..n_groups {
+        let (s, e) = (range_start[g], range_start[g] + groups.size[g]);
+        if g == keep {
+            part.first[b] = s;
+            part.end[b] = e;
+            continue;
+        }
+        let id = part.first.len() as u32;
+        part.first.push(s);
+        part.end.push(e);
+        part.marked.push(0);
+        part.queued.push(false);
+        for i in s..e {
+            let v = part.elems[i as usize];
+            part.class[v as usize] = id;
+            moved.push(v);
+        }
+    }
 }
 
 /// The same partition computed the plain way: every round splits every class by the
