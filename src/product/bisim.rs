@@ -152,69 +152,14 @@ const BATCH: usize = 1 << 14;
 /// Below this many states a batch is signed on one core (a thread costs more).
 const PARALLEL_FROM: usize = 1 << 10;
 
-/// The signatures of a run of states, flat, with each one's hash.
-#[derive(Default)]
-struct Signatures {
-    keys: Vec<i64>,
-    start: Vec<usize>,
-    hash: Vec<u64>,
-    acc: Vec<(u32, f64)>,
-}
-
-impl Signatures {
-    fn sign(&mut self, p: &ProductMdp, class: &[u32], states: &[u32]) {
-        self.keys.clear();
-        self.start.clear();
-        self.hash.clear();
-        for &v in states {
-            let at = self.keys.len();
-            self.start.push(at);
-            signature(p, class, v, &mut self.keys, &mut self.acc);
-            self.hash.push(hash(&self.keys[at..]));
-        }
-        self.start.push(self.keys.len());
-    }
-
-    fn get(&self, i: usize) -> (&[i64], u64) {
-        (&self.keys[self.start[i]..self.start[i + 1]], self.hash[i])
-    }
-}
-
-/// Signs `states` into two halves, the second on another thread when there are enough
-/// of them (and a thread can be had): signing only reads, so the result is the same.
-fn sign_on_all_cores(
-    p: &ProductMdp,
-    class: &[u32],
-    states: &[u32],
-    parallel_from: usize,
-    halves: &mut [Signatures; 2],
-) {
-    let [a, b] = halves;
-    if states.len() < parallel_from.max(2) {
-        a.sign(p, class, states);
-        b.sign(p, class, &[]);
-        return;
-    }
-    let (first, second) = states.split_at(states.len() / 2);
-    let ran = std::thread::scope(|scope| {
-        let other = std::thread::Builder::new().spawn_scoped(scope, || b.sign(p, class, second));
-        a.sign(p, class, first);
-        match other {
-            Ok(h) => h.join().map_err(std::panic::resume_unwind).is_ok(),
-            Err(_) => false,
-        }
-    });
-    if !ran {
-        b.sign(p, class, second);
-    }
-}
-
-/// The distinct signatures of one class, in order of first appearance, with how many
-/// states have each.
+/// Signatures grouped: the distinct ones in order of first appearance, each with its
+/// hash and how many states have it. The groups of consecutive segments (one class
+/// each) share the tables; a new segment only forgets the hashes of the last one.
 #[derive(Default)]
 struct Groups {
     keys: Vec<i64>,
     start: Vec<usize>,
+    hash: Vec<u64>,
     next: Vec<u32>,
     size: Vec<u32>,
     by_hash: FxMap<u64, u32>,
@@ -224,8 +169,14 @@ impl Groups {
     fn clear(&mut self, expected: usize) {
         self.keys.clear();
         self.start.clear();
+        self.hash.clear();
         self.next.clear();
         self.size.clear();
+        self.forget_hashes(expected);
+    }
+
+    /// Starts a new segment: the groups so far are kept but no longer matched.
+    fn forget_hashes(&mut self, expected: usize) {
         // Clearing a map costs its capacity: one grown on a big class is dropped, not
         // cleared again for each of the many small classes that follow.
         if self.by_hash.capacity() > 4096 && self.by_hash.capacity() > 4 * expected {
@@ -239,14 +190,17 @@ impl Groups {
         self.size.len()
     }
 
-    /// The group of a signature, a new one if it is new; hashes that collide are told
-    /// apart by comparing the signatures.
-    fn of(&mut self, key: &[i64], h: u64) -> u32 {
+    fn key(&self, g: usize) -> &[i64] {
+        &self.keys[self.start[g]..self.start.get(g + 1).copied().unwrap_or(self.keys.len())]
+    }
+
+    /// Adds `count` states with this signature to its group, a new one if it is new
+    /// in this segment; hashes that collide are told apart by comparing signatures.
+    fn add(&mut self, key: &[i64], h: u64, count: u32) -> u32 {
         let mut g = self.by_hash.get(&h).copied().unwrap_or(u32::MAX);
         while g != u32::MAX {
-            let (a, b) = (self.start[g as usize], self.start.get(g as usize + 1).copied().unwrap_or(self.keys.len()));
-            if self.keys[a..b] == *key {
-                self.size[g as usize] += 1;
+            if self.key(g as usize) == key {
+                self.size[g as usize] += count;
                 return g;
             }
             g = self.next[g as usize];
@@ -254,9 +208,98 @@ impl Groups {
         let g = self.size.len() as u32;
         self.start.push(self.keys.len());
         self.keys.extend_from_slice(key);
+        self.hash.push(h);
         self.next.push(self.by_hash.insert(h, g).unwrap_or(u32::MAX));
-        self.size.push(1);
+        self.size.push(count);
         g
+    }
+}
+
+/// One thread's share of a chunk: its states signed and grouped, class by class.
+#[derive(Default)]
+struct Half {
+    /// The position in the batch of the first state.
+    offset: usize,
+    groups: Groups,
+    /// Each state's group.
+    local: Vec<u32>,
+    /// The states of one class: batch positions `from..to`, groups `g0..g1`.
+    segments: Vec<Segment>,
+    key: Vec<i64>,
+    acc: Vec<(u32, f64)>,
+}
+
+#[derive(Clone, Copy)]
+struct Segment {
+    from: usize,
+    to: usize,
+    g0: u32,
+    g1: u32,
+}
+
+impl Half {
+    /// Signs and groups `states`, batch positions `offset..`; a class begins at each
+    /// position in `cuts` (sorted).
+    fn sign(&mut self, p: &ProductMdp, class: &[u32], states: &[u32], offset: usize, cuts: &[usize]) {
+        self.offset = offset;
+        self.groups.clear(states.len());
+        self.local.clear();
+        self.segments.clear();
+        let mut next_cut = cuts.partition_point(|&c| c <= offset);
+        for (i, &v) in states.iter().enumerate() {
+            let at = offset + i;
+            let cut = cuts.get(next_cut) == Some(&at);
+            if i == 0 || cut {
+                next_cut += cut as usize;
+                self.close(at);
+                let g = self.groups.len() as u32;
+                self.segments.push(Segment { from: at, to: at, g0: g, g1: g });
+                self.groups.forget_hashes(0);
+            }
+            self.key.clear();
+            signature(p, class, v, &mut self.key, &mut self.acc);
+            let h = hash(&self.key);
+            self.local.push(self.groups.add(&self.key, h, 1));
+        }
+        self.close(offset + states.len());
+    }
+
+    fn close(&mut self, at: usize) {
+        if let Some(s) = self.segments.last_mut() {
+            s.to = at;
+            s.g1 = self.groups.len() as u32;
+        }
+    }
+}
+
+/// Signs and groups `states` in two halves, the second on another thread when there
+/// are enough of them (and a thread can be had): signing only reads the partition, so
+/// the result is the same.
+fn sign_on_all_cores(
+    p: &ProductMdp,
+    class: &[u32],
+    (states, offset, cuts): (&[u32], usize, &[usize]),
+    parallel_from: usize,
+    halves: &mut [Half; 2],
+) {
+    let [a, b] = halves;
+    let mid = if states.len() < parallel_from.max(2) { states.len() } else { states.len() / 2 };
+    let (first, second) = states.split_at(mid);
+    if second.is_empty() {
+        a.sign(p, class, first, offset, cuts);
+        b.sign(p, class, second, offset + mid, cuts);
+        return;
+    }
+    let ran = std::thread::scope(|scope| {
+        let other = std::thread::Builder::new().spawn_scoped(scope, || b.sign(p, class, second, offset + mid, cuts));
+        a.sign(p, class, first, offset, cuts);
+        match other {
+            Ok(h) => h.join().map_err(std::panic::resume_unwind).is_ok(),
+            Err(_) => false,
+        }
+    });
+    if !ran {
+        b.sign(p, class, second, offset + mid, cuts);
     }
 }
 
@@ -290,9 +333,10 @@ pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -
         queued: vec![true],
         queue: [0].into(),
     };
-    let mut halves: [Signatures; 2] = Default::default();
+    let mut halves: [Half; 2] = Default::default();
     let mut groups = Groups::default();
-    let (mut jobs, mut signed, mut group_of, mut moved): (Vec<Job>, Vec<u32>, Vec<u32>, Vec<u32>) = Default::default();
+    let (mut jobs, mut signed, mut cuts): (Vec<Job>, Vec<u32>, Vec<usize>) = Default::default();
+    let (mut group_of, mut remap, mut moved): (Vec<u32>, Vec<u32>, Vec<u32>) = Default::default();
     while !part.queue.is_empty() {
         // A batch: the classes at the front of the queue, as many as fit in `batch` states
         // to sign (at least one, however big). All are signed against the partition as
@@ -301,6 +345,7 @@ pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -
         // order of the splits changes nothing in the result.
         jobs.clear();
         signed.clear();
+        cuts.clear();
         while let Some(&b) = part.queue.front() {
             let b = b as usize;
             let (lo, hi, m) = (part.first[b] as usize, part.end[b] as usize, part.marked[b] as usize);
@@ -317,27 +362,41 @@ pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -
                 signed.push(part.elems[lo]);
             }
             signed.extend_from_slice(&part.elems[hi - m..hi]);
+            cuts.push(from);
             jobs.push(Job { class: b, from, to: signed.len(), clean });
         }
-        // Signed in chunks of `batch`: one chunk unless the batch is one big class.
-        let (mut chunk_lo, mut chunk_hi) = (0, 0);
+        // Signed in chunks of `batch` (one, unless the batch is one big class), each in
+        // two halves grouped on their own; here the halves' groups of a class are merged
+        // (a few per class, against one per state) and the class split once it is whole.
         moved.clear();
-        for job in &jobs {
-            groups.clear(job.to - job.from);
-            group_of.clear();
-            for j in job.from..job.to {
-                if j >= chunk_hi {
-                    (chunk_lo, chunk_hi) = (j, (j + batch).min(signed.len()));
-                    sign_on_all_cores(p, &part.class, &signed[chunk_lo..chunk_hi], parallel_from, &mut halves);
+        let mut job = 0;
+        let mut pos = 0;
+        while pos < signed.len() {
+            let end = (pos + batch).min(signed.len());
+            sign_on_all_cores(p, &part.class, (&signed[pos..end], pos, &cuts), parallel_from, &mut halves);
+            for half in &halves {
+                for seg in &half.segments {
+                    let j = &jobs[job];
+                    if seg.from == j.from {
+                        groups.clear(j.to - j.from);
+                        group_of.clear();
+                    }
+                    remap.clear();
+                    for g in seg.g0 as usize..seg.g1 as usize {
+                        let hg = &half.groups;
+                        remap.push(groups.add(hg.key(g), hg.hash[g], hg.size[g]));
+                    }
+                    let local = &half.local[seg.from - half.offset..seg.to - half.offset];
+                    group_of.extend(local.iter().map(|&l| remap[(l - seg.g0) as usize]));
+                    if seg.to == j.to {
+                        if groups.len() > 1 {
+                            split(&mut part, j, &signed[j.from..j.to], &group_of, &mut groups, &mut moved);
+                        }
+                        job += 1;
+                    }
                 }
-                let i = j - chunk_lo;
-                let first_half = halves[0].hash.len();
-                let (key, h) = if i < first_half { halves[0].get(i) } else { halves[1].get(i - first_half) };
-                group_of.push(groups.of(key, h));
             }
-            if groups.len() > 1 {
-                split(&mut part, job, &signed[job.from..job.to], &group_of, &mut groups, &mut moved);
-            }
+            pos = end;
         }
         for &w in &moved {
             for &v in &pred[pred_start[w as usize] as usize..pred_start[w as usize + 1] as usize] {
