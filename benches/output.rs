@@ -1,0 +1,55 @@
+//! What the output stage of `opq compile` costs (issue 11): `cargo bench --bench output
+//! -- FILE [MAX_STATES] [OUT_DIR]`.
+//!
+//! Compiles FILE once, then times, for each format the command prints (the compact table,
+//! `--policy full`, `--format json --no-timings`, `--format csv`), the building of the
+//! output's view (`View::new`) and the formatting, each as `opq compile` does them after
+//! the pipeline returns. With OUT_DIR the outputs are written there as `table.out`,
+//! `full.out`, `json.out`, `csv.out`, to compare byte for byte with the command's.
+//! `OPQ_OUTPUT_FORMATS` (comma separated, default all four) picks the formats.
+
+use opq::limit::Limits;
+use opq::pipeline::{Options, compile_with};
+use opq::report::compile::{self as fmt, TableOptions, View};
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).filter(|a| a != "--bench").collect();
+    let Some(file) = args.first() else {
+        eprintln!("usage: output FILE [MAX_STATES] [OUT_DIR]");
+        return;
+    };
+    let max_states = args.get(1).and_then(|n| n.parse().ok()).unwrap_or(Limits::default().max_states);
+    let out_dir = args.get(2);
+    let src = std::fs::read_to_string(file).expect("readable scenario");
+    let opts = Options { limits: Limits { max_states }, ..Options::default() };
+    let files = opq::import::read_imports(&src, std::path::Path::new(file));
+    let t = Instant::now();
+    let (c, _) = compile_with(&src, &opts, &files).unwrap_or_else(|_| panic!("{file} does not compile"));
+    println!("compile: {:.3} s, product {} states", t.elapsed().as_secs_f64(), c.stats.product_states);
+    type Format = fn(&View) -> String;
+    let formats: [(&str, Format); 4] = [
+        ("table", |v| fmt::table(v, TableOptions::default())),
+        ("full", |v| fmt::table(v, TableOptions { full: true, ..TableOptions::default() })),
+        ("json", |v| fmt::json(v, false)),
+        ("csv", fmt::csv),
+    ];
+    let only = std::env::var("OPQ_OUTPUT_FORMATS").ok();
+    let wanted = |name: &str| only.as_deref().is_none_or(|o| o.split(',').any(|f| f.trim() == name));
+    for (name, format) in formats.into_iter().filter(|(name, _)| wanted(name)) {
+        let t = Instant::now();
+        let view = View::new(&c, &src, None);
+        let built = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let text = format(&view);
+        let printed = t.elapsed().as_secs_f64();
+        println!(
+            "{name:>5}: view {built:.3} s + format {printed:.3} s = {:.3} s, {} bytes",
+            built + printed,
+            text.len()
+        );
+        if let Some(dir) = out_dir {
+            std::fs::write(format!("{dir}/{name}.out"), &text).expect("writable output directory");
+        }
+    }
+}
