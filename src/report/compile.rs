@@ -9,12 +9,14 @@
 //! fixed rules (6 digits in tables, full precision in JSON and CSV), thresholds as the
 //! user wrote them, so equal inputs give byte-identical output.
 
-use super::knowledge::{MemoryNames, letter_name, observer_knowledge};
-use crate::pipeline::{Compiled, ThresholdResult};
+use super::knowledge::{MemoryNames, letter_name};
+use crate::pipeline::Compiled;
+use crate::policy::Policy;
 use crate::product::{START, STOP, TOP};
 use serde::Serialize;
-use serde::ser::SerializeMap;
+use serde::ser::{SerializeMap, SerializeSeq};
 use serde_json::value::RawValue;
+use std::cell::OnceCell;
 use std::fmt::Write;
 
 /// Possible states listed by name before the list is cut, in the table.
@@ -25,24 +27,41 @@ pub struct View<'a> {
     pub c: &'a Compiled,
     /// Each threshold as the user wrote it.
     pub labels: Vec<String>,
-    /// The names of the memory: the observer's knowledge per opaque-DFA state, the task
-    /// states as done / not yet.
-    pub names: MemoryNames,
+    /// The names of the memory, built on first use: they redo the opacity stage's subset
+    /// construction and read every product state, and only `--policy full` and JSON
+    /// print them.
+    names: OnceCell<MemoryNames>,
+    /// A threshold whose policy an earlier one has copies its printed rows (off in a
+    /// test, to compare with the rows printed afresh).
+    share: bool,
 }
 
 impl<'a> View<'a> {
     /// `given`: the thresholds' text from the command line, if they came from there;
     /// otherwise the file's text at each threshold's span is echoed.
     pub fn new(c: &'a Compiled, source: &str, given: Option<&[String]>) -> Self {
-        let labels = threshold_labels(c, source, given);
-        let knowledge = observer_knowledge(&c.mdp, &c.secret, &c.opaque);
-        let task_states: Vec<u32> = c.product.states.iter().map(|v| v.task).collect();
-        let names = MemoryNames::with_knowledge(knowledge, &c.task, &c.opaque, &task_states);
-        View { c, labels, names }
+        View { c, labels: threshold_labels(c, source, given), names: OnceCell::new(), share: true }
+    }
+
+    /// The names of the memory: the observer's knowledge per opaque-DFA state, the task
+    /// states as done / not yet.
+    pub fn names(&self) -> &MemoryNames {
+        self.names.get_or_init(|| {
+            let c = self.c;
+            let task_states: Vec<u32> = c.product.states.iter().map(|v| v.task).collect();
+            MemoryNames::new(&c.mdp, &c.task, &c.secret, &c.opaque, &task_states)
+        })
     }
 
     fn label(&self, i: usize) -> String {
         self.labels.get(i).cloned().unwrap_or_else(|| crate::check::fmt_num(self.c.results[i].threshold))
+    }
+
+    /// The first threshold before `i` with the same policy, whose printed rows `i` can
+    /// copy (the thresholds a lift answers share one policy).
+    fn same_policy_as(&self, i: usize) -> Option<usize> {
+        let rs = &self.c.results;
+        (0..i).find(|&j| self.share && rs[j].policy == rs[i].policy)
     }
 }
 
@@ -68,16 +87,75 @@ pub fn threshold_labels(c: &Compiled, source: &str, given: Option<&[String]>) ->
         .collect()
 }
 
-fn state_name(c: &Compiled, v: u32) -> String {
-    let s = c.product.states[v as usize].mdp;
-    if s == TOP { c.start_name.clone() } else { c.mdp.state_names[s as usize].clone() }
+/// The printed names of the policy's states and actions, looked up by id: rows are read
+/// by id and named only where a line is printed. Actions are compared by name (what the
+/// table shows), through the first action id that has it.
+struct Names<'a> {
+    c: &'a Compiled,
+    /// Per action key (see [`Names::key`]): the first key with the same name.
+    same_action: Vec<u32>,
 }
 
-fn action_name(c: &Compiled, choice: u32) -> String {
-    match c.product.choice_action[choice as usize] {
-        START => c.start_name.clone(),
-        STOP => c.stop_name.clone(),
-        a => c.mdp.action_names[a as usize].clone(),
+impl<'a> Names<'a> {
+    fn new(c: &'a Compiled) -> Self {
+        let n = c.mdp.action_names.len() + 2;
+        let mut first: crate::hash::FxMap<&str, u32> = crate::hash::FxMap::default();
+        let mut names = Names { c, same_action: Vec::with_capacity(n) };
+        for k in 0..n as u32 {
+            let f = *first.entry(names.key_name(k)).or_insert(k);
+            names.same_action.push(f);
+        }
+        names
+    }
+
+    /// An action's key: its MDP action id, or one past the MDP's actions for the start
+    /// action and two past for stop.
+    fn key(&self, choice: u32) -> u32 {
+        let n = self.c.mdp.action_names.len() as u32;
+        match self.c.product.choice_action[choice as usize] {
+            START => n,
+            STOP => n + 1,
+            a => a,
+        }
+    }
+
+    fn key_name(&self, k: u32) -> &'a str {
+        let c = self.c;
+        let n = c.mdp.action_names.len() as u32;
+        if k == n {
+            &c.start_name
+        } else if k == n + 1 {
+            &c.stop_name
+        } else {
+            &c.mdp.action_names[k as usize]
+        }
+    }
+
+    /// The key of the first action with the name of `choice`'s.
+    fn action(&self, choice: u32) -> u32 {
+        self.same_action[self.key(choice) as usize]
+    }
+
+    fn action_name(&self, choice: u32) -> &'a str {
+        self.key_name(self.key(choice))
+    }
+
+    fn mdp_state(&self, v: u32) -> u32 {
+        self.c.product.states[v as usize].mdp
+    }
+
+    /// The name of a product state's MDP state.
+    fn state(&self, v: u32) -> &'a str {
+        let c = self.c;
+        match self.mdp_state(v) {
+            TOP => &c.start_name,
+            s => &c.mdp.state_names[s as usize],
+        }
+    }
+
+    /// Product states `v` and `w` have the same MDP state name.
+    fn same_state(&self, v: u32, w: u32) -> bool {
+        self.mdp_state(v) == self.mdp_state(w) || self.state(v) == self.state(w)
     }
 }
 
@@ -134,53 +212,86 @@ pub fn table(view: &View, opts: TableOptions) -> String {
     for (i, r) in c.results.iter().enumerate() {
         let _ = writeln!(s, "{:>10}  {:>16.6}  {:>16.6}", view.label(i), r.value, r.task_probability);
     }
+    let names = Names::new(c);
+    // Where each threshold's policy lines are in `s`, for a later threshold with the
+    // same policy to copy.
+    let mut bodies: Vec<std::ops::Range<usize>> = Vec::with_capacity(c.results.len());
     for (i, r) in c.results.iter().enumerate() {
         let _ = writeln!(s);
-        let head =
-            format!("policy for threshold {} ({vn} {:.6}, task {:.6})", view.label(i), r.value, r.task_probability);
-        let rows = policy_rows(c, r);
+        let _ =
+            write!(s, "policy for threshold {} ({vn} {:.6}, task {:.6})", view.label(i), r.value, r.task_probability);
         if opts.full {
-            full_policy(&mut s, view, &head, &rows);
+            s.push_str(":\n");
         } else {
-            compact_policy(&mut s, c, &head, &rows);
+            s.push_str(
+                ", by MDP state (summed over the memory; * the choice depends on the memory, `--policy full` shows it):\n",
+            );
         }
+        let from = s.len();
+        match view.same_policy_as(i) {
+            Some(j) => {
+                let body = s[bodies[j].clone()].to_string();
+                s.push_str(&body);
+            }
+            None if opts.full => full_policy(&mut s, view, &names, &r.policy),
+            None => compact_policy(&mut s, &names, &r.policy),
+        }
+        bodies.push(from..s.len());
     }
     s
 }
 
-fn actions_text(actions: &[(String, f64)]) -> String {
-    actions.iter().map(|(a, p)| format!("{a} {}", fmt_prob(*p))).collect::<Vec<_>>().join(", ")
+/// Appends `p` as the table prints a probability: exact-looking when it is, 6 digits
+/// otherwise.
+fn push_prob(s: &mut String, p: f64) {
+    if (p - 1.0).abs() < 5e-7 {
+        s.push('1');
+    } else {
+        let _ = write!(s, "{p:.6}");
+    }
+}
+
+/// Appends `name p, name p, …`.
+fn push_actions<'n>(s: &mut String, actions: impl Iterator<Item = (&'n str, f64)>) {
+    for (i, (a, p)) in actions.enumerate() {
+        if i > 0 {
+            s.push_str(", ");
+        }
+        s.push_str(a);
+        s.push(' ');
+        push_prob(s, p);
+    }
 }
 
 /// One line per product state, then what the memory states of the table mean.
-fn full_policy(s: &mut String, view: &View, head: &str, rows: &[RowView]) {
+fn full_policy(s: &mut String, view: &View, names: &Names, policy: &Policy) {
     let c = view.c;
-    let _ = writeln!(s, "{head}:");
-    let w = rows.iter().map(|x| x.mdp_state.chars().count()).max().unwrap_or(5).max(5);
+    let w = policy.rows().map(|r| names.state(r.state).chars().count()).max().unwrap_or(5).max(5);
     let _ = writeln!(s, "  {:<w$}  {:>4}  {:>6}  {:>10}  actions", "state", "task", "opaque", "occupancy");
-    for row in rows {
-        let _ = writeln!(
+    let mut task_seen = vec![false; c.task.dfa.n_states()];
+    let mut opaque_seen = vec![false; c.opaque.dfa.n_states()];
+    for row in policy.rows() {
+        let v = c.product.states[row.state as usize];
+        task_seen[v.task as usize] = true;
+        opaque_seen[v.opaque as usize] = true;
+        let _ =
+            write!(s, "  {:<w$}  {:>4}  {:>6}  {:>10.6}  ", names.state(row.state), v.task, v.opaque, row.occupancy);
+        push_actions(s, row.actions.iter().map(|&(ch, p)| (names.action_name(ch), p)));
+        s.push('\n');
+    }
+    s.push_str("  task states: ");
+    for (i, q) in (0..task_seen.len() as u32).filter(|&q| task_seen[q as usize]).enumerate() {
+        let _ = write!(
             s,
-            "  {:<w$}  {:>4}  {:>6}  {:>10.6}  {}",
-            row.mdp_state,
-            row.task_state,
-            row.opaque_state,
-            row.occupancy,
-            actions_text(&row.actions)
+            "{}{q} = {}",
+            if i > 0 { ", " } else { "" },
+            if task_done(c, q) { "task done" } else { "not yet" }
         );
     }
-    let mut tasks: Vec<u32> = rows.iter().map(|r| r.task_state).collect();
-    tasks.sort_unstable();
-    tasks.dedup();
-    let t: Vec<String> =
-        tasks.iter().map(|&q| format!("{q} = {}", if task_done(c, q) { "task done" } else { "not yet" })).collect();
-    let _ = writeln!(s, "  task states: {}", t.join(", "));
-    let mut opaque: Vec<u32> = rows.iter().map(|r| r.opaque_state).collect();
-    opaque.sort_unstable();
-    opaque.dedup();
+    s.push('\n');
     let _ = writeln!(s, "  opaque states (what the observer knows: the secret; where the robot may be):");
-    for q in opaque {
-        let k = &view.names.knowledge[q as usize];
+    for q in (0..opaque_seen.len() as u32).filter(|&q| opaque_seen[q as usize]) {
+        let k = &view.names().knowledge[q as usize];
         let _ = writeln!(
             s,
             "  {:>6}  secret {}; robot in {}",
@@ -192,10 +303,12 @@ fn full_policy(s: &mut String, view: &View, head: &str, rows: &[RowView]) {
 }
 
 /// One line per MDP state: occupancy and action mass summed over the memory.
-fn compact_policy(s: &mut String, c: &Compiled, head: &str, rows: &[RowView]) {
-    let mut groups = by_mdp_state(rows);
+fn compact_policy(s: &mut String, names: &Names, policy: &Policy) {
+    let c = names.c;
+    let mut groups = by_mdp_state(names, policy);
     // Actions in the model's order (start first, stop last), whatever row came first.
-    let rank = |a: &str| {
+    let rank = |k: u32| {
+        let a = names.key_name(k);
         if a == c.start_name {
             0
         } else if a == c.stop_name {
@@ -205,57 +318,69 @@ fn compact_policy(s: &mut String, c: &Compiled, head: &str, rows: &[RowView]) {
         }
     };
     for g in &mut groups {
-        g.actions.sort_by_key(|(a, _)| rank(a));
+        g.actions.sort_by_key(|&(k, _)| rank(k));
     }
-    let _ = writeln!(
-        s,
-        "{head}, by MDP state (summed over the memory; * the choice depends on the memory, `--policy full` shows it):"
-    );
-    let w = groups.iter().map(|g| g.name.chars().count() + 1).max().unwrap_or(5).max(5);
+    let state = |g: &Group| names.state(policy.row(g.first_row).state);
+    let w = groups.iter().map(|g| state(g).chars().count() + 1).max().unwrap_or(5).max(5);
     let _ = writeln!(s, "  {:<w$}  {:>10}  actions", "state", "occupancy");
+    let mut name = String::new();
     for g in &groups {
-        let name = if g.memory_dependent { format!("{}*", g.name) } else { g.name.clone() };
-        let _ = writeln!(s, "  {:<w$}  {:>10.6}  {}", name, g.occupancy, actions_text(&g.actions));
+        name.clear();
+        name.push_str(state(g));
+        if g.memory_dependent {
+            name.push('*');
+        }
+        let _ = write!(s, "  {:<w$}  {:>10.6}  ", name, g.occupancy);
+        push_actions(s, g.actions.iter().map(|&(k, p)| (names.key_name(k), p)));
+        s.push('\n');
     }
 }
 
-/// The policy at one MDP state, summed over the product states there.
-pub struct Grouped {
-    pub name: String,
-    pub occupancy: f64,
-    /// Action mass: the expected share of the visits that take each action.
-    pub actions: Vec<(String, f64)>,
+/// The policy at one MDP state, summed over the product states there (consecutive rows).
+struct Group {
+    /// The group's first row in the policy.
+    first_row: usize,
+    occupancy: f64,
+    /// Action mass, by action key (see [`Names::action`]): the expected share of the
+    /// visits that take each action, in the order the actions first appear.
+    actions: Vec<(u32, f64)>,
     /// The product states of this MDP state do not all play the same distribution.
-    pub memory_dependent: bool,
+    memory_dependent: bool,
 }
 
-fn by_mdp_state(rows: &[RowView]) -> Vec<Grouped> {
-    let mut out: Vec<Grouped> = Vec::new();
+fn by_mdp_state(names: &Names, policy: &Policy) -> Vec<Group> {
+    let mut out: Vec<Group> = Vec::new();
+    let n = policy.len();
     let mut i = 0;
-    while i < rows.len() {
-        let mut j = i;
-        while j < rows.len() && rows[j].mdp_state == rows[i].mdp_state {
+    while i < n {
+        let first = policy.row(i).state;
+        let mut j = i + 1;
+        while j < n && names.same_state(policy.row(j).state, first) {
             j += 1;
         }
-        let group = &rows[i..j];
+        let group = i..j;
         i = j;
-        let occ: f64 = group.iter().map(|r| r.occupancy).sum();
-        let mut mass: Vec<(String, f64)> = Vec::new();
-        for r in group {
+        let occ: f64 = group.clone().map(|r| policy.row(r).occupancy).sum();
+        let mut mass: Vec<(u32, f64)> = Vec::new();
+        for r in group.clone() {
+            let row = policy.row(r);
             // Without occupancy (a state reached with probability 0) every row counts alike.
-            let w = if occ > 0.0 { r.occupancy / occ } else { 1.0 / group.len() as f64 };
-            for (a, p) in &r.actions {
-                match mass.iter_mut().find(|(b, _)| b == a) {
+            let w = if occ > 0.0 { row.occupancy / occ } else { 1.0 / group.len() as f64 };
+            for &(ch, p) in row.actions {
+                let a = names.action(ch);
+                match mass.iter_mut().find(|(b, _)| *b == a) {
                     Some(m) => m.1 += w * p,
-                    None => mass.push((a.clone(), w * p)),
+                    None => mass.push((a, w * p)),
                 }
             }
         }
-        let same = |x: &[(String, f64)], y: &[(String, f64)]| {
-            x.len() == y.len() && x.iter().zip(y).all(|((a, p), (b, q))| a == b && (p - q).abs() <= 1e-6)
+        let same = |x: &[(u32, f64)], y: &[(u32, f64)]| {
+            x.len() == y.len()
+                && x.iter().zip(y).all(|(&(a, p), &(b, q))| names.action(a) == names.action(b) && (p - q).abs() <= 1e-6)
         };
-        let memory_dependent = group.windows(2).any(|w| !same(&w[0].actions, &w[1].actions));
-        out.push(Grouped { name: group[0].mdp_state.clone(), occupancy: occ, actions: mass, memory_dependent });
+        let memory_dependent =
+            (group.start + 1..group.end).any(|r| !same(policy.row(r - 1).actions, policy.row(r).actions));
+        out.push(Group { first_row: group.start, occupancy: occ, actions: mass, memory_dependent });
     }
     out
 }
@@ -281,37 +406,36 @@ pub fn comparison(all: &[View]) -> String {
     s
 }
 
-/// Probabilities in the table: exact-looking when they are, 6 digits otherwise.
-fn fmt_prob(p: f64) -> String {
-    if (p - 1.0).abs() < 5e-7 { "1".into() } else { format!("{p:.6}") }
+/// A row's actions as a JSON object, name → probability.
+struct Actions<'a> {
+    names: &'a Names<'a>,
+    actions: &'a [(u32, f64)],
 }
 
-struct Actions(Vec<(String, f64)>);
-
-impl Serialize for Actions {
+impl Serialize for Actions<'_> {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut m = s.serialize_map(Some(self.0.len()))?;
-        for (k, v) in &self.0 {
-            m.serialize_entry(k, v)?;
+        let mut m = s.serialize_map(Some(self.actions.len()))?;
+        for &(ch, p) in self.actions {
+            m.serialize_entry(self.names.action_name(ch), &p)?;
         }
         m.end()
     }
 }
 
 #[derive(Serialize)]
-struct Row {
-    mdp_state: String,
+struct Row<'a> {
+    mdp_state: &'a str,
     task_state: u32,
     opaque_state: u32,
     occupancy: f64,
-    actions: Actions,
+    actions: Actions<'a>,
     /// The task DFA state is accepting.
     task_done: bool,
     /// What the observer knows of the secret at `opaque_state`.
-    observer_secret: String,
+    observer_secret: &'a str,
     /// The names of the memory a person can edit (`opq evaluate --policy` reads them).
-    task: String,
-    observer: ObserverName,
+    task: &'a str,
+    observer: &'a ObserverName,
 }
 
 /// An opaque-DFA state named by what the observer knows (see [`MemoryNames`]).
@@ -335,9 +459,10 @@ fn inline(names: &[String]) -> Box<RawValue> {
 
 fn observer_name(view: &View, q: u32) -> ObserverName {
     let c = view.c;
-    let k = &view.names.knowledge[q as usize];
-    let seen = view.names.needs_word(q).then(|| {
-        let w = view.names.word(&c.opaque, q).unwrap_or_default();
+    let names = view.names();
+    let k = &names.knowledge[q as usize];
+    let seen = names.needs_word(q).then(|| {
+        let w = names.word(&c.opaque, q).unwrap_or_default();
         inline(&w.iter().map(|&l| letter_name(&c.mdp, &c.opaque, l)).collect::<Vec<_>>())
     });
     ObserverName {
@@ -348,45 +473,61 @@ fn observer_name(view: &View, q: u32) -> ObserverName {
     }
 }
 
-pub(crate) fn policy_rows(c: &Compiled, r: &ThresholdResult) -> Vec<RowView> {
-    r.policy
-        .rows()
-        .map(|row| {
+/// What the rows at one opaque-DFA state print of it, made once per state.
+struct Observed {
+    /// [`super::knowledge::SecretKnowledge::describe`].
+    secret: String,
+    name: ObserverName,
+}
+
+/// One policy's rows, serialized as they are read (a lifted policy has millions).
+struct PolicyJson<'a> {
+    view: &'a View<'a>,
+    names: &'a Names<'a>,
+    /// Indexed by opaque-DFA state; set for every state a policy reaches.
+    observed: &'a [Option<Observed>],
+    policy: &'a Policy,
+}
+
+impl Serialize for PolicyJson<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let c = self.view.c;
+        let memory = self.view.names();
+        let mut seq = s.serialize_seq(Some(self.policy.len()))?;
+        for row in self.policy.rows() {
             let v = c.product.states[row.state as usize];
-            RowView {
-                mdp_state: state_name(c, row.state),
+            let o = self.observed[v.opaque as usize].as_ref().expect("every reached opaque state is named");
+            seq.serialize_element(&Row {
+                mdp_state: self.names.state(row.state),
                 task_state: v.task,
                 opaque_state: v.opaque,
                 occupancy: row.occupancy,
-                actions: row.actions.iter().map(|&(ch, p)| (action_name(c, ch), p)).collect(),
-            }
-        })
-        .collect()
-}
-
-pub(crate) struct RowView {
-    pub mdp_state: String,
-    pub task_state: u32,
-    pub opaque_state: u32,
-    pub occupancy: f64,
-    pub actions: Vec<(String, f64)>,
+                actions: Actions { names: self.names, actions: row.actions },
+                task_done: task_done(c, v.task),
+                observer_secret: &o.secret,
+                task: memory.task_name(v.task),
+                observer: &o.name,
+            })?;
+        }
+        seq.end()
+    }
 }
 
 #[derive(Serialize)]
-struct ResultJson {
+struct ResultJson<'a> {
     threshold: f64,
     /// The threshold as written.
     threshold_text: String,
     value: f64,
     task_probability: f64,
-    policy: Vec<Row>,
+    policy: PolicyJson<'a>,
 }
 
 /// One opaque-DFA state's meaning, for the states the policies reach.
 #[derive(Serialize)]
-struct ObserverJson {
+struct ObserverJson<'a> {
     opaque_state: u32,
-    secret: String,
+    secret: &'a str,
     /// MDP states the observer considers possible, every one.
     robot_in: Vec<String>,
     stopped: bool,
@@ -398,16 +539,29 @@ struct Json<'a> {
     objective: &'a str,
     stats: &'a crate::pipeline::Stats,
     timings_ms: crate::pipeline::Timings,
-    results: Vec<ResultJson>,
-    observer: Vec<ObserverJson>,
+    results: Vec<ResultJson<'a>>,
+    observer: Vec<ObserverJson<'a>>,
 }
 
 /// The JSON object of `--format json`. With `timings: false` every timing is 0, for
 /// byte-identical output across runs.
 pub fn json(view: &View, timings: bool) -> String {
     let c = view.c;
-    let describe = |q: u32| view.names.knowledge[q as usize].secret.describe();
-    let mut used: Vec<u32> = Vec::new();
+    let names = Names::new(c);
+    let mut used = vec![false; c.opaque.dfa.n_states()];
+    for r in &c.results {
+        for row in r.policy.rows() {
+            used[c.product.states[row.state as usize].opaque as usize] = true;
+        }
+    }
+    let observed: Vec<Option<Observed>> = (0..used.len() as u32)
+        .map(|q| {
+            used[q as usize].then(|| Observed {
+                secret: view.names().knowledge[q as usize].secret.describe(),
+                name: observer_name(view, q),
+            })
+        })
+        .collect();
     let results = c
         .results
         .iter()
@@ -417,37 +571,21 @@ pub fn json(view: &View, timings: bool) -> String {
             threshold_text: view.label(i),
             value: r.value,
             task_probability: r.task_probability,
-            policy: policy_rows(c, r)
-                .into_iter()
-                .map(|v| {
-                    used.push(v.opaque_state);
-                    Row {
-                        task_done: task_done(c, v.task_state),
-                        observer_secret: describe(v.opaque_state),
-                        task: view.names.task_name(v.task_state).to_string(),
-                        observer: observer_name(view, v.opaque_state),
-                        mdp_state: v.mdp_state,
-                        task_state: v.task_state,
-                        opaque_state: v.opaque_state,
-                        occupancy: v.occupancy,
-                        actions: Actions(v.actions),
-                    }
-                })
-                .collect(),
+            policy: PolicyJson { view, names: &names, observed: &observed, policy: &r.policy },
         })
         .collect();
-    used.sort_unstable();
-    used.dedup();
-    let observer = used
-        .into_iter()
-        .map(|q| {
-            let k = &view.names.knowledge[q as usize];
-            ObserverJson {
-                opaque_state: q,
-                secret: k.secret.describe(),
+    let observer = observed
+        .iter()
+        .enumerate()
+        .filter_map(|(q, o)| {
+            let o = o.as_ref()?;
+            let k = &view.names().knowledge[q];
+            Some(ObserverJson {
+                opaque_state: q as u32,
+                secret: &o.secret,
                 robot_in: k.state_names(&c.mdp, &c.start_name),
                 stopped: k.stopped,
-            }
+            })
         })
         .collect();
     let round = |x: f64| (x * 1e3).round() / 1e3;
@@ -466,9 +604,10 @@ pub fn json(view: &View, timings: bool) -> String {
     };
     let j =
         Json { scenario: &c.scenario, objective: c.objective.as_str(), stats: &c.stats, timings_ms, results, observer };
-    let mut s = serde_json::to_string_pretty(&j).expect("serializing plain data cannot fail");
-    s.push('\n');
-    s
+    let mut out: Vec<u8> = Vec::new();
+    serde_json::to_writer_pretty(&mut out, &j).expect("serializing plain data cannot fail");
+    out.push(b'\n');
+    String::from_utf8(out).expect("serde_json writes UTF-8")
 }
 
 fn csv_field(s: &str) -> String {
@@ -478,28 +617,47 @@ fn csv_field(s: &str) -> String {
 /// Long format: one line per (threshold, state, action).
 pub fn csv(view: &View) -> String {
     let c = view.c;
+    let names = Names::new(c);
     let mut s = String::from(
         "threshold,value,task_probability,mdp_state,task_state,opaque_state,occupancy,action,probability\n",
     );
+    // The fields of names, quoted once: actions by key, MDP states (the start last) as met.
+    let action_field: Vec<String> = (0..names.same_action.len() as u32).map(|k| csv_field(names.key_name(k))).collect();
+    let n_mdp = c.mdp.state_names.len();
+    let mut state_field: Vec<Option<String>> = vec![None; n_mdp + 1];
+    // Per threshold: the text each of its lines starts with, and where its lines are.
+    let mut bodies: Vec<(String, std::ops::Range<usize>)> = Vec::with_capacity(c.results.len());
     for (i, r) in c.results.iter().enumerate() {
-        let label = view.label(i);
-        for row in policy_rows(c, r) {
-            for (a, p) in &row.actions {
-                let _ = writeln!(
-                    s,
-                    "{},{},{},{},{},{},{},{},{}",
-                    csv_field(&label),
-                    r.value,
-                    r.task_probability,
-                    csv_field(&row.mdp_state),
-                    row.task_state,
-                    row.opaque_state,
-                    row.occupancy,
-                    csv_field(a),
-                    p
-                );
+        let prefix = format!("{},{},{},", csv_field(&view.label(i)), r.value, r.task_probability);
+        let from = s.len();
+        match view.same_policy_as(i) {
+            Some(j) => {
+                let (other, range) = &bodies[j];
+                let body = s[range.clone()].to_string();
+                for line in body.split_inclusive('\n') {
+                    s.push_str(&prefix);
+                    s.push_str(&line[other.len()..]);
+                }
+            }
+            None => {
+                for row in r.policy.rows() {
+                    let v = c.product.states[row.state as usize];
+                    let at = if v.mdp == TOP { n_mdp } else { v.mdp as usize };
+                    let state = state_field[at].get_or_insert_with(|| csv_field(names.state(row.state)));
+                    for &(ch, p) in row.actions {
+                        let _ = writeln!(
+                            s,
+                            "{prefix}{state},{},{},{},{},{p}",
+                            v.task,
+                            v.opaque,
+                            row.occupancy,
+                            action_field[names.key(ch) as usize],
+                        );
+                    }
+                }
             }
         }
+        bodies.push((prefix, from..s.len()));
     }
     s
 }
@@ -516,5 +674,30 @@ impl std::str::FromStr for GivenThreshold {
     fn from_str(s: &str) -> Result<Self, String> {
         let value: f64 = s.trim().parse().map_err(|e| format!("`{s}` is not a number: {e}"))?;
         Ok(GivenThreshold { value, text: s.trim().to_string() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A threshold with an earlier one's policy copies its printed rows: the output must
+    /// be the one printed afresh, in every format.
+    #[test]
+    fn copied_rows_are_the_rows_printed_afresh() {
+        let src = include_str!("../../examples/power_plant.opq");
+        // Thresholds the task reaches for free share one policy; the others each have one.
+        let opts = crate::pipeline::Options { thresholds: Some(vec![0.0, 0.1, 0.4, 0.6, 0.8]), ..Default::default() };
+        let (c, _) = crate::pipeline::compile(src, &opts).unwrap_or_else(|_| panic!("the example compiles"));
+        let shared = View::new(&c, src, None);
+        let fresh = View { share: false, ..View::new(&c, src, None) };
+        assert!((1..c.results.len()).any(|i| shared.same_policy_as(i).is_some()), "no two thresholds share a policy");
+        assert!((1..c.results.len()).all(|i| fresh.same_policy_as(i).is_none()));
+        for full in [false, true] {
+            let opts = TableOptions { full, ..TableOptions::default() };
+            assert_eq!(table(&shared, opts), table(&fresh, opts));
+        }
+        assert_eq!(csv(&shared), csv(&fresh));
+        assert_eq!(json(&shared, false), json(&fresh, false));
     }
 }
