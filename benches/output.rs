@@ -6,7 +6,9 @@
 //! output's view (`View::new`) and the formatting, each as `opq compile` does them after
 //! the pipeline returns. With OUT_DIR the outputs are written there as `table.out`,
 //! `full.out`, `json.out`, `csv.out`, to compare byte for byte with the command's.
-//! `OPQ_OUTPUT_FORMATS` (comma separated, default all four) picks the formats.
+//! `OPQ_OUTPUT_FORMATS` (comma separated, default all four) picks the formats; `json-size`
+//! (not in the default) writes the JSON through a byte counter instead of into memory,
+//! for a case whose JSON is too big to hold.
 
 use opq::limit::Limits;
 use opq::pipeline::{Options, compile_with};
@@ -36,6 +38,13 @@ fn main() {
     ];
     let only = std::env::var("OPQ_OUTPUT_FORMATS").ok();
     let wanted = |name: &str| only.as_deref().is_none_or(|o| o.split(',').any(|f| f.trim() == name));
+    if only.as_deref().is_some_and(|o| o.split(',').any(|f| f.trim() == "json-size")) {
+        let t = Instant::now();
+        let view = View::new(&c, &src, None);
+        let mut counter = Counter(0);
+        fmt::write_json(&view, false, std::io::BufWriter::new(&mut counter)).expect("counting cannot fail");
+        println!("json-size: view and format {:.3} s, {} bytes", t.elapsed().as_secs_f64(), counter.0);
+    }
     for (name, format) in formats.into_iter().filter(|(name, _)| wanted(name)) {
         let t = Instant::now();
         let view = View::new(&c, &src, None);
@@ -51,5 +60,18 @@ fn main() {
         if let Some(dir) = out_dir {
             std::fs::write(format!("{dir}/{name}.out"), &text).expect("writable output directory");
         }
+    }
+}
+
+/// Counts the bytes written to it.
+struct Counter(u64);
+
+impl std::io::Write for Counter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0 += buf.len() as u64;
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
     }
 }

@@ -492,6 +492,7 @@ fn run(cmd: Command) -> i32 {
                     }
                 }
             }
+            let t_out = std::time::Instant::now();
             let views: Vec<View> = compiled.iter().map(|c| View::new(c, &src, given.as_deref())).collect();
             let topts = TableOptions { timings, full: policy == PolicyView::Full };
             let text = match (format, views.as_slice()) {
@@ -506,24 +507,41 @@ fn run(cmd: Command) -> i32 {
                     }
                     t
                 }
+                // Each variant's text is appended as it is made: one copy of the output,
+                // not a list of parts joined into a second one.
                 (Format::Json, many) => {
-                    let parts: Vec<String> =
-                        many.iter().map(|c| fmt::json(c, !no_timings).trim_end().to_string()).collect();
-                    format!("[\n{}\n]\n", parts.join(",\n"))
+                    let mut t = String::from("[\n");
+                    for (i, v) in many.iter().enumerate() {
+                        if i > 0 {
+                            t.push_str(",\n");
+                        }
+                        t.push_str(fmt::json(v, !no_timings).trim_end());
+                    }
+                    t.push_str("\n]\n");
+                    t
                 }
-                (Format::Csv, many) => many
-                    .iter()
-                    .enumerate()
-                    .map(|(i, c)| {
-                        let body = fmt::csv(c);
-                        let c = c.c;
+                (Format::Csv, many) => {
+                    let mut t = String::new();
+                    for (i, v) in many.iter().enumerate() {
+                        let body = fmt::csv(v);
                         let mut lines = body.lines();
                         let header = lines.next().unwrap_or_default();
-                        let rows: String = lines.map(|l| format!("{},{l}\n", c.scenario)).collect();
-                        if i == 0 { format!("scenario,{header}\n{rows}") } else { rows }
-                    })
-                    .collect(),
+                        if i == 0 {
+                            t.push_str("scenario,");
+                            t.push_str(header);
+                            t.push('\n');
+                        }
+                        for l in lines {
+                            t.push_str(&v.c.scenario);
+                            t.push(',');
+                            t.push_str(l);
+                            t.push('\n');
+                        }
+                    }
+                    t
+                }
             };
+            crate::lp::trace_time(&format!("format the result ({} bytes)", text.len()), t_out);
             emit(output.as_deref(), &text)
         }
         Command::Check { file, variant, objective, threshold } => {

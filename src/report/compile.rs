@@ -47,9 +47,12 @@ impl<'a> View<'a> {
     /// states as done / not yet.
     pub fn names(&self) -> &MemoryNames {
         self.names.get_or_init(|| {
+            let t = std::time::Instant::now();
             let c = self.c;
             let task_states: Vec<u32> = c.product.states.iter().map(|v| v.task).collect();
-            MemoryNames::new(&c.mdp, &c.task, &c.secret, &c.opaque, &task_states)
+            let names = MemoryNames::new(&c.mdp, &c.task, &c.secret, &c.opaque, &task_states);
+            crate::lp::trace_time("name the memory (the observer's knowledge)", t);
+            names
         })
     }
 
@@ -546,6 +549,14 @@ struct Json<'a> {
 /// The JSON object of `--format json`. With `timings: false` every timing is 0, for
 /// byte-identical output across runs.
 pub fn json(view: &View, timings: bool) -> String {
+    let mut out: Vec<u8> = Vec::new();
+    write_json(view, timings, &mut out).expect("writing to memory cannot fail");
+    String::from_utf8(out).expect("serde_json writes UTF-8")
+}
+
+/// [`json`], written to `out` as it is made, in many small writes (buffer a file): a
+/// lifted policy's rows can add up to more text than is worth holding.
+pub fn write_json<W: std::io::Write>(view: &View, timings: bool, mut out: W) -> std::io::Result<()> {
     let c = view.c;
     let names = Names::new(c);
     let mut used = vec![false; c.opaque.dfa.n_states()];
@@ -604,10 +615,8 @@ pub fn json(view: &View, timings: bool) -> String {
     };
     let j =
         Json { scenario: &c.scenario, objective: c.objective.as_str(), stats: &c.stats, timings_ms, results, observer };
-    let mut out: Vec<u8> = Vec::new();
-    serde_json::to_writer_pretty(&mut out, &j).expect("serializing plain data cannot fail");
-    out.push(b'\n');
-    String::from_utf8(out).expect("serde_json writes UTF-8")
+    serde_json::to_writer_pretty(&mut out, &j)?;
+    out.write_all(b"\n")
 }
 
 fn csv_field(s: &str) -> String {

@@ -94,19 +94,13 @@ pub struct Knowledge {
 impl Knowledge {
     /// The possible states by name, the list cut after `max` names.
     pub fn describe_states(&self, mdp: &Mdp, start_name: &str, max: usize) -> String {
-        let mut names: Vec<&str> = Vec::new();
-        if self.start {
-            names.push(start_name);
-        }
-        names.extend(self.states.iter().map(|&s| mdp.state_names[s as usize].as_str()));
-        if self.stopped {
-            names.push("(stopped)");
-        }
-        if names.len() <= max {
-            names.join(" ")
-        } else {
-            format!("{} … ({} more)", names[..max].join(" "), names.len() - max)
-        }
+        // Only the names shown are looked up: a state's estimate can hold every MDP state.
+        let start = self.start.then_some(start_name);
+        let stopped = self.stopped.then_some("(stopped)");
+        let all = start.iter().copied().chain(self.states.iter().map(|&s| mdp.state_names[s as usize].as_str()));
+        let names: Vec<&str> = all.chain(stopped).take(max).collect();
+        let n = self.start as usize + self.states.len() + self.stopped as usize;
+        if n <= max { names.join(" ") } else { format!("{} … ({} more)", names.join(" "), n - max) }
     }
 
     /// All possible states by name (for JSON).
