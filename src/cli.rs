@@ -495,9 +495,16 @@ fn run(cmd: Command) -> i32 {
             let t_out = std::time::Instant::now();
             let views: Vec<View> = compiled.iter().map(|c| View::new(c, &src, given.as_deref())).collect();
             let topts = TableOptions { timings, full: policy == PolicyView::Full };
+            if let (Format::Json, [one]) = (format, views.as_slice()) {
+                // Written as it is made: a lifted policy's JSON (a line of possible states
+                // per row) can be more text than memory holds, 18 GB on an 8x8 grid.
+                let code =
+                    output::emit_with(output::Target::of(output.as_deref()), |w| fmt::write_json(one, !no_timings, w));
+                crate::lp::trace_time("format and write the result", t_out);
+                return code;
+            }
             let text = match (format, views.as_slice()) {
                 (Format::Table, [one]) => fmt::table(one, topts),
-                (Format::Json, [one]) => fmt::json(one, !no_timings),
                 (Format::Csv, [one]) => fmt::csv(one),
                 (Format::Table, many) => {
                     let mut t = fmt::comparison(many);

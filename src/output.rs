@@ -1,7 +1,8 @@
 //! Writing results: the single way opq puts a result on stdout or into a file.
 //!
 //! Every command that prints or writes a file goes through [`emit`] (or, to handle the
-//! outcome itself, [`write`]). The rules (issue 10):
+//! outcome itself, [`write`]; for a result written as it is made, [`emit_with`]). The
+//! rules (issue 10):
 //! - a regular file is replaced atomically: a temporary file in the same folder, written,
 //!   synced, then renamed over the target, so a reader sees the old or the new contents,
 //!   never half of them, and a failure leaves the old file as it was;
@@ -44,7 +45,13 @@ pub enum Written {
 /// Writes `data` to `target`, reports a failure on stderr, and returns the exit code:
 /// 0 when written (or when stdout's pipe was closed), 1 on a write error.
 pub fn emit(target: Target<'_>, data: &[u8]) -> i32 {
-    match write(target, data) {
+    emit_with(target, |w| w.write_all(data))
+}
+
+/// [`emit`] for a result written as it is made (one too big to hold): `make` writes it
+/// to the (buffered) writer it is given, by the same rules.
+pub fn emit_with(target: Target<'_>, make: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> i32 {
+    match write_with(target, make) {
         Ok(_) => 0,
         Err(d) => {
             report(&[d], "", "");
@@ -55,14 +62,22 @@ pub fn emit(target: Target<'_>, data: &[u8]) -> i32 {
 
 /// Writes `data` to `target`; a failure is an `opq::io` diagnostic.
 pub fn write(target: Target<'_>, data: &[u8]) -> Result<Written, Diagnostic> {
+    write_with(target, |w| w.write_all(data))
+}
+
+/// [`write`] for a result written as it is made (see [`emit_with`]).
+pub fn write_with(
+    target: Target<'_>,
+    make: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+) -> Result<Written, Diagnostic> {
     match target {
-        Target::Stdout => match write_stdout(data) {
+        Target::Stdout => match write_stdout(make) {
             Ok(()) => Ok(Written::All),
             Err(e) if e.kind() == io::ErrorKind::BrokenPipe => Ok(Written::ClosedPipe),
             Err(e) => Err(Diagnostic::error(Code::Io, format!("cannot write the result to stdout: {e}"))
                 .help("check where stdout goes: the disk may be full or the device may refuse writes")),
         },
-        Target::File(path) => write_file(path, data).map(|()| Written::All).map_err(|e| {
+        Target::File(path) => write_file_with(path, make).map(|()| Written::All).map_err(|e| {
             Diagnostic::error(
                 Code::Io,
                 format!("cannot write {}: {e}", diag::escape_controls(&path.display().to_string())),
@@ -72,27 +87,32 @@ pub fn write(target: Target<'_>, data: &[u8]) -> Result<Written, Diagnostic> {
     }
 }
 
-fn write_stdout(data: &[u8]) -> io::Result<()> {
-    let mut out = io::stdout().lock();
-    out.write_all(data)?;
+fn write_stdout(make: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
+    let mut out = io::BufWriter::new(io::stdout().lock());
+    make(&mut out)?;
     out.flush()
 }
 
 /// Writes `data` to the file `path` by the rules of this module.
 pub fn write_file(path: &Path, data: &[u8]) -> io::Result<()> {
+    write_file_with(path, |w| w.write_all(data))
+}
+
+/// [`write_file`] for a result written as it is made (see [`emit_with`]).
+pub fn write_file_with(path: &Path, make: impl FnOnce(&mut dyn Write) -> io::Result<()>) -> io::Result<()> {
     let target = follow_links(path)?;
     match fs::metadata(&target) {
-        Ok(m) if m.is_file() => replace_atomically(&target, data, Some(m.permissions())),
+        Ok(m) if m.is_file() => replace_atomically(&target, make, Some(m.permissions())),
         Ok(m) if is_device_or_fifo(&m) => {
-            let mut f = OpenOptions::new().write(true).open(&target)?;
-            f.write_all(data)?;
+            let mut f = io::BufWriter::new(OpenOptions::new().write(true).open(&target)?);
+            make(&mut f)?;
             f.flush()
         }
         Ok(m) => Err(io::Error::other(format!(
             "it is {}, not a regular file, and opq replaces only regular files",
             if m.is_dir() { "a folder" } else { "a special file" }
         ))),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => replace_atomically(&target, data, None),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => replace_atomically(&target, make, None),
         Err(e) => Err(e),
     }
 }
@@ -132,12 +152,18 @@ fn is_device_or_fifo(_: &fs::Metadata) -> bool {
 
 /// A temporary file beside `path`, written and synced, then renamed over `path`. The
 /// replaced file's permissions carry over.
-fn replace_atomically(path: &Path, data: &[u8], permissions: Option<fs::Permissions>) -> io::Result<()> {
+fn replace_atomically(
+    path: &Path,
+    make: impl FnOnce(&mut dyn Write) -> io::Result<()>,
+    permissions: Option<fs::Permissions>,
+) -> io::Result<()> {
     let dir = parent_of(path);
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let (tmp, mut file) = temporary(dir, &name)?;
+    let (tmp, file) = temporary(dir, &name)?;
     let res = (|| {
-        file.write_all(data)?;
+        let mut buffered = io::BufWriter::new(file);
+        make(&mut buffered)?;
+        let file = buffered.into_inner().map_err(|e| e.into_error())?;
         if let Some(p) = permissions {
             file.set_permissions(p)?;
         }
@@ -266,6 +292,28 @@ mod tests {
         std::os::unix::fs::symlink("loop2", d.join("loop1")).unwrap();
         std::os::unix::fs::symlink("loop1", d.join("loop2")).unwrap();
         assert!(write_file(&d.join("loop1"), b"x").is_err());
+        let _ = fs::remove_dir_all(&d);
+    }
+
+    /// A result written as it is made replaces the file only when all of it is written:
+    /// a failure part way leaves the old file and no temporary one.
+    #[test]
+    fn a_result_made_while_written_replaces_the_file_whole_or_not_at_all() {
+        let d = scratch("streamed");
+        let f = d.join("out.json");
+        write_file(&f, b"old").unwrap();
+        let e = write_file_with(&f, |w| {
+            w.write_all(&[b'x'; 100_000])?;
+            Err(io::Error::other("the result failed part way"))
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("part way"), "{e}");
+        assert_eq!(fs::read(&f).unwrap(), b"old");
+        assert_eq!(fs::read_dir(&d).unwrap().count(), 1);
+        write_file_with(&f, |w| (0..1000).try_for_each(|i| write!(w, "{i},"))).unwrap();
+        let expected: String = (0..1000).map(|i| format!("{i},")).collect();
+        assert_eq!(fs::read_to_string(&f).unwrap(), expected);
+        assert_eq!(fs::read_dir(&d).unwrap().count(), 1);
         let _ = fs::remove_dir_all(&d);
     }
 }
