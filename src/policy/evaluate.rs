@@ -98,24 +98,24 @@ pub(crate) fn induced<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D) -> Res
     Ok(Induced { order, chain })
 }
 
-/// Per state of the induced chain: the expected immediate opacity, task and
-/// transparency rewards of `dist`.
+/// At state `v`: the expected immediate opacity, task and transparency rewards of
+/// `dist`.
+fn reward<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D, v: u32) -> [f64; 3] {
+    let mut r = [0.0; 3];
+    for &(c, pr) in dist.at(v) {
+        let c = c as usize;
+        r[0] += pr * p.opaque_reward[c] as u8 as f64;
+        r[1] += pr * p.task_reward[c] as u8 as f64;
+        if p.choice_action[c] == crate::product::STOP && !p.opaque_reward[c] {
+            r[2] += pr;
+        }
+    }
+    r
+}
+
+/// Per state of the induced chain: its [`reward`]s.
 fn rewards<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D, order: &[u32]) -> Vec<[f64; 3]> {
-    order
-        .iter()
-        .map(|&v| {
-            let mut r = [0.0; 3];
-            for &(c, pr) in dist.at(v) {
-                let c = c as usize;
-                r[0] += pr * p.opaque_reward[c] as u8 as f64;
-                r[1] += pr * p.task_reward[c] as u8 as f64;
-                if p.choice_action[c] == crate::product::STOP && !p.opaque_reward[c] {
-                    r[2] += pr;
-                }
-            }
-            r
-        })
-        .collect()
+    order.iter().map(|&v| reward(p, dist, v)).collect()
 }
 
 /// The evaluation from the values `h` of the induced chain (`h[0]` is `v0`'s).
@@ -129,19 +129,21 @@ pub fn evaluate_with_visits<D: Distribution + ?Sized>(
     p: &ProductMdp,
     dist: &D,
 ) -> Result<(Evaluation, Vec<f64>), String> {
+    let t0 = std::time::Instant::now();
     let Induced { order, chain } = induced(p, dist)?;
-    let reward = rewards(p, dist, &order);
-    let h = chain::values(&chain, &reward)?;
-    drop(reward);
+    crate::lp::trace_time("evaluate: the Markov chain of the policy", t0);
+    let mut b = vec![[0.0]; order.len()];
+    b[0] = [1.0];
+    let t0 = std::time::Instant::now();
+    // The rewards are read once per state: not listed, as the visits solve beside them.
+    let (h, local) = chain::values_and_visits(&chain, &|u| reward(p, dist, order[u]), &b)?;
+    crate::lp::trace_time("evaluate: its values and visits, side by side", t0);
+    drop((b, chain));
     let ev = of_values(&h);
     drop(h);
-    let mut b = vec![0.0; order.len()];
-    b[0] = 1.0;
-    let local = chain::visits(&chain, &b)?;
-    drop((b, chain));
     let mut x = vec![0.0; p.n_states()];
     for (a, &v) in order.iter().enumerate() {
-        x[v as usize] = local[a];
+        x[v as usize] = local[a][0];
     }
     Ok((ev, x))
 }

@@ -42,20 +42,27 @@ impl Chain {
     pub fn row(&self, u: usize) -> Range<usize> {
         self.start[u] as usize..self.start[u + 1] as usize
     }
-    fn transpose(&self) -> Chain {
+    /// The moves between different components (`comp_of`), reversed: row `t` lists
+    /// `(u, prob)` for each move `u → t` into `t` from another component, by `u`. All
+    /// that the visits read of the moves into a component (those inside it are its
+    /// own rows), in a fraction of the full transpose.
+    fn transpose_across(&self, comp_of: &[u32]) -> Chain {
         let n = self.n();
+        let across = |u: usize, e: usize| comp_of[u] != comp_of[self.target[e] as usize];
         let mut count = vec![0u32; n + 1];
-        for &t in &self.target {
-            count[t as usize + 1] += 1;
+        for u in 0..n {
+            for e in self.row(u).filter(|&e| across(u, e)) {
+                count[self.target[e] as usize + 1] += 1;
+            }
         }
         for i in 0..n {
             count[i + 1] += count[i];
         }
         let mut next = count.clone();
-        let mut target = vec![0u32; self.target.len()];
-        let mut prob = vec![0.0; self.prob.len()];
+        let mut target = vec![0u32; count[n] as usize];
+        let mut prob = vec![0.0; count[n] as usize];
         for u in 0..n {
-            for e in self.row(u) {
+            for e in self.row(u).filter(|&e| across(u, e)) {
                 let t = self.target[e] as usize;
                 let k = next[t] as usize;
                 next[t] += 1;
@@ -185,11 +192,75 @@ fn solve_component(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>
         if super::krylov::solve(q, transpose, rhs) {
             return Ok(());
         }
-        if std::env::var_os("OPQ_LP_TRACE").is_some() {
-            eprintln!("solve: the iterative answer on {} states is not certified: sparse LU", q.len());
-        }
+        refused(q.len());
     }
     super::lu::solve(q, transpose, rhs)
+}
+
+fn refused(states: usize) {
+    if std::env::var_os("OPQ_LP_TRACE").is_some() {
+        eprintln!("solve: the iterative answer on {states} states is not certified: sparse LU");
+    }
+}
+
+/// The bound on `‖A⁻¹‖∞` of each large component (above [`ITERATIVE`]) of a chain,
+/// computed by whichever of its two sweeps comes to the component first.
+struct Norms {
+    /// `(component, bound)`, by component.
+    of: Vec<(u32, std::sync::OnceLock<Option<f64>>)>,
+}
+
+impl Norms {
+    fn new(comps: &Components) -> Norms {
+        let of = (0..comps.count() as u32)
+            .filter(|&k| comps.of(k as usize).len() > ITERATIVE)
+            .map(|k| (k, std::sync::OnceLock::new()))
+            .collect();
+        Norms { of }
+    }
+
+    fn get(&self, k: usize) -> Option<&std::sync::OnceLock<Option<f64>>> {
+        let i = self.of.binary_search_by_key(&(k as u32), |p| p.0).ok()?;
+        Some(&self.of[i].1)
+    }
+}
+
+/// [`solve_component`] sharing the bound on `‖A⁻¹‖∞` through `norm`.
+fn solve_sharing(
+    q: &[Vec<(usize, f64)>],
+    transpose: bool,
+    rhs: &mut [Vec<f64>],
+    norm: Option<&std::sync::OnceLock<Option<f64>>>,
+) -> Result<(), String> {
+    let Some(norm) = norm.filter(|_| q.len() > ITERATIVE) else {
+        return solve_component(q, transpose, rhs);
+    };
+    if super::krylov::solve_sharing(q, transpose, rhs, norm) {
+        return Ok(());
+    }
+    refused(q.len());
+    super::lu::solve(q, transpose, rhs)
+}
+
+/// The expected total rewards `h = r + P h` ([`values`]) and the expected visits
+/// `x = b + Pᵀ x` ([`visits`]) of one chain, the same bit for bit as those two (the
+/// rewards `r(u)` asked for once per state, so they need not be listed): one
+/// decomposition, then the two sweeps side by side, each on its own thread (they read
+/// the chain only), sharing the bound on `‖A⁻¹‖∞` of each large component. The values'
+/// failure is reported first, as when they are solved first.
+pub fn values_and_visits<const K: usize>(
+    c: &Chain,
+    r: &dyn Fn(usize) -> [f64; K],
+    b: &[[f64; 1]],
+) -> Result<(Vec<[f64; K]>, Vec<[f64; 1]>), String> {
+    let comps = components(c);
+    let norms = Norms::new(&comps);
+    let (h, x) = std::thread::scope(|scope| {
+        let visits = scope.spawn(|| visits_in(c, b, &comps, Some(&norms)));
+        let h = values_in(c, r, &comps, None, None, None, Some(&norms));
+        (h, visits.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+    });
+    Ok((h?, x?))
 }
 
 /// Expected total rewards `h = r + P h` for `K` reward vectors at once. Fails if some
@@ -262,13 +333,27 @@ pub fn values_after<const K: usize>(
     c: &Chain,
     r: &[[f64; K]],
     earlier: Option<Earlier<'_, K>>,
+    factors: Option<(&mut Factors, &[u32])>,
+    warm: Option<&mut Warm<K>>,
+) -> Result<Vec<[f64; K]>, String> {
+    values_in(c, &|u| r[u], &components(c), earlier, factors, warm, None)
+}
+
+/// [`values_after`] on the components `comps` of `c`, sharing the large ones' `norms`
+/// (then without `earlier`, `factors` or `warm`), the rewards `r(u)` asked for once
+/// per state.
+fn values_in<const K: usize>(
+    c: &Chain,
+    r: &dyn Fn(usize) -> [f64; K],
+    comps: &Components,
+    earlier: Option<Earlier<'_, K>>,
     mut factors: Option<(&mut Factors, &[u32])>,
     mut warm: Option<&mut Warm<K>>,
+    norms: Option<&Norms>,
 ) -> Result<Vec<[f64; K]>, String> {
     if let Some((f, _)) = &mut factors {
         f.generation += 1;
     }
-    let comps = components(c);
     let n = c.n();
     let mut h = vec![[0.0f64; K]; n];
     let mut local = Local { id: vec![u32::MAX; n] };
@@ -334,7 +419,7 @@ pub fn values_after<const K: usize>(
         };
         if let [u] = *mem {
             let u = u as usize;
-            let (mut acc, mut stay) = (r[u], 0.0);
+            let (mut acc, mut stay) = (r(u), 0.0);
             for e in c.row(u) {
                 let t = c.target[e] as usize;
                 if t == u {
@@ -371,7 +456,8 @@ pub fn values_after<const K: usize>(
         let mut leaks = false;
         for (a, &u) in order.iter().enumerate() {
             let mut inside = 0.0;
-            (0..K).for_each(|j| rhs[j][a] = r[u as usize][j]);
+            let ru = r(u as usize);
+            (0..K).for_each(|j| rhs[j][a] = ru[j]);
             for e in c.row(u as usize) {
                 let t = c.target[e];
                 match local.get(t) {
@@ -429,7 +515,7 @@ pub fn values_after<const K: usize>(
                 }
             }
             _ if warm.is_some() => super::lu::solve(&q, false, &mut rhs)?,
-            _ => solve_component(&q, false, &mut rhs)?,
+            _ => solve_sharing(&q, false, &mut rhs, norms.and_then(|n| n.get(k)))?,
         }
         if !solved {
             set_own(&mut warm, &[0.0; K]);
@@ -457,8 +543,17 @@ pub fn visits(c: &Chain, b: &[f64]) -> Result<Vec<f64>, String> {
 /// [`visits`] for `K` right-hand sides at once (of any sign), one factorization per
 /// component serving all of them.
 pub fn visits_many<const K: usize>(c: &Chain, b: &[[f64; K]]) -> Result<Vec<[f64; K]>, String> {
-    let comps = components(c);
-    let incoming = c.transpose();
+    visits_in(c, b, &components(c), None)
+}
+
+/// [`visits_many`] on the components `comps` of `c`, sharing the large ones' `norms`.
+fn visits_in<const K: usize>(
+    c: &Chain,
+    b: &[[f64; K]],
+    comps: &Components,
+    norms: Option<&Norms>,
+) -> Result<Vec<[f64; K]>, String> {
+    let incoming = c.transpose_across(&comps.comp_of);
     let n = c.n();
     let mut x = vec![[0.0f64; K]; n];
     let mut local = Local { id: vec![u32::MAX; n] };
@@ -469,11 +564,10 @@ pub fn visits_many<const K: usize>(c: &Chain, b: &[[f64; K]]) -> Result<Vec<[f64
             let (mut acc, mut stay) = (b[u], 0.0);
             for e in incoming.row(u) {
                 let v = incoming.target[e] as usize;
-                if v == u {
-                    stay += incoming.prob[e];
-                } else {
-                    (0..K).for_each(|j| acc[j] += incoming.prob[e] * x[v][j]);
-                }
+                (0..K).for_each(|j| acc[j] += incoming.prob[e] * x[v][j]);
+            }
+            for e in c.row(u).filter(|&e| c.target[e] as usize == u) {
+                stay += c.prob[e];
             }
             if acc.iter().any(|&a| a != 0.0) && stay >= 1.0 - CLOSED {
                 return Err(never_stops());
@@ -488,10 +582,8 @@ pub fn visits_many<const K: usize>(c: &Chain, b: &[[f64; K]]) -> Result<Vec<[f64
         for (a, &u) in mem.iter().enumerate() {
             (0..K).for_each(|j| rhs[j][a] = b[u as usize][j]);
             for e in incoming.row(u as usize) {
-                let v = incoming.target[e];
-                if local.get(v).is_none() {
-                    (0..K).for_each(|j| rhs[j][a] += incoming.prob[e] * x[v as usize][j]);
-                }
+                let v = incoming.target[e] as usize;
+                (0..K).for_each(|j| rhs[j][a] += incoming.prob[e] * x[v][j]);
             }
             let mut inside = 0.0;
             for e in c.row(u as usize) {
@@ -509,7 +601,7 @@ pub fn visits_many<const K: usize>(c: &Chain, b: &[[f64; K]]) -> Result<Vec<[f64
         if !leaks {
             return Err(never_stops());
         }
-        solve_component(&q, true, &mut rhs)?;
+        solve_sharing(&q, true, &mut rhs, norms.and_then(|n| n.get(k)))?;
         for (a, &u) in mem.iter().enumerate() {
             (0..K).for_each(|j| x[u as usize][j] = rhs[j][a]);
         }
@@ -673,6 +765,47 @@ mod tests {
         let again = values_after(&after, &r2, earlier, None, Some(&mut warm)).unwrap();
         let lu = values_after(&after, &r2, None, Some((&mut Factors::default(), &vec![0; n])), None).unwrap();
         check(&again, &lu, &warm);
+    }
+
+    /// Two lattices above the iterative size, the first leading into the second
+    /// through a line of single states, with a start spread over all of them.
+    fn two_lattices(w: u32) -> Chain {
+        let (a, line) = (lattice(w), 5);
+        let k = a.n() as u32;
+        let mut c = Chain::new();
+        for u in 0..k {
+            let mut row: Vec<(u32, f64)> = a.row(u as usize).map(|e| (a.target[e], a.prob[e])).collect();
+            if u % 17 == 0 {
+                row.iter_mut().for_each(|e| e.1 *= 0.9);
+                row.push((k, 0.1 * (u % 3) as f64 / 2.0));
+            }
+            c.push_row(row);
+        }
+        for i in 0..line {
+            c.push_row([(k + i + 1, 0.5), (k + i, 0.25)]);
+        }
+        let b = lattice(w + 3);
+        for u in 0..b.n() as u32 {
+            c.push_row(b.row(u as usize).map(|e| (b.target[e] + k + line, b.prob[e])));
+        }
+        c
+    }
+
+    /// The values and the visits solved side by side, sharing the bounds, are those
+    /// solved one after the other, bit for bit.
+    #[test]
+    fn values_and_visits_side_by_side_equal_each_alone() {
+        for c in [sample(), two_lattices(20)] {
+            let n = c.n();
+            let r: Vec<[f64; 3]> = (0..n).map(|u| [(u % 7) as f64 / 7.0, (u % 3) as f64, 0.5]).collect();
+            let b: Vec<[f64; 1]> = (0..n).map(|u| [if u % 11 == 0 { 1.0 } else { 0.0 }]).collect();
+            let (h, x) = values_and_visits(&c, &|u| r[u], &b).unwrap();
+            assert_eq!(h, values(&c, &r).unwrap());
+            assert_eq!(x, visits_many(&c, &b).unwrap());
+        }
+        let c = two_lattices(20);
+        assert!(components(&c).first.windows(2).filter(|w| (w[1] - w[0]) as usize > ITERATIVE).count() >= 2);
+        assert!(visits(&c, &vec![1.0; c.n()]).unwrap().iter().all(|&x| x >= 1.0));
     }
 
     #[test]

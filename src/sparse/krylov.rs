@@ -263,7 +263,7 @@ impl System {
     /// or (`l1`) its sum: for the transpose `Aᵀ`, `‖A⁻ᵀ‖₁ = ‖A⁻¹‖∞` is the expected
     /// time to leave from the worst state, where `‖A⁻ᵀ‖∞` sums the visits from every
     /// state and grows with the component (visits from one entry are far smaller).
-    fn solve_bounded(&mut self, rhs: &mut [Vec<f64>], norm: f64, l1: bool) -> bool {
+    fn solve_bounded(&self, rhs: &mut [Vec<f64>], norm: f64, l1: bool) -> bool {
         let mut out = Vec::with_capacity(rhs.len());
         let mut scratch = vec![0.0; self.n()];
         for b in rhs.iter() {
@@ -426,6 +426,31 @@ pub fn solve_warm(
     Some(errs)
 }
 
+/// [`solve`] with the bound on `‖A⁻¹‖∞` in `norm`, computed here unless another solve
+/// of the same component (the values and the visits of one chain, on two threads) has
+/// computed it already: it is the one iterative solve both certificates share, and is
+/// the same bit for bit whoever computes it.
+pub fn solve_sharing(
+    q: &[Vec<(usize, f64)>],
+    transpose: bool,
+    rhs: &mut [Vec<f64>],
+    norm: &std::sync::OnceLock<Option<f64>>,
+) -> bool {
+    if !transpose {
+        let Some(mut a) = System::new(q, false) else {
+            return false;
+        };
+        let Some(norm) = *norm.get_or_init(|| a.inverse_norm()) else {
+            return false;
+        };
+        return a.solve_bounded(rhs, norm, false);
+    }
+    let Some(norm) = *norm.get_or_init(|| System::new(q, false).and_then(|mut a| a.inverse_norm())) else {
+        return false;
+    };
+    System::new(q, true).is_some_and(|at| at.solve_bounded(rhs, norm, true))
+}
+
 /// Solves `(I − Q) x = b` (or the transpose) for each vector of `rhs` in place,
 /// certified as above; `false` (with `rhs` untouched) when it cannot.
 pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> bool {
@@ -438,7 +463,7 @@ pub fn solve(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>]) -> 
     let Some(norm) = a.inverse_norm() else {
         return false;
     };
-    System::new(q, true).is_some_and(|mut at| at.solve_bounded(rhs, norm, true))
+    System::new(q, true).is_some_and(|at| at.solve_bounded(rhs, norm, true))
 }
 
 #[cfg(test)]
