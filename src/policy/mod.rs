@@ -95,12 +95,22 @@ impl evaluate::Distribution for Indexed<'_> {
 }
 
 /// The states of `p` sorted as a policy lists them: by MDP state (`⊤` first), task
-/// state, opaque state.
-fn listing_order(p: &ProductMdp, states: &mut [u32]) {
-    states.sort_unstable_by_key(|&v| {
+/// state, opaque state. The keys are laid out beside the states once, not looked up
+/// per comparison (a lifted policy lists millions); no two states share one (product
+/// states, and a quotient's representatives, are distinct triples), so the order is
+/// the one sort of the keys.
+fn listing_order(p: &ProductMdp, states: &mut [u32]) -> Result<(), String> {
+    let mut keyed: Vec<((u32, u32, u32), u32)> = Vec::new();
+    crate::limit::reserve(&mut keyed, states.len(), "the policy's listing").map_err(|e| e.message())?;
+    keyed.extend(states.iter().map(|&v| {
         let st = p.states[v as usize];
-        (st.mdp.wrapping_add(1), st.task, st.opaque)
-    });
+        ((st.mdp.wrapping_add(1), st.task, st.opaque), v)
+    }));
+    keyed.sort_unstable();
+    for (s, k) in states.iter_mut().zip(keyed) {
+        *s = k.1;
+    }
+    Ok(())
 }
 
 /// Extracts the policy of an occupancy measure, keeping the states it reaches.
@@ -173,7 +183,7 @@ pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
     // same now as when it was reached.
     let mut states: Vec<u32> = (0..n as u32).filter(|&v| seen[v as usize]).collect();
     drop(seen);
-    listing_order(p, &mut states);
+    listing_order(p, &mut states)?;
     let mut policy = Policy::new();
     for v in states {
         live_at(v, &banned, &vanishing, &mut live);
@@ -209,6 +219,7 @@ pub fn lift(
             i => Ok((qpol.row(i as usize), q.mdp.choice_start[b as usize], p.choice_start[v as usize])),
         }
     };
+    let t = std::time::Instant::now();
     let mut seen = vec![false; n];
     let mut stack = vec![ProductMdp::INITIAL];
     seen[ProductMdp::INITIAL as usize] = true;
@@ -226,12 +237,15 @@ pub fn lift(
     }
     let mut states: Vec<u32> = (0..n as u32).filter(|&v| seen[v as usize]).collect();
     drop((seen, stack));
-    listing_order(p, &mut states);
+    crate::lp::trace_time("lift: the product states the lifted policy reaches", t);
+    let t = std::time::Instant::now();
+    listing_order(p, &mut states)?;
     let mut policy = Policy::new();
     for v in states {
         let (row, first_q, first_p) = class_dist(v)?;
         policy.push(v, 0.0, row.actions.iter().map(|&(c, pr)| (first_p + (c - first_q), pr)));
     }
+    crate::lp::trace_time("lift: its table", t);
     let (ev, x) = evaluate::evaluate_with_visits(p, &policy.indexed(n))?;
     for (o, &v) in policy.occupancy.iter_mut().zip(&policy.state) {
         *o = x[v as usize];
