@@ -499,7 +499,9 @@ impl Serialize for PolicyJson<'_> {
         let mut seq = s.serialize_seq(Some(self.policy.len()))?;
         for row in self.policy.rows() {
             let v = c.product.states[row.state as usize];
-            let o = self.observed[v.opaque as usize].as_ref().expect("every reached opaque state is named");
+            let o = self.observed[v.opaque as usize].as_ref().ok_or_else(|| {
+                <S::Error as serde::ser::Error>::custom("a reached opaque-DFA state has no name (a bug)")
+            })?;
             seq.serialize_element(&Row {
                 mdp_state: self.names.state(row.state),
                 task_state: v.task,
