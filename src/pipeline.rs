@@ -440,7 +440,8 @@ pub fn compile_with(
         format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
     });
     let t_q = Instant::now();
-    let quotient = product::bisim::quotient(&product);
+    let quotient = product::bisim::quotient_within(&product)
+        .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], opts.limits))?;
     timings.product += ms(t_q);
     lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
     // The LP has a variable per choice of the quotient: bound it before assembling.

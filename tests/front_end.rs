@@ -86,7 +86,7 @@ fn the_fast_front_end_equals_the_plain_constructions_on_random_scenarios() {
         let plain = bisim::quotient_by_rounds(&b.product);
         assert_eq!(fast.class_of, plain.class_of, "case {case}: partitions differ\n{src}");
         // Tiny batches: many classes per batch, big classes over many batches, threads.
-        let batched = bisim::quotient_in_batches(&b.product, 1 + case % 7, 2);
+        let batched = bisim::quotient_in_batches(&b.product, 1 + case % 7, 2).expect("a small quotient fits in memory");
         assert_eq!(batched.class_of, plain.class_of, "case {case}: partitions differ in batches\n{src}");
         assert_eq!(fast.mdp.states, plain.mdp.states, "case {case}\n{src}");
         assert_eq!(fast.mdp.succ_target, plain.mdp.succ_target, "case {case}\n{src}");

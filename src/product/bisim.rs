@@ -28,6 +28,7 @@
 
 use super::ProductMdp;
 use crate::hash::{FxHasher, FxMap};
+use crate::limit::{Exceeded, reserve};
 use std::hash::Hasher;
 
 /// The quotient and the class of each product state. Class 0 holds the initial state.
@@ -78,14 +79,32 @@ fn hash(key: &[i64]) -> u64 {
     h.finish()
 }
 
+const WHAT: &str = "the bisimulation quotient";
+
+/// `n` copies of `x`, or the allocation's failure as a limit.
+fn filled<T: Clone>(n: usize, x: T) -> Result<Vec<T>, Exceeded> {
+    let mut v = Vec::new();
+    reserve(&mut v, n, WHAT)?;
+    v.resize(n, x);
+    Ok(v)
+}
+
+/// `0..n` as state ids, or the allocation's failure as a limit.
+fn ids(n: usize) -> Result<Vec<u32>, Exceeded> {
+    let mut v = Vec::new();
+    reserve(&mut v, n, WHAT)?;
+    v.extend(0..n as u32);
+    Ok(v)
+}
+
 /// Predecessors in CSR form, each predecessor once per state: `pred[start[v]..start[v+1]]`.
 /// A state reaches the same successor from several choices (the robot's actions share
 /// outcomes); listing it once cuts the marking work about threefold.
-fn predecessors(p: &ProductMdp) -> (Vec<u32>, Vec<u32>) {
+fn predecessors(p: &ProductMdp) -> Result<(Vec<u32>, Vec<u32>), Exceeded> {
     let n = p.n_states();
-    let mut start = vec![0u32; n + 1];
+    let mut start = filled(n + 1, 0u32)?;
     // `last[t] == v`: t already has v as a predecessor.
-    let mut last = vec![u32::MAX; n];
+    let mut last = filled(n, u32::MAX)?;
     let mut each = |f: &mut dyn FnMut(u32, usize)| {
         last.fill(u32::MAX);
         for v in 0..n as u32 {
@@ -104,13 +123,14 @@ fn predecessors(p: &ProductMdp) -> (Vec<u32>, Vec<u32>) {
     for i in 0..n {
         start[i + 1] += start[i];
     }
-    let mut fill = start.clone();
-    let mut pred = vec![0u32; start[n] as usize];
+    let mut fill = filled(n + 1, 0u32)?;
+    fill.copy_from_slice(&start);
+    let mut pred = filled(start[n] as usize, 0u32)?;
     each(&mut |v, t| {
         pred[fill[t] as usize] = v;
         fill[t] += 1;
     });
-    (start, pred)
+    Ok((start, pred))
 }
 
 /// The refinable partition: `elems[first[b]..end[b]]` are class `b`'s states, of which
@@ -312,21 +332,29 @@ struct Job {
     clean: usize,
 }
 
+/// The coarsest bisimulation of `p` and its quotient MDP.
 pub fn quotient(p: &ProductMdp) -> Quotient {
+    // Unlimited, only an allocation failure could stop it (and std aborts on those too).
+    quotient_within(p).unwrap_or_else(|e| panic!("{}", e.what))
+}
+
+/// [`quotient`], with an allocation that fails (the tables grow with the product's
+/// transitions) reported as a limit instead of aborting.
+pub fn quotient_within(p: &ProductMdp) -> Result<Quotient, Exceeded> {
     quotient_in_batches(p, BATCH, PARALLEL_FROM)
 }
 
 /// [`quotient`] with other batch sizes: `batch` states signed at once, on two threads
 /// from `parallel_from` states. They change the schedule, never the result (which the
 /// tests check with tiny batches).
-pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -> Quotient {
+pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -> Result<Quotient, Exceeded> {
     let batch = batch.max(1);
     let n = p.n_states();
-    let (pred_start, pred) = predecessors(p);
+    let (pred_start, pred) = predecessors(p)?;
     let mut part = Partition {
-        elems: (0..n as u32).collect(),
-        pos: (0..n as u32).collect(),
-        class: vec![0; n],
+        elems: ids(n)?,
+        pos: ids(n)?,
+        class: filled(n, 0)?,
         first: vec![0],
         end: vec![n as u32],
         marked: vec![n as u32],
@@ -408,6 +436,7 @@ pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -
             }
         }
     }
+    drop((pred_start, pred));
     finish(p, part.class, part.first.len())
 }
 
@@ -492,15 +521,15 @@ pub fn quotient_by_rounds(p: &ProductMdp) -> Quotient {
         }
         count = ids.len();
     }
-    finish(p, class, count)
+    finish(p, class, count).unwrap_or_else(|e| panic!("{}", e.what))
 }
 
 /// Numbers the classes in order of their first member (the initial state's is 0) and
 /// builds the quotient from each class's first member.
-fn finish(p: &ProductMdp, mut class: Vec<u32>, n_classes: usize) -> Quotient {
+fn finish(p: &ProductMdp, mut class: Vec<u32>, n_classes: usize) -> Result<Quotient, Exceeded> {
     let n = p.n_states();
     let mut acc = Vec::new();
-    let mut renumber = vec![u32::MAX; n_classes];
+    let mut renumber = filled(n_classes, u32::MAX)?;
     let mut count = 0usize;
     for c in class.iter_mut() {
         if renumber[*c as usize] == u32::MAX {
@@ -510,13 +539,26 @@ fn finish(p: &ProductMdp, mut class: Vec<u32>, n_classes: usize) -> Quotient {
         *c = renumber[*c as usize];
     }
     // Build the quotient from each class's first member.
-    let mut rep = vec![u32::MAX; count];
+    let mut rep = filled(count, u32::MAX)?;
     for v in 0..n {
         if rep[class[v] as usize] == u32::MAX {
             rep[class[v] as usize] = v as u32;
         }
     }
-    let mut q = ProductMdp::with_states(rep.iter().map(|&r| p.states[r as usize]).collect());
+    let mut q = ProductMdp::with_states(Vec::new());
+    reserve(&mut q.states, count, WHAT)?;
+    q.states.extend(rep.iter().map(|&r| p.states[r as usize]));
+    // Room for the quotient's tables: at most the representatives' own.
+    let choices: usize = rep.iter().map(|&r| p.choices(r).len()).sum();
+    let succs: usize = rep.iter().flat_map(|&r| p.choices(r)).map(|c| p.succs(c).len()).sum();
+    reserve(&mut q.choice_start, count, WHAT)?;
+    for v in [&mut q.choice_action, &mut q.succ_start] {
+        reserve(v, choices, WHAT)?;
+    }
+    reserve(&mut q.task_reward, choices, WHAT)?;
+    reserve(&mut q.opaque_reward, choices, WHAT)?;
+    reserve(&mut q.succ_target, succs, WHAT)?;
+    reserve(&mut q.succ_prob, succs, WHAT)?;
     for &r in &rep {
         for c in p.choices(r) {
             acc.clear();
@@ -533,5 +575,5 @@ fn finish(p: &ProductMdp, mut class: Vec<u32>, n_classes: usize) -> Quotient {
         }
         q.choice_start.push(q.choice_action.len() as u32);
     }
-    Quotient { mdp: q, class_of: class }
+    Ok(Quotient { mdp: q, class_of: class })
 }
