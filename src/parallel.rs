@@ -36,21 +36,38 @@ pub const BIG_STACK: usize = 512 << 20;
 /// command line and the language server's analysis run here). If the thread cannot be
 /// started, `f` runs on the caller's stack.
 pub fn on_big_stack<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    let builder = std::thread::Builder::new().name("opq-big-stack".into()).stack_size(BIG_STACK);
+    on_thread(builder, f, || ()).0
+}
+
+/// `(a(), b())`, `b` on a second thread while `a` runs here: for two independent halves
+/// of one job. If no thread can be started, `b` runs here after `a`.
+pub fn join<A, B: Send>(a: impl FnOnce() -> A, b: impl FnOnce() -> B + Send) -> (A, B) {
+    let (rb, ra) = on_thread(std::thread::Builder::new(), b, a);
+    (ra, rb)
+}
+
+/// `f` on a thread made by `builder` while `meanwhile` runs here; `f` here too if the
+/// thread cannot be started. A panic in `f` is passed on.
+fn on_thread<R: Send, M>(
+    builder: std::thread::Builder,
+    f: impl FnOnce() -> R + Send,
+    meanwhile: impl FnOnce() -> M,
+) -> (R, M) {
     let mut f = Some(f);
-    let ran = std::thread::scope(|scope| {
-        let f = &mut f;
-        let h = std::thread::Builder::new()
-            .name("opq-big-stack".into())
-            .stack_size(BIG_STACK)
-            .spawn_scoped(scope, move || f.take().map(|f| f()));
-        match h {
+    let (ran, m) = std::thread::scope(|scope| {
+        let slot = &mut f;
+        let h = builder.spawn_scoped(scope, move || slot.take().map(|f| f()));
+        let m = meanwhile();
+        let ran = match h {
             Ok(h) => h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
             Err(_) => None,
-        }
+        };
+        (ran, m)
     });
     match (ran, f) {
-        (Some(r), _) => r,
-        (None, Some(f)) => f(),
+        (Some(r), _) => (r, m),
+        (None, Some(f)) => (f(), m),
         (None, None) => unreachable!("the closure ran, so it returned a value"),
     }
 }

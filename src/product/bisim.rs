@@ -293,8 +293,7 @@ impl Half {
 }
 
 /// Signs and groups `states` in two halves, the second on another thread when there
-/// are enough of them (and a thread can be had): signing only reads the partition, so
-/// the result is the same.
+/// are enough of them: signing only reads the partition, so the result is the same.
 fn sign_on_all_cores(
     p: &ProductMdp,
     class: &[u32],
@@ -310,17 +309,7 @@ fn sign_on_all_cores(
         b.sign(p, class, second, offset + mid, cuts);
         return;
     }
-    let ran = std::thread::scope(|scope| {
-        let other = std::thread::Builder::new().spawn_scoped(scope, || b.sign(p, class, second, offset + mid, cuts));
-        a.sign(p, class, first, offset, cuts);
-        match other {
-            Ok(h) => h.join().map_err(std::panic::resume_unwind).is_ok(),
-            Err(_) => false,
-        }
-    });
-    if !ran {
-        b.sign(p, class, second, offset + mid, cuts);
-    }
+    crate::parallel::join(|| a.sign(p, class, first, offset, cuts), || b.sign(p, class, second, offset + mid, cuts));
 }
 
 /// A class taken from the queue: `signed[from..to]` are the states to sign (its marked

@@ -255,11 +255,10 @@ pub fn values_and_visits<const K: usize>(
 ) -> Result<(Vec<[f64; K]>, Vec<[f64; 1]>), String> {
     let comps = components(c);
     let norms = Norms::new(&comps);
-    let (h, x) = std::thread::scope(|scope| {
-        let visits = scope.spawn(|| visits_in(c, b, &comps, Some(&norms)));
-        let h = values_in(c, r, &comps, None, None, None, Some(&norms));
-        (h, visits.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-    });
+    let (h, x) = crate::parallel::join(
+        || values_in(c, r, &comps, None, None, None, Some(&norms)),
+        || visits_in(c, b, &comps, Some(&norms)),
+    );
     Ok((h?, x?))
 }
 
