@@ -51,11 +51,21 @@ pub struct Exceeded {
     pub estimate: bool,
     /// An allocation failed (the machine's memory, not `--max-states`, was the limit).
     pub out_of_memory: bool,
+    /// The estimate stopped counting past the limit: the size is at least `size`.
+    pub at_least: bool,
 }
 
 impl Exceeded {
     pub fn states(what: impl Into<String>, size: u64, limit: usize, estimate: bool) -> Exceeded {
-        Exceeded { what: what.into(), size, limit: limit as u64, unit: "states", estimate, out_of_memory: false }
+        Exceeded {
+            what: what.into(),
+            size,
+            limit: limit as u64,
+            unit: "states",
+            estimate,
+            out_of_memory: false,
+            at_least: false,
+        }
     }
     pub fn entries(what: impl Into<String>, size: u64, limit: usize) -> Exceeded {
         Exceeded {
@@ -65,10 +75,33 @@ impl Exceeded {
             unit: "table entries",
             estimate: false,
             out_of_memory: false,
+            at_least: false,
+        }
+    }
+
+    /// An estimate of `size` entries made before building, against a `limit` in entries;
+    /// `complete` false when the count stopped early, so that `size` is a lower bound.
+    pub fn estimated_entries(what: impl Into<String>, size: u64, limit: usize, complete: bool) -> Exceeded {
+        Exceeded {
+            what: what.into(),
+            size,
+            limit: limit as u64,
+            unit: "entries",
+            estimate: true,
+            out_of_memory: false,
+            at_least: !complete,
         }
     }
     pub fn memory(what: impl Into<String>, size: u64) -> Exceeded {
-        Exceeded { what: what.into(), size, limit: 0, unit: "bytes", estimate: false, out_of_memory: true }
+        Exceeded {
+            what: what.into(),
+            size,
+            limit: 0,
+            unit: "bytes",
+            estimate: false,
+            out_of_memory: true,
+            at_least: false,
+        }
     }
 
     /// What was refused, in one line (the diagnostic's message).
@@ -77,8 +110,9 @@ impl Exceeded {
             format!("{}: out of memory reserving {} {}", self.what, group(self.size), self.unit)
         } else if self.estimate {
             format!(
-                "{} would have about {} {}, over the limit of {}",
+                "{} would have {} {} {}, over the limit of {}",
                 self.what,
+                if self.at_least { "more than" } else { "about" },
                 group(self.size),
                 self.unit,
                 group(self.limit)

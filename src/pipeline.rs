@@ -290,6 +290,28 @@ fn refuse(source: &str, e: Exceeded, keywords: &[&str], limits: Limits) -> Vec<D
     vec![e.diagnostic(&drivers(source, keywords), limits)]
 }
 
+/// The declarations that drive the product's size, and with it the LP's.
+const PRODUCT_DRIVERS: &[&str] = &["grid", "states", "sensor", "drone", "task", "secret"];
+
+/// The bisimulation quotient of `source`'s product, or the limit it passed (its tables
+/// are allocated fallibly) as a diagnostic.
+pub fn bisimulation(
+    source: &str,
+    product: &ProductMdp,
+    limits: Limits,
+) -> Result<product::bisim::Quotient, Vec<Diagnostic>> {
+    product::bisim::quotient_within(product).map_err(|e| refuse(source, e, PRODUCT_DRIVERS, limits))
+}
+
+/// An LP that failed as a diagnostic: a limit points at what drives the LP's size.
+pub fn lp_error(source: &str, context: &str, e: LpError, limits: Limits) -> Vec<Diagnostic> {
+    match e {
+        LpError::Limit(e) => refuse(source, e, PRODUCT_DRIVERS, limits),
+        LpError::Infeasible => vec![solver_error(format!("{context}: no policy meets the task threshold"))],
+        LpError::Solver(m) => vec![solver_error(format!("{context}: {m}"))],
+    }
+}
+
 fn build_checked(
     source: &str,
     checked: Checked,
@@ -425,9 +447,9 @@ pub fn compile_with(
     // smaller product with the task DFA alone.
     let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
-    let best = Lp::new(&task_only, opts.solver)
+    let best = Lp::new(&task_only, opts.solver, opts.limits)
         .max_task()
-        .map_err(|e| vec![solver_error(format!("computing the largest task probability: {e:?}"))])?;
+        .map_err(|e| lp_error(source, "computing the largest task probability", e, opts.limits))?;
     let max_task = best.task_probability.min(1.0);
     if let Some(why) = &best.fallback {
         warnings.push(fallback_warning("computing the largest task probability", why));
@@ -440,8 +462,7 @@ pub fn compile_with(
         format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
     });
     let t_q = Instant::now();
-    let quotient = product::bisim::quotient_within(&product)
-        .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], opts.limits))?;
+    let quotient = bisimulation(source, &product, opts.limits)?;
     timings.product += ms(t_q);
     lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
     // The LP has a variable per choice of the quotient: bound it before assembling.
@@ -450,11 +471,11 @@ pub fn compile_with(
     if choices > max_choices {
         let mut e = Exceeded::states("the occupancy LP", choices as u64, max_choices, true);
         e.unit = "variables";
-        return Err(refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], opts.limits));
+        return Err(refuse(source, e, PRODUCT_DRIVERS, opts.limits));
     }
     note(opts.progress, || format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)));
     let t = Instant::now();
-    let lp = Lp::new(&quotient.mdp, opts.solver);
+    let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits);
     let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
         let mut d = Diagnostic::error(
@@ -527,7 +548,7 @@ pub fn compile_with(
                     "threshold {eps}: the LP finds no policy, though the task alone allows probability {max_task}"
                 ))]);
             }
-            Err(LpError::Solver(m)) => return Err(vec![solver_error(format!("threshold {eps}: {m}"))]),
+            Err(e) => return Err(lp_error(source, &format!("threshold {eps}"), e.clone(), opts.limits)),
         };
         let (pol, ev) = match job.and_then(|j| lifted.get(j)) {
             Some(Ok((pol, ev))) => (pol.clone(), *ev),

@@ -235,6 +235,22 @@ fn every_stage_stops_at_its_limit_with_the_size_in_the_message() {
 }
 
 #[test]
+fn a_solver_past_its_limit_is_an_opq_limit_at_the_declarations_that_drive_the_lp() {
+    use opq::limit::{Exceeded, Limits};
+    use opq::lp::LpError;
+    let src = scenario_with_task("F b");
+    let e = Exceeded::estimated_entries("clarabel's LDL factor", 380_652_618, 256_000_000, true);
+    let d = opq::pipeline::lp_error(&src, "threshold 0.5", LpError::Limit(e), Limits::default());
+    assert_eq!(d.len(), 1);
+    assert_eq!(d[0].code, opq::diag::Code::Limit);
+    assert!(d[0].message.contains("about 380,652,618 entries, over the limit of 256,000,000"), "{}", d[0].message);
+    assert!(d[0].primary.is_some() && d[0].help.as_deref().unwrap_or("").contains("--max-states"));
+    let e = Exceeded::estimated_entries("clarabel's LDL factor", 1_024_000_001, 256_000_000, false);
+    let d = opq::pipeline::lp_error(&src, "threshold 0.5", LpError::Limit(e), Limits::default());
+    assert!(d[0].message.contains("more than 1,024,000,001 entries"), "{}", d[0].message);
+}
+
+#[test]
 fn the_limit_is_documented_and_progress_stays_off_a_pipe() {
     let o = opq(&["explain", "limit"]);
     assert_eq!(o.status.code(), Some(0));

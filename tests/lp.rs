@@ -2,6 +2,7 @@
 //! optimum at every threshold, a feasible occupancy, the dual bound met, and
 //! randomization at one node at most (what a vertex of the LP does).
 
+use opq::limit::Limits;
 use opq::lp::LpError;
 use opq::lp::frontier::{self, Frontier};
 use opq::lp::interior::InteriorLp;
@@ -62,7 +63,7 @@ fn the_exact_solver_matches_clarabel_on_random_mdps() {
     let (mut compared, mut mixed) = (0, 0);
     for case in 0..300 {
         let t = random_mdp(&mut rng);
-        let ipm = InteriorLp::new(&t);
+        let ipm = InteriorLp::new(&t, Limits::NONE).unwrap();
         for sign in [1.0, -1.0] {
             let mut f = Frontier::new(&t, sign).unwrap();
             let tmax = total(&t, &frontier::max_task(&t).unwrap().x, 1);

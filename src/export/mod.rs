@@ -112,7 +112,8 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
         Target::Mps | Target::Lp => {
             let objective = objective(&built, req)?;
             let eps = one_threshold(&built, req)?;
-            let lp = mps::QuotientLp::new(&built, objective, eps);
+            let bq = pipeline::bisimulation(source, &built.product, crate::limit::Limits::default())?;
+            let lp = mps::QuotientLp::new(&built, &bq, objective, eps);
             if target == Target::Mps {
                 vec![OutFile::new("occupancy.mps", mps::write(&lp))]
             } else {

@@ -42,8 +42,8 @@ fn clean(s: &str) -> String {
 }
 
 impl QuotientLp {
-    pub fn new(b: &Built, objective: Objective, threshold: f64) -> Self {
-        let bq = bisim::quotient(&b.product);
+    /// The LP of `b`'s product, given its bisimulation quotient `bq`.
+    pub fn new(b: &Built, bq: &bisim::Quotient, objective: Objective, threshold: f64) -> Self {
         let mq = quotient::build(&bq.mdp);
         let t: &Transient = &mq.mdp;
         // A readable name for each bisimulation class: its first product state.

@@ -36,6 +36,7 @@ pub mod mec;
 pub mod quotient;
 pub mod recover;
 
+use crate::limit::{Exceeded, Limits};
 use crate::product::ProductMdp;
 
 /// The tolerance of every check on a solution.
@@ -98,6 +99,8 @@ pub enum LpError {
     Infeasible,
     /// The solver failed or its answer did not verify.
     Solver(String),
+    /// The solver would need more than the limits allow (clarabel's factor).
+    Limit(Exceeded),
 }
 
 impl From<String> for LpError {
@@ -123,14 +126,20 @@ pub struct Lp<'a> {
     p: &'a ProductMdp,
     q: quotient::MecQuotient,
     solver: Solver,
+    limits: Limits,
 }
 
 impl<'a> Lp<'a> {
-    pub fn new(p: &'a ProductMdp, solver: Solver) -> Self {
+    /// The LP of `p`; `limits` bound what a solver may build (clarabel's factor).
+    pub fn new(p: &'a ProductMdp, solver: Solver, limits: Limits) -> Self {
         let t = std::time::Instant::now();
         let q = quotient::build(p);
         trace_time(&format!("MEC quotient ({} MECs, {} nodes)", q.mecs.count, q.mdp.n_nodes()), t);
-        Lp { p, q, solver }
+        Lp { p, q, solver, limits }
+    }
+
+    fn interior(&self) -> Result<interior::InteriorLp, LpError> {
+        interior::InteriorLp::new(&self.q.mdp, self.limits)
     }
 
     /// Variables and constraints of the LP that is actually solved (the quotient).
@@ -156,7 +165,7 @@ impl<'a> Lp<'a> {
                 });
                 self.or_clarabel(exact, [0.0, 1.0], 0.0)
             }
-            Solver::Clarabel => self.clarabel(&interior::InteriorLp::new(t), [0.0, 1.0], 0.0),
+            Solver::Clarabel => self.clarabel(&self.interior()?, [0.0, 1.0], 0.0),
         }
     }
 
@@ -173,8 +182,10 @@ impl<'a> Lp<'a> {
     fn or_clarabel(&self, exact: Result<Occupancy, LpError>, w: [f64; 2], eps: f64) -> Result<Occupancy, LpError> {
         match exact {
             Err(LpError::Solver(why)) => {
-                let mut occ = self.clarabel(&interior::InteriorLp::new(&self.q.mdp), w, eps).map_err(|e| match e {
+                let mut occ = self.interior().and_then(|lp| self.clarabel(&lp, w, eps)).map_err(|e| match e {
                     LpError::Solver(m) => LpError::Solver(format!("{why}; clarabel too: {m}")),
+                    // The exact route's failure is the error; clarabel only could not stand in.
+                    LpError::Limit(e) => LpError::Solver(format!("{why}; clarabel was not tried: {}", e.message())),
                     e => e,
                 })?;
                 occ.fallback = Some(why);
@@ -237,8 +248,17 @@ impl<'a> Lp<'a> {
                     .collect()
             }
             Solver::Clarabel => {
-                let lp = interior::InteriorLp::new(t);
-                crate::parallel::map(eps, |&e| self.clarabel(&lp, [sign, 0.0], e))
+                let lp = match self.interior() {
+                    Ok(lp) => lp,
+                    Err(e) => return eps.iter().map(|_| Err(e.clone())).collect(),
+                };
+                let solve = |&e: &f64| self.clarabel(&lp, [sign, 0.0], e);
+                // Each solve holds its own factor: side by side only where they fit together.
+                if lp.concurrent(self.limits) >= 2 {
+                    crate::parallel::map(eps, solve)
+                } else {
+                    eps.iter().map(solve).collect()
+                }
             }
         }
     }

@@ -432,7 +432,9 @@ fn max_task_probability(checked: &crate::check::Checked) -> Option<f64> {
     let task = crate::ltlf::compile(&checked.task).ok()?;
     let blind = crate::opacity::OpaqueDfa::blind(mdp.n_obs());
     let product = crate::product::build(&mdp, &task, &blind);
-    let best = crate::lp::Lp::new(&product, crate::lp::Solver::PolicyIteration).max_task().ok()?;
+    let best = crate::lp::Lp::new(&product, crate::lp::Solver::PolicyIteration, crate::limit::Limits::default())
+        .max_task()
+        .ok()?;
     Some(best.task_probability.min(1.0))
 }
 

@@ -77,8 +77,9 @@ pub fn compute(
                 .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
         ]);
     };
-    let quotient = crate::product::bisim::quotient(&built.product);
-    let lp = Lp::new(&quotient.mdp, Solver::PolicyIteration);
+    let limits = crate::limit::Limits::default();
+    let quotient = pipeline::bisimulation(source, &built.product, limits)?;
+    let lp = Lp::new(&quotient.mdp, Solver::PolicyIteration, limits);
     let goal = match objective {
         Objective::Opacity => Goal::MaxOpacity,
         Objective::Transparency => Goal::MinOpacity,

@@ -1,10 +1,12 @@
 //! Sparse linear algebra shared by the stages: the one sparse-vector operation every
 //! assembly needs, a sparse LU ([`lu`]), certified iterative solves for large
-//! components ([`krylov`]) and the Markov-chain solves built on them ([`chain`]).
+//! components ([`krylov`]), the Markov-chain solves built on them ([`chain`]) and the
+//! size of an LDLᵀ factor counted before it is computed ([`symbolic`]).
 
 pub mod chain;
 pub mod krylov;
 pub mod lu;
+pub mod symbolic;
 
 /// Sorts `(index, value)` entries by index and adds up the values of equal indices, in
 /// place. Used for transition rows by class, LP columns and LU columns alike.
