@@ -13,7 +13,7 @@ const PLANT: &str = include_str!("../examples/power_plant.opq");
 
 fn files(src: &str, target: Target, req: &Request) -> HashMap<String, String> {
     let (fs, _) = export(src, target, req).unwrap_or_else(|d| panic!("{:?}", d[0].message));
-    fs.into_iter().map(|OutFile { name, text }| (name, text)).collect()
+    fs.into_iter().map(|f: OutFile| (f.name.clone(), f.text())).collect()
 }
 
 fn with(objective: Objective, thresholds: &[f64]) -> Request {

@@ -118,6 +118,23 @@ fn a_full_device_is_an_error_and_stays_a_device() {
     assert!(fs::symlink_metadata(full).unwrap().file_type().is_char_device(), "/dev/full was replaced");
 }
 
+#[cfg(unix)]
+#[test]
+fn an_export_written_as_it_is_made_reports_a_full_device() {
+    // `product.tra` is streamed (product-sized); a failed write is still an error.
+    let full = Path::new("/dev/full");
+    if !full.exists() {
+        return;
+    }
+    let d = scratch("export-full");
+    std::os::unix::fs::symlink(full, d.join("product.tra")).unwrap();
+    let o = run(&["export", "--to", "prism", EXAMPLE, d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("opq::io") && stderr(&o).contains("product.tra"), "{}", stderr(&o));
+    let o = run(&["export", "--to", "prism", EXAMPLE, scratch("export-ok").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
 #[test]
 fn a_folder_is_never_replaced() {
     let d = scratch("folder");

@@ -5,15 +5,20 @@
 //! as the PRISM export, with the same labels (a sink's self-loop is Storm's unlabelled
 //! `__NOLABEL__` action); the readable names lead as comments.
 
-use super::explicit::{self, OPAQUE, TASK};
-use super::num;
+use super::explicit::{self, ExplicitProduct, OPAQUE, TASK};
+use super::{OutFile, num};
 use crate::pipeline::Built;
 use std::fmt::Write;
 
-pub fn product(b: &Built) -> String {
+/// `product.drn`, written as it is made.
+pub fn product(b: &Built) -> OutFile {
     let e = explicit::build(explicit::View::of_built(b));
-    let mut s =
-        format!("// Exported by opq: the product MDP of scenario {}\n// Original model type: MDP\n", b.checked.name);
+    let scenario = b.checked.name.clone();
+    OutFile::made("product.drn", move |s| write(&e, &scenario, s))
+}
+
+fn write(e: &ExplicitProduct, scenario: &str, s: &mut dyn Write) {
+    let _ = write!(s, "// Exported by opq: the product MDP of scenario {scenario}\n// Original model type: MDP\n");
     for (v, n) in e.names.iter().enumerate() {
         let _ = writeln!(s, "// state {v} is {n}");
     }
@@ -26,15 +31,15 @@ pub fn product(b: &Built) -> String {
     for v in 0..e.n_states() {
         let _ = write!(s, "state {v}");
         if v == 0 {
-            s.push_str(" init");
+            let _ = s.write_str(" init");
         }
         if let Some(o) = e.outcome[v] {
             if o & TASK != 0 {
-                s.push_str(" task");
+                let _ = s.write_str(" task");
             }
-            s.push_str(if o & OPAQUE != 0 { " opaque" } else { " transparent" });
+            let _ = s.write_str(if o & OPAQUE != 0 { " opaque" } else { " transparent" });
         }
-        s.push('\n');
+        let _ = s.write_char('\n');
         for c in e.choices(v) {
             let _ = writeln!(
                 s,
@@ -46,5 +51,4 @@ pub fn product(b: &Built) -> String {
             }
         }
     }
-    s
 }

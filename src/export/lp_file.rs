@@ -22,19 +22,18 @@ fn terms(lp: &QuotientLp, row: &[(usize, f64)]) -> String {
     s
 }
 
-pub fn write(lp: &QuotientLp) -> String {
-    let mut s = String::new();
+/// The LP in CPLEX LP format, into `s`.
+pub fn write(lp: &QuotientLp, s: &mut dyn Write) {
     for l in lp.preamble() {
         let _ = writeln!(s, "\\ {l}");
     }
-    s.push_str(if lp.maximize() { "Maximize\n" } else { "Minimize\n" });
+    let _ = s.write_str(if lp.maximize() { "Maximize\n" } else { "Minimize\n" });
     let cost: Vec<(usize, f64)> = lp.cost.iter().enumerate().filter(|e| *e.1 != 0.0).map(|(j, &c)| (j, c)).collect();
     let _ = writeln!(s, " PH:{}", terms(lp, &cost));
-    s.push_str("Subject To\n");
+    let _ = s.write_str("Subject To\n");
     for (u, row) in lp.flow.iter().enumerate() {
         let _ = writeln!(s, " {}:{} = {}", lp.flow_names[u], terms(lp, row), num(lp.flow_rhs[u]));
     }
     let _ = writeln!(s, " task:{} >= {}", terms(lp, &lp.task), num(lp.threshold));
-    s.push_str("End\n");
-    s
+    let _ = s.write_str("End\n");
 }

@@ -57,15 +57,79 @@ pub struct Request {
 pub const MAX_DOT_STATES: usize = 2000;
 
 /// One output file: its name inside the target directory and its contents.
-#[derive(Clone, Debug, PartialEq, Eq)]
+/// One exported file. Small files are text; the product-sized ones (a PRISM `.tra` of
+/// a million-state product is gigabytes) are written as they are made, from data they
+/// own, so that they never sit in memory whole.
 pub struct OutFile {
     pub name: String,
-    pub text: String,
+    body: Body,
+}
+
+/// Writes a file's text into a sink; a failed write is kept by the sink (see [`Sink`]).
+type Make = Box<dyn Fn(&mut dyn std::fmt::Write) + Send + Sync>;
+
+enum Body {
+    Text(String),
+    Made(Make),
 }
 
 impl OutFile {
     fn new(name: impl Into<String>, text: String) -> Self {
-        OutFile { name: name.into(), text }
+        OutFile { name: name.into(), body: Body::Text(text) }
+    }
+
+    /// A file written by `make` as it goes.
+    fn made(name: impl Into<String>, make: impl Fn(&mut dyn std::fmt::Write) + Send + Sync + 'static) -> Self {
+        OutFile { name: name.into(), body: Body::Made(Box::new(make)) }
+    }
+
+    /// Writes the file into `w`; the first failed write is the error.
+    pub fn write_to(&self, w: &mut dyn std::io::Write) -> std::io::Result<()> {
+        match &self.body {
+            Body::Text(t) => w.write_all(t.as_bytes()),
+            Body::Made(make) => {
+                let mut sink = Sink { w, error: None };
+                make(&mut sink);
+                sink.error.map_or(Ok(()), Err)
+            }
+        }
+    }
+
+    /// The whole text (for tests and small files).
+    pub fn text(&self) -> String {
+        match &self.body {
+            Body::Text(t) => t.clone(),
+            Body::Made(make) => {
+                let mut t = String::new();
+                make(&mut t);
+                t
+            }
+        }
+    }
+}
+
+impl std::fmt::Debug for OutFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("OutFile").field("name", &self.name).finish_non_exhaustive()
+    }
+}
+
+/// Text into an `io::Write`: the writers format with `fmt::Write`, and the first I/O
+/// error is kept here (every later write fails at once), for [`OutFile::write_to`].
+struct Sink<'a> {
+    w: &'a mut dyn std::io::Write,
+    error: Option<std::io::Error>,
+}
+
+impl std::fmt::Write for Sink<'_> {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        if self.error.is_some() {
+            return Err(std::fmt::Error);
+        }
+        self.w.write_all(s.as_bytes()).map_err(|e| {
+            self.error = Some(e);
+            std::fmt::Error
+        })
     }
 }
 
@@ -101,7 +165,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
             let objective = objective(&built, req)?;
             let ts = thresholds(&built, req)?;
             vec![
-                OutFile::new("product.drn", drn::product(&built)),
+                drn::product(&built),
                 OutFile::new("product.props", prism::properties(objective, &ts, &built.checked.name)),
             ]
         }
@@ -115,9 +179,9 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
             let bq = pipeline::bisimulation(source, &built.product, crate::limit::Limits::default())?;
             let lp = mps::QuotientLp::new(&built, &bq, objective, eps);
             if target == Target::Mps {
-                vec![OutFile::new("occupancy.mps", mps::write(&lp))]
+                vec![OutFile::made("occupancy.mps", move |s| mps::write(&lp, s))]
             } else {
-                vec![OutFile::new("occupancy.lp", lp_file::write(&lp))]
+                vec![OutFile::made("occupancy.lp", move |s| lp_file::write(&lp, s))]
             }
         }
         Target::PrismDtmc => {
@@ -183,7 +247,7 @@ fn one_threshold(built: &Built, req: &Request) -> Result<f64, Vec<Diagnostic>> {
 /// Writes one exported file into `dir`. Every write of `opq export` goes through here,
 /// so the safe output of `src/output.rs` can take over in one place.
 pub fn write_file(dir: &Path, file: &OutFile) -> std::io::Result<()> {
-    crate::output::write_file(&dir.join(&file.name), file.text.as_bytes())
+    crate::output::write_file_with(&dir.join(&file.name), |w| file.write_to(w))
 }
 
 /// Shortest decimal that reads back as the same `f64` (what every reader parses).

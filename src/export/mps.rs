@@ -128,18 +128,18 @@ impl QuotientLp {
     }
 }
 
-pub fn write(lp: &QuotientLp) -> String {
-    let mut s = String::new();
+/// The LP in free MPS, into `s`.
+pub fn write(lp: &QuotientLp, s: &mut dyn Write) {
     for l in lp.preamble() {
         let _ = writeln!(s, "* {l}");
     }
     let _ = writeln!(s, "NAME {}", clean(&lp.scenario));
     let _ = writeln!(s, "OBJSENSE\n    {}", if lp.maximize() { "MAX" } else { "MIN" });
-    s.push_str("ROWS\n N  PH\n");
+    let _ = s.write_str("ROWS\n N  PH\n");
     for n in &lp.flow_names {
         let _ = writeln!(s, " E  {n}");
     }
-    s.push_str(" G  task\n");
+    let _ = s.write_str(" G  task\n");
     // Columns: the entries of each variable, in row order.
     let mut cols: Vec<Vec<(&str, f64)>> = vec![Vec::new(); lp.var_names.len()];
     for (j, &c) in lp.cost.iter().enumerate() {
@@ -155,13 +155,13 @@ pub fn write(lp: &QuotientLp) -> String {
     for &(j, a) in &lp.task {
         cols[j].push(("task", a));
     }
-    s.push_str("COLUMNS\n");
+    let _ = s.write_str("COLUMNS\n");
     for (j, col) in cols.iter().enumerate() {
         for (r, a) in col {
             let _ = writeln!(s, "    {}  {r}  {}", lp.var_names[j], super::num(*a));
         }
     }
-    s.push_str("RHS\n");
+    let _ = s.write_str("RHS\n");
     for (u, &b) in lp.flow_rhs.iter().enumerate() {
         if b != 0.0 {
             let _ = writeln!(s, "    RHS  {}  {}", lp.flow_names[u], super::num(b));
@@ -170,6 +170,5 @@ pub fn write(lp: &QuotientLp) -> String {
     if lp.threshold != 0.0 {
         let _ = writeln!(s, "    RHS  task  {}", super::num(lp.threshold));
     }
-    s.push_str("ENDATA\n");
-    s
+    let _ = s.write_str("ENDATA\n");
 }

@@ -14,12 +14,12 @@ use super::{OutFile, num};
 use crate::pipeline::{Built, Compiled, ThresholdResult};
 use crate::syntax::ast::Objective;
 use std::fmt::Write;
+use std::sync::Arc;
 
 /// The labels of the product files, after PRISM's two built-in ones.
 const LABELS: [&str; 3] = ["task", "opaque", "transparent"];
 
-fn tra_mdp(e: &ExplicitProduct) -> String {
-    let mut s = String::new();
+fn tra_mdp(e: &ExplicitProduct, s: &mut dyn Write) {
     let _ = writeln!(s, "{} {} {}", e.n_states(), e.n_choices(), e.n_transitions());
     for v in 0..e.n_states() {
         for (k, c) in e.choices(v).enumerate() {
@@ -28,19 +28,18 @@ fn tra_mdp(e: &ExplicitProduct) -> String {
                 if let Some(a) = &e.action[c] {
                     let _ = write!(s, " {}", super::prism_model::ident(a));
                 }
-                s.push('\n');
+                let _ = s.write_char('\n');
             }
         }
     }
-    s
 }
 
-fn lab(e: &ExplicitProduct) -> String {
-    let mut s = String::from("0=\"init\" 1=\"deadlock\"");
+fn lab(e: &ExplicitProduct, s: &mut dyn Write) {
+    let _ = s.write_str("0=\"init\" 1=\"deadlock\"");
     for (i, l) in LABELS.iter().enumerate() {
         let _ = write!(s, " {}=\"{l}\"", i + 2);
     }
-    s.push('\n');
+    let _ = s.write_char('\n');
     for v in 0..e.n_states() {
         let mut ls: Vec<usize> = Vec::new();
         if v == 0 {
@@ -56,36 +55,46 @@ fn lab(e: &ExplicitProduct) -> String {
             let _ = writeln!(s, "{v}: {}", ls.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(" "));
         }
     }
-    s
 }
 
-fn sta(e: &ExplicitProduct) -> String {
-    let mut s = String::from("(s,q_task,q_opaque)\n");
+fn sta(e: &ExplicitProduct, s: &mut dyn Write) {
+    let _ = s.write_str("(s,q_task,q_opaque)\n");
     for (v, x) in e.values.iter().enumerate() {
         let _ = writeln!(s, "{v}:({},{},{})", x[0], x[1], x[2]);
     }
-    s
 }
 
-fn names(e: &ExplicitProduct) -> String {
-    let mut s = String::from(
+fn names(e: &ExplicitProduct, s: &mut dyn Write) {
+    let _ = s.write_str(
         "# opq: the readable name of each state of the .tra file: (MDP state, task DFA state, opaque DFA state)\n",
     );
     for (v, n) in e.names.iter().enumerate() {
         let _ = writeln!(s, "{v} {n}");
     }
-    s
 }
 
 /// `product.tra`, `.lab`, `.sta`, `.names`.
 pub fn product_files(b: &Built, stem: &str) -> Vec<OutFile> {
-    let e = explicit::build(explicit::View::of_built(b));
-    vec![
-        OutFile::new(format!("{stem}.tra"), tra_mdp(&e)),
-        OutFile::new(format!("{stem}.lab"), lab(&e)),
-        OutFile::new(format!("{stem}.sta"), sta(&e)),
-        OutFile::new(format!("{stem}.names"), names(&e)),
-    ]
+    let e = Arc::new(explicit::build(explicit::View::of_built(b)));
+    explicit_files(&e, stem, tra_mdp)
+}
+
+/// The `.tra` (written by `tra`), `.lab`, `.sta` and `.names` of `e`, each written as
+/// it is made from the one shared copy.
+fn explicit_files(
+    e: &Arc<ExplicitProduct>,
+    stem: &str,
+    tra: impl Fn(&ExplicitProduct, &mut dyn Write) + Send + Sync + 'static,
+) -> Vec<OutFile> {
+    let file = |ext: &str, write: fn(&ExplicitProduct, &mut dyn Write)| {
+        let e = Arc::clone(e);
+        OutFile::made(format!("{stem}.{ext}"), move |s| write(&e, s))
+    };
+    let with_tra = {
+        let e = Arc::clone(e);
+        OutFile::made(format!("{stem}.tra"), move |s| tra(&e, s))
+    };
+    vec![with_tra, file("lab", lab), file("sta", sta), file("names", names)]
 }
 
 /// The property file, one query per threshold. For transparency the query maximizes
@@ -218,13 +227,15 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
         }
         rows.push(row);
     }
-    let mut tra = String::new();
-    let _ = writeln!(tra, "{} {}", e.n_states(), rows.iter().map(Vec::len).sum::<usize>());
-    for (v, row) in rows.iter().enumerate() {
-        for &(t, p) in row {
-            let _ = writeln!(tra, "{v} {t} {}", num(p));
+    // The chain's `.tra`: `n m`, then `i j x`.
+    let tra = move |e: &ExplicitProduct, s: &mut dyn Write| {
+        let _ = writeln!(s, "{} {}", e.n_states(), rows.iter().map(Vec::len).sum::<usize>());
+        for (v, row) in rows.iter().enumerate() {
+            for &(t, p) in row {
+                let _ = writeln!(s, "{v} {t} {}", num(p));
+            }
         }
-    }
+    };
     let value = match c.objective {
         Objective::Opacity => "opacity PH",
         Objective::Transparency => "transparency PT",
@@ -251,12 +262,8 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
             .collect();
         let _ = writeln!(sched, "{} {} {{{}}}", row.state, e.names[row.state as usize], acts.join(", "));
     }
-    vec![
-        OutFile::new("chain.tra", tra),
-        OutFile::new("chain.lab", lab(&e)),
-        OutFile::new("chain.sta", sta(&e)),
-        OutFile::new("chain.names", names(&e)),
-        OutFile::new("chain.props", props),
-        OutFile::new("policy.sched", sched),
-    ]
+    let mut files = explicit_files(&Arc::new(e), "chain", tra);
+    files.push(OutFile::new("chain.props", props));
+    files.push(OutFile::new("policy.sched", sched));
+    files
 }
