@@ -126,12 +126,12 @@ fn product(b: &Built) -> String {
             None if v == 0 => ", penwidth=2".into(),
             None => String::new(),
         };
-        let _ = writeln!(s, "  {v} [label={}{extra}];", q(&e.names[v]));
+        let _ = writeln!(s, "  {v} [label={}{extra}];", q(&e.name(v)));
     }
     for v in 0..e.n_states() {
         for c in e.choices(v) {
-            let a = e.action[c].as_deref().unwrap_or("");
-            for &(t, p) in &e.succ[c] {
+            let a = e.action(c).unwrap_or("");
+            for &(t, p) in e.succ(c) {
                 let label = if p == 1.0 { a.to_string() } else { format!("{a}: {}", num(p)) };
                 let _ = writeln!(s, "  {v} -> {t} [label={}];", q(&label));
             }

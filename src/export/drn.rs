@@ -19,7 +19,7 @@ pub fn product(b: &Built) -> OutFile {
 
 fn write(e: &ExplicitProduct, scenario: &str, s: &mut dyn Write) {
     let _ = write!(s, "// Exported by opq: the product MDP of scenario {scenario}\n// Original model type: MDP\n");
-    for (v, n) in e.names.iter().enumerate() {
+    for (v, n) in (0..e.n_states()).map(|v| (v, e.name(v))) {
         let _ = writeln!(s, "// state {v} is {n}");
     }
     let _ = write!(
@@ -41,12 +41,9 @@ fn write(e: &ExplicitProduct, scenario: &str, s: &mut dyn Write) {
         }
         let _ = s.write_char('\n');
         for c in e.choices(v) {
-            let _ = writeln!(
-                s,
-                "\taction {}",
-                e.action[c].as_deref().map_or("__NOLABEL__".to_string(), super::prism_model::ident)
-            );
-            for &(t, p) in &e.succ[c] {
+            let _ =
+                writeln!(s, "\taction {}", e.action(c).map_or("__NOLABEL__".to_string(), super::prism_model::ident));
+            for &(t, p) in e.succ(c) {
                 let _ = writeln!(s, "\t\t{t} : {}", num(p));
             }
         }

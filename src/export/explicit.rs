@@ -30,36 +30,58 @@ pub const TASK: u8 = 1;
 pub const OPAQUE: u8 = 2;
 
 pub struct ExplicitProduct {
-    /// Readable state names: `(s3,t1,o2)` for MDP state `s3`, task state 1, opaque
-    /// state 2; the sinks `(stop,task,opaque)` and so on.
-    pub names: Vec<String>,
     /// The `.sta` valuation `(s, q_task, q_opaque)`: `s` the MDP state's index, `-1` for
     /// the start state `⊤`, `-2` for the sinks (whose `q_task`, `q_opaque` are the
     /// outcome bits).
     pub values: Vec<[i64; 3]>,
-    /// Per state, its choices `choice_start[v]..choice_start[v+1]`; per choice its action
-    /// name (`None` on a sink's self-loop) and its successors.
+    /// Per state, its choices `choice_start[v]..choice_start[v+1]`.
     pub choice_start: Vec<usize>,
-    pub action: Vec<Option<String>>,
-    pub succ: Vec<Vec<(u32, f64)>>,
     /// Per state, the outcome of a sink (`None` elsewhere).
     pub outcome: Vec<Option<u8>>,
     /// The product state of each choice's origin (`None` for sinks), for the scheduler.
     pub product_choice: Vec<Option<u32>>,
+    /// The MDP's state names, the start state's last: names are made when written.
+    mdp_names: Vec<String>,
+    /// Per choice, its action as an index into `action_names` (`NO_ACTION` on a sink's
+    /// self-loop), and its successors at `succ_start[c]..succ_start[c+1]` of `succs`.
+    action_of: Vec<u32>,
+    action_names: Vec<String>,
+    succ_start: Vec<usize>,
+    succs: Vec<(u32, f64)>,
 }
+
+const NO_ACTION: u32 = u32::MAX;
 
 impl ExplicitProduct {
     pub fn n_states(&self) -> usize {
-        self.names.len()
+        self.values.len()
     }
     pub fn n_choices(&self) -> usize {
-        self.action.len()
+        self.action_of.len()
     }
     pub fn n_transitions(&self) -> usize {
-        self.succ.iter().map(Vec::len).sum()
+        self.succs.len()
     }
     pub fn choices(&self, v: usize) -> std::ops::Range<usize> {
         self.choice_start[v]..self.choice_start[v + 1]
+    }
+    /// The readable name of state `v`: `(s3,t1,o2)` for MDP state `s3`, task state 1,
+    /// opaque state 2; the sinks `(stop,task,opaque)` and so on.
+    pub fn name(&self, v: usize) -> String {
+        match (self.values[v], self.outcome[v]) {
+            (_, Some(o)) => sink_name(o),
+            ([s, t, o], None) => {
+                let s = if s < 0 { self.mdp_names.last() } else { self.mdp_names.get(s as usize) };
+                format!("({},t{t},o{o})", s.map_or("?", String::as_str))
+            }
+        }
+    }
+    /// The action of choice `c` (`None` on a sink's self-loop).
+    pub fn action(&self, c: usize) -> Option<&str> {
+        self.action_names.get(self.action_of[c] as usize).map(String::as_str)
+    }
+    pub fn succ(&self, c: usize) -> &[(u32, f64)] {
+        &self.succs[self.succ_start[c]..self.succ_start[c + 1]]
     }
     /// States with the label: the sinks with (or without) `bit`.
     pub fn sinks_with(&self, bit: u8, set: bool) -> Vec<u32> {
@@ -111,42 +133,58 @@ pub fn build(b: View) -> ExplicitProduct {
             next += 1;
         }
     }
+    // Action names: the MDP's, then the start's and the stop's.
+    let n_mdp_actions = b.mdp.action_names.len() as u32;
+    let mut action_names = b.mdp.action_names.clone();
+    action_names.push(b.start_name.to_string());
+    action_names.push(b.stop_name.to_string());
+    let mut mdp_names = b.mdp.state_names.clone();
+    mdp_names.push(b.start_name.to_string());
     let mut e = ExplicitProduct {
-        names: (0..n as u32).map(|v| state_name(b, v)).collect(),
         values: p
             .states
             .iter()
             .map(|st| [if st.mdp == TOP { -1 } else { st.mdp as i64 }, st.task as i64, st.opaque as i64])
             .collect(),
-        choice_start: vec![0],
-        action: Vec::with_capacity(p.n_choices() + 4),
-        succ: Vec::with_capacity(p.n_choices() + 4),
+        choice_start: Vec::with_capacity(n + 5),
         outcome: vec![None; n],
         product_choice: Vec::with_capacity(p.n_choices() + 4),
+        mdp_names,
+        action_of: Vec::with_capacity(p.n_choices() + 4),
+        action_names,
+        succ_start: Vec::with_capacity(p.n_choices() + 5),
+        succs: Vec::with_capacity(p.succ_target.len() + 4),
     };
+    e.choice_start.push(0);
+    e.succ_start.push(0);
     for v in 0..n as u32 {
         for c in p.choices(v) {
-            e.action.push(Some(action_name(b, c)));
+            e.action_of.push(match p.choice_action[c] {
+                START => n_mdp_actions,
+                STOP => n_mdp_actions + 1,
+                a => a,
+            });
             e.product_choice.push(Some(c as u32));
             if p.choice_action[c] == STOP {
                 let o = (p.task_reward[c] as usize) | (p.opaque_reward[c] as usize) << 1;
-                e.succ.push(vec![(sink_id[o], 1.0)]);
+                e.succs.push((sink_id[o], 1.0));
             } else {
-                e.succ.push(p.succs(c).map(|i| (p.succ_target[i], p.succ_prob[i])).collect());
+                e.succs.extend(p.succs(c).map(|i| (p.succ_target[i], p.succ_prob[i])));
             }
+            e.succ_start.push(e.succs.len());
         }
-        e.choice_start.push(e.action.len());
+        e.choice_start.push(e.action_of.len());
     }
     for o in 0..4u8 {
         if used[o as usize] {
-            let id = e.names.len() as u32;
-            e.names.push(sink_name(o));
+            let id = e.values.len() as u32;
             e.values.push([-2, (o & TASK != 0) as i64, (o & OPAQUE != 0) as i64]);
             e.outcome.push(Some(o));
-            e.action.push(None);
+            e.action_of.push(NO_ACTION);
             e.product_choice.push(None);
-            e.succ.push(vec![(id, 1.0)]);
-            e.choice_start.push(e.action.len());
+            e.succs.push((id, 1.0));
+            e.succ_start.push(e.succs.len());
+            e.choice_start.push(e.action_of.len());
         }
     }
     e

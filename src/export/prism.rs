@@ -23,9 +23,9 @@ fn tra_mdp(e: &ExplicitProduct, s: &mut dyn Write) {
     let _ = writeln!(s, "{} {} {}", e.n_states(), e.n_choices(), e.n_transitions());
     for v in 0..e.n_states() {
         for (k, c) in e.choices(v).enumerate() {
-            for &(t, p) in &e.succ[c] {
+            for &(t, p) in e.succ(c) {
                 let _ = write!(s, "{v} {k} {t} {}", num(p));
-                if let Some(a) = &e.action[c] {
+                if let Some(a) = e.action(c) {
                     let _ = write!(s, " {}", super::prism_model::ident(a));
                 }
                 let _ = s.write_char('\n');
@@ -68,7 +68,7 @@ fn names(e: &ExplicitProduct, s: &mut dyn Write) {
     let _ = s.write_str(
         "# opq: the readable name of each state of the .tra file: (MDP state, task DFA state, opaque DFA state)\n",
     );
-    for (v, n) in e.names.iter().enumerate() {
+    for (v, n) in (0..e.n_states()).map(|v| (v, e.name(v))) {
         let _ = writeln!(s, "{v} {n}");
     }
 }
@@ -221,7 +221,7 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
             row.push((v as u32, 1.0));
         } else {
             for &(ch, pr) in d {
-                row.extend(e.succ[ch as usize].iter().map(|&(t, p)| (t, p * pr)));
+                row.extend(e.succ(ch as usize).iter().map(|&(t, p)| (t, p * pr)));
             }
             crate::sparse::sum_duplicates(&mut row);
         }
@@ -256,11 +256,9 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
         let acts: Vec<String> = row
             .actions
             .iter()
-            .map(|&(ch, p)| {
-                format!("{}: {}", num(p), super::prism_model::ident(e.action[ch as usize].as_deref().unwrap_or("")))
-            })
+            .map(|&(ch, p)| format!("{}: {}", num(p), super::prism_model::ident(e.action(ch as usize).unwrap_or(""))))
             .collect();
-        let _ = writeln!(sched, "{} {} {{{}}}", row.state, e.names[row.state as usize], acts.join(", "));
+        let _ = writeln!(sched, "{} {} {{{}}}", row.state, e.name(row.state as usize), acts.join(", "));
     }
     let mut files = explicit_files(&Arc::new(e), "chain", tra);
     files.push(OutFile::new("chain.props", props));
