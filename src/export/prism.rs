@@ -213,10 +213,12 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
     let e = explicit::build(explicit::View::of_compiled(c));
     let mut dist = r.policy.distributions(c.product.n_states());
     dist.resize(e.n_states(), Vec::new());
-    // Choice ids of the explicit product equal the product's (sinks come after).
-    let mut rows: Vec<Vec<(u32, f64)>> = Vec::with_capacity(e.n_states());
+    // Choice ids of the explicit product equal the product's (sinks come after). The
+    // chain's rows in one array: row `v` at `row_start[v]..row_start[v+1]`.
+    let (mut row_start, mut rows): (Vec<usize>, Vec<(u32, f64)>) = (vec![0], Vec::new());
+    let mut row: Vec<(u32, f64)> = Vec::new();
     for (v, d) in dist.iter().enumerate() {
-        let mut row: Vec<(u32, f64)> = Vec::new();
+        row.clear();
         if d.is_empty() {
             row.push((v as u32, 1.0));
         } else {
@@ -225,13 +227,15 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
             }
             crate::sparse::sum_duplicates(&mut row);
         }
-        rows.push(row);
+        rows.extend_from_slice(&row);
+        row_start.push(rows.len());
     }
+    drop(dist);
     // The chain's `.tra`: `n m`, then `i j x`.
     let tra = move |e: &ExplicitProduct, s: &mut dyn Write| {
-        let _ = writeln!(s, "{} {}", e.n_states(), rows.iter().map(Vec::len).sum::<usize>());
-        for (v, row) in rows.iter().enumerate() {
-            for &(t, p) in row {
+        let _ = writeln!(s, "{} {}", e.n_states(), rows.len());
+        for (v, w) in row_start.windows(2).enumerate() {
+            for &(t, p) in &rows[w[0]..w[1]] {
                 let _ = writeln!(s, "{v} {t} {}", num(p));
             }
         }
