@@ -231,6 +231,10 @@ mod tests {
             other => panic!("expected a limit, got {:?}", other.map(|lp| lp.factor)),
         }
         let exact = Limits { max_states: whole as usize / crate::limit::ENTRIES_PER_STATE + 1 };
-        assert!(InteriorLp::new(&t, exact).is_ok());
+        let lp = InteriorLp::new(&t, exact).unwrap();
+        // One factor fits this limit, two do not: the sweep's solves run one at a time.
+        assert_eq!(lp.concurrent(exact), 1);
+        let twice = Limits { max_states: 2 * whole as usize / crate::limit::ENTRIES_PER_STATE + 1 };
+        assert_eq!(lp.concurrent(twice), 2);
     }
 }
