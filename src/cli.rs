@@ -271,6 +271,9 @@ enum Command {
         /// The largest graph `--to dot` draws, in states.
         #[arg(long, default_value_t = crate::export::MAX_DOT_STATES)]
         max_dot_states: usize,
+        /// The most states any stage may build (see `opq explain limit`).
+        #[arg(long, default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+        max_states: u64,
     },
 }
 
@@ -598,12 +601,20 @@ fn run(cmd: Command) -> i32 {
         }
         Command::Lsp => crate::lsp::run(),
         Command::Fmt { files, check } => crate::formatter::cli::run(&files, check),
-        Command::Export { file, to, dir, threshold, objective, variant, max_dot_states } => {
+        Command::Export { file, to, dir, threshold, objective, variant, max_dot_states, max_states } => {
             let objective = objective.map(|o| match o {
                 ObjectiveArg::Opacity => Objective::Opacity,
                 ObjectiveArg::Transparency => Objective::Transparency,
             });
-            crate::export::cli::run(&file, to, &dir, threshold, objective, variant, max_dot_states)
+            let req = crate::export::Request {
+                objective,
+                thresholds: threshold,
+                variant,
+                max_dot_states,
+                limits: crate::limit::Limits { max_states: max_states as usize },
+                ..Default::default()
+            };
+            crate::export::cli::run(&file, to, &dir, req)
         }
         Command::Render { file, threshold, objective, variant, output } => {
             picture_command(&file, Some(&output), |src| {

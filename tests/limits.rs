@@ -264,6 +264,21 @@ fn the_limit_is_documented_and_progress_stays_off_a_pipe() {
 }
 
 #[test]
+fn export_takes_the_same_limit_as_compile() {
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq");
+    let dir = std::env::temp_dir().join(format!("opq-limits-export-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    for to in ["prism", "storm", "mps"] {
+        let tight = opq(&["export", "--to", to, "--threshold", "0.5", "--max-states", "3", example, d]);
+        refused(&tight, "opq::limit");
+        assert!(stderr(&tight).contains("--max-states 12"), "the help raises the given limit: {}", stderr(&tight));
+        let ok = opq(&["export", "--to", to, "--threshold", "0.5", "--max-states", "100000", example, d]);
+        assert_eq!(ok.status.code(), Some(0), "{to}: {}", stderr(&ok));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn check_reports_a_missing_objective_and_threshold_unless_the_command_line_gives_them() {
     let src = "scenario s\nstates a b\nactions go\ninitial a\ntransitions {\n a go -> b\n b go -> b\n}\nobserve { a | b }\ntask F b\nsecret F a\n";
     let o = opq_on("needs", &["check"], src);

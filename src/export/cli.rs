@@ -3,25 +3,16 @@
 
 use super::{Request, Target};
 use crate::diag::{Code, Diagnostic};
-use crate::syntax::ast::Objective;
 use std::path::{Path, PathBuf};
 
-pub fn run(
-    file: &Path,
-    to: Target,
-    dir: &PathBuf,
-    thresholds: Option<Vec<f64>>,
-    objective: Option<Objective>,
-    variant: Option<String>,
-    max_dot_states: usize,
-) -> i32 {
+/// Exports `file` as `req` asks (its imports are read here).
+pub fn run(file: &Path, to: Target, dir: &PathBuf, mut req: Request) -> i32 {
     let src = match crate::cli::read(file) {
         Ok(s) => s,
         Err(code) => return code,
     };
     let name = file.display().to_string();
-    let req =
-        Request { objective, thresholds, variant, files: crate::import::read_imports(&src, file), max_dot_states };
+    req.files = crate::import::read_imports(&src, file);
     let (files, warnings) = match super::export(&src, to, &req) {
         Ok(x) => x,
         Err(diags) => {

@@ -51,6 +51,8 @@ pub struct Request {
     pub files: pipeline::Files,
     /// The largest graph `--to dot` draws (states of the product MDP).
     pub max_dot_states: usize,
+    /// What the stages may build (`--max-states`).
+    pub limits: crate::limit::Limits,
 }
 
 /// The default cap on a drawn graph: beyond a few thousand nodes no layout is readable.
@@ -135,8 +137,7 @@ impl std::fmt::Write for Sink<'_> {
 
 /// Builds the requested files. Errors are diagnostics of the scenario or of the request.
 pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFile>, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (built, mut warnings) =
-        pipeline::build_with(source, req.variant.as_deref(), &req.files, crate::limit::Limits::default())?;
+    let (built, mut warnings) = pipeline::build_with(source, req.variant.as_deref(), &req.files, req.limits)?;
     let per_state = || {
         Diagnostic::error(
             Code::Export,
@@ -176,7 +177,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
         Target::Mps | Target::Lp => {
             let objective = objective(&built, req)?;
             let eps = one_threshold(&built, req)?;
-            let bq = pipeline::bisimulation(source, &built.product, crate::limit::Limits::default())?;
+            let bq = pipeline::bisimulation(source, &built.product, req.limits)?;
             let lp = mps::QuotientLp::new(&built, &bq, objective, eps);
             if target == Target::Mps {
                 vec![OutFile::made("occupancy.mps", move |s| mps::write(&lp, s))]
@@ -192,6 +193,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
                 objective: Some(objective),
                 thresholds: Some(vec![eps]),
                 variant: req.variant.clone(),
+                limits: req.limits,
                 ..Options::default()
             };
             let (compiled, _) = pipeline::compile_with(source, &opts, &req.files)?;
