@@ -104,7 +104,7 @@ fn kkt_factor(a: &CscMatrix<f64>, max_entries: usize) -> Result<FactorSize, Exce
     if !size.complete || size.entries > max_entries as u64 {
         return Err(Exceeded::estimated_entries(FACTOR, size.entries, max_entries, size.complete));
     }
-    let bytes = size.entries as usize * (std::mem::size_of::<usize>() + std::mem::size_of::<f64>());
+    let bytes = (size.entries as usize).saturating_mul(std::mem::size_of::<usize>() + std::mem::size_of::<f64>());
     let mut probe: Vec<u8> = Vec::new();
     limit::reserve(&mut probe, bytes, FACTOR)?;
     Ok(size)
