@@ -70,9 +70,9 @@ impl ExplicitProduct {
     pub fn name(&self, v: usize) -> String {
         match (self.values[v], self.outcome[v]) {
             (_, Some(o)) => sink_name(o),
+            // The start state `⊤` (`s = -1`) is named last; `values` come from the product.
             ([s, t, o], None) => {
-                let s = if s < 0 { self.mdp_names.last() } else { self.mdp_names.get(s as usize) };
-                format!("({},t{t},o{o})", s.map_or("?", String::as_str))
+                named(&self.mdp_names[if s < 0 { self.mdp_names.len() - 1 } else { s as usize }], t, o)
             }
         }
     }
@@ -95,7 +95,12 @@ impl ExplicitProduct {
 pub fn state_name(b: View, v: u32) -> String {
     let st = b.product.states[v as usize];
     let s = if st.mdp == TOP { b.start_name } else { b.mdp.state_names[st.mdp as usize].as_str() };
-    format!("({s},t{},o{})", st.task, st.opaque)
+    named(s, st.task, st.opaque)
+}
+
+/// `(s3,t1,o2)`: MDP state `s3`, task state 1, opaque state 2.
+fn named(mdp_state: &str, task: impl std::fmt::Display, opaque: impl std::fmt::Display) -> String {
+    format!("({mdp_state},t{task},o{opaque})")
 }
 
 pub fn sink_name(outcome: u8) -> String {
