@@ -24,6 +24,10 @@ pub struct InteriorLp {
     pub factor: FactorSize,
 }
 
+/// clarabel's LDL solver: QDLDL by default, faer's supernodal one with the `faer` feature.
+/// Both order by AMD, so the count below sizes either (faer's supernodes pad it a little).
+const LDL: &str = if cfg!(feature = "faer") { "faer" } else { "qdldl" };
+
 /// What the factor's limit refers to, in the diagnostic.
 const FACTOR: &str = "clarabel's LDL factor of the LP's KKT matrix (the default solver builds none)";
 
@@ -147,6 +151,7 @@ fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) 
     let pm = CscMatrix::zeros((n, n));
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
+        .direct_solve_method(LDL.to_string())
         .max_iter(500)
         .tol_gap_abs(1e-10)
         .tol_gap_rel(1e-10)
@@ -155,6 +160,22 @@ fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) 
         .map_err(|e| LpError::Solver(format!("bad solver settings: {e:?}")))?;
     let mut solver =
         DefaultSolver::new(&pm, q, a, b, cones, settings).map_err(|e| LpError::Solver(format!("solver setup: {e}")))?;
+    if super::trace() {
+        // A factorization can take minutes on a large product: one line per iteration
+        // says how far the solve is.
+        let start = std::time::Instant::now();
+        solver.set_termination_callback(move |info: &clarabel::solver::DefaultInfo<f64>| {
+            eprintln!(
+                "lp (clarabel, {LDL}): iteration {} at {:.1} s: primal {:.10}, dual {:.10}, gap {:.1e}",
+                info.iterations,
+                start.elapsed().as_secs_f64(),
+                -info.cost_primal,
+                -info.cost_dual,
+                info.gap_rel
+            );
+            false
+        });
+    }
     solver.solve();
     let sol = &solver.solution;
     if super::trace() {
