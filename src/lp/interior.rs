@@ -22,11 +22,17 @@ pub struct InteriorLp {
     initial: usize,
     /// The LDL factor of the KKT matrix clarabel will build, counted beforehand.
     pub factor: FactorSize,
+    /// clarabel's LDL solver for it ([`ldl_for`]).
+    ldl: &'static str,
 }
 
-/// clarabel's LDL solver: QDLDL by default, faer's supernodal one with the `faer` feature.
-/// Both order by AMD, so the count below sizes either (faer's supernodes pad it a little).
-const LDL: &str = if cfg!(feature = "faer") { "faer" } else { "qdldl" };
+/// clarabel's LDL solver for a factor of this size: QDLDL, or with the `faer` feature
+/// faer's supernodal one where the factor is dense enough to pay for supernodes (the
+/// rule of clarabel's own `auto`, here on the count: about 80 operations per entry).
+/// Both order by the same AMD, so the count below sizes either.
+fn ldl_for(factor: &FactorSize) -> &'static str {
+    if cfg!(feature = "faer") && factor.work >= 80 * factor.entries.max(1) { "faer" } else { "qdldl" }
+}
 
 /// What the factor's limit refers to, in the diagnostic.
 const FACTOR: &str = "clarabel's LDL factor of the LP's KKT matrix (the default solver builds none)";
@@ -60,14 +66,15 @@ impl InteriorLp {
         let nv = t.n_choices();
         let a = CscMatrix::new(n_nodes + 1 + nv, nv, colptr, rowval, nzval);
         let factor = kkt_factor(&a, limits.max_entries()).map_err(LpError::Limit)?;
+        let ldl = ldl_for(&factor);
         if super::trace() {
             eprintln!(
-                "lp (clarabel): its KKT factor has {} entries, about {:.1e} operations per factorization",
+                "lp (clarabel): its KKT factor has {} entries, about {:.1e} operations per factorization ({ldl})",
                 limit::group(factor.entries),
                 factor.work as f64
             );
         }
-        Ok(InteriorLp { a, n_nodes, initial: t.initial as usize, factor })
+        Ok(InteriorLp { a, n_nodes, initial: t.initial as usize, factor, ldl })
     }
 
     /// How many of these solves fit in the limit at once (at least one).
@@ -83,7 +90,7 @@ impl InteriorLp {
         b[self.initial] = 1.0;
         b[self.n_nodes] = -eps;
         let cones = [SupportedConeT::ZeroConeT(self.n_nodes), SupportedConeT::NonnegativeConeT(1 + nv)];
-        let x = run(&self.a, &q, &b, &cones)?;
+        let x = run(&self.a, &q, &b, &cones, self.ldl)?;
         Ok(x.into_iter().map(|v| v.max(0.0)).collect())
     }
 }
@@ -146,12 +153,18 @@ fn kkt_pattern(a: &CscMatrix<f64>) -> Result<(Vec<usize>, Vec<usize>), Exceeded>
     Ok((colptr, rowval))
 }
 
-fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) -> Result<Vec<f64>, LpError> {
+fn run(
+    a: &CscMatrix<f64>,
+    q: &[f64],
+    b: &[f64],
+    cones: &[SupportedConeT<f64>],
+    ldl: &str,
+) -> Result<Vec<f64>, LpError> {
     let n = q.len();
     let pm = CscMatrix::zeros((n, n));
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
-        .direct_solve_method(LDL.to_string())
+        .direct_solve_method(ldl.to_string())
         .max_iter(500)
         .tol_gap_abs(1e-10)
         .tol_gap_rel(1e-10)
@@ -164,9 +177,10 @@ fn run(a: &CscMatrix<f64>, q: &[f64], b: &[f64], cones: &[SupportedConeT<f64>]) 
         // A factorization can take minutes on a large product: one line per iteration
         // says how far the solve is.
         let start = std::time::Instant::now();
+        let ldl = ldl.to_string();
         solver.set_termination_callback(move |info: &clarabel::solver::DefaultInfo<f64>| {
             eprintln!(
-                "lp (clarabel, {LDL}): iteration {} at {:.1} s: primal {:.10}, dual {:.10}, gap {:.1e}",
+                "lp (clarabel, {ldl}): iteration {} at {:.1} s: primal {:.10}, dual {:.10}, gap {:.1e}",
                 info.iterations,
                 start.elapsed().as_secs_f64(),
                 -info.cost_primal,
@@ -230,6 +244,25 @@ mod tests {
             let settings = QDLDLSettingsBuilder::default().amd_dense_scale(1.5).logical(true).build().unwrap();
             let f = QDLDLFactorisation::new(&kkt, Some(settings)).unwrap();
             assert_eq!(lp.factor.entries, f.nnzL() as u64, "case {case}");
+        }
+    }
+
+    /// faer's supernodal LDL and QDLDL are two routes to the same optimum.
+    #[cfg(feature = "faer")]
+    #[test]
+    fn faer_and_qdldl_agree() {
+        let mut rng = Rng::new(23);
+        for case in 0..20 {
+            let n = 50 + rng.below(150);
+            let t = random(&mut rng, n);
+            let mut lp = InteriorLp::new(&t, Limits::NONE).unwrap();
+            let mut solve = |ldl| {
+                lp.ldl = ldl;
+                lp.solve(&t, [1.0, 0.0], 0.0).unwrap()
+            };
+            let (q, f) = (solve("qdldl"), solve("faer"));
+            let value = |x: &[f64]| x.iter().zip(&t.reward).map(|(x, r)| x * r[0]).sum::<f64>();
+            assert!((value(&q) - value(&f)).abs() < 1e-7, "case {case}: {} vs {}", value(&q), value(&f));
         }
     }
 
