@@ -448,6 +448,7 @@ pub fn compile_with(
     let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
     let best = Lp::new(&task_only, opts.solver, opts.limits)
+        .with_progress(opts.progress)
         .max_task()
         .map_err(|e| lp_error(source, "computing the largest task probability", e, opts.limits))?;
     let max_task = best.task_probability.min(1.0);
@@ -475,7 +476,7 @@ pub fn compile_with(
     }
     note(opts.progress, || format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)));
     let t = Instant::now();
-    let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits);
+    let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits).with_progress(opts.progress);
     let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
         let mut d = Diagnostic::error(

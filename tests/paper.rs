@@ -89,3 +89,27 @@ fn opaque_dfa_equals_the_determinized_intersection() {
     let by_pairs = opq::opacity::build_by_intersection(&built.mdp, &built.secret);
     assert_eq!(built.opaque.dfa, by_pairs);
 }
+
+static HEARD: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+
+fn hear(what: &str) {
+    HEARD.lock().unwrap().push(what.to_string());
+}
+
+/// A long clarabel solve tells the progress hook each iteration, per threshold.
+#[test]
+fn the_progress_hook_hears_clarabels_iterations() {
+    let opts = Options {
+        thresholds: Some(vec![0.6]),
+        solver: Solver::Clarabel,
+        progress: Some(hear as fn(&str)),
+        ..Options::default()
+    };
+    compile(RUNNING, &opts).unwrap_or_else(|d| panic!("{d:?}"));
+    let heard = HEARD.lock().unwrap();
+    let iterations = |what: &str| heard.iter().filter(|m| m.starts_with("clarabel") && m.contains(what)).count();
+    assert!(iterations("the largest task probability: iteration") >= 2, "{heard:?}");
+    assert!(iterations("threshold 0.6: iteration") >= 2, "{heard:?}");
+    let stage = heard.iter().position(|m| m.starts_with("solving the occupancy LP")).expect("the LP stage is announced");
+    assert!(heard[stage..].iter().any(|m| m.contains("threshold 0.6: iteration 1,")), "{heard:?}");
+}

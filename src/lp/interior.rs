@@ -83,14 +83,17 @@ impl InteriorLp {
     }
 
     /// Maximizes `w · r` subject to `Pr(task) ≥ eps`: the occupancy of each choice.
-    pub fn solve(&self, t: &Transient, w: [f64; 2], eps: f64) -> Result<Vec<f64>, LpError> {
+    /// `progress` hears of each iteration (a factorization can take a minute).
+    pub fn solve(&self, t: &Transient, w: [f64; 2], eps: f64, progress: Option<fn(&str)>) -> Result<Vec<f64>, LpError> {
         let q: Vec<f64> = t.reward.iter().map(|r| -(w[0] * r[0] + w[1] * r[1])).collect();
         let nv = q.len();
         let mut b = vec![0.0; self.n_nodes + 1 + nv];
         b[self.initial] = 1.0;
         b[self.n_nodes] = -eps;
         let cones = [SupportedConeT::ZeroConeT(self.n_nodes), SupportedConeT::NonnegativeConeT(1 + nv)];
-        let x = run(&self.a, &q, &b, &cones, self.ldl)?;
+        let what =
+            if w == [0.0, 1.0] { "the largest task probability".to_string() } else { format!("threshold {eps}") };
+        let x = run(&self.a, &q, &b, &cones, self.ldl, Watch { what, progress })?;
         Ok(x.into_iter().map(|v| v.max(0.0)).collect())
     }
 }
@@ -153,12 +156,19 @@ fn kkt_pattern(a: &CscMatrix<f64>) -> Result<(Vec<usize>, Vec<usize>), Exceeded>
     Ok((colptr, rowval))
 }
 
+/// Who hears of a solve's iterations: the trace, and the progress hook under `what`.
+struct Watch {
+    what: String,
+    progress: Option<fn(&str)>,
+}
+
 fn run(
     a: &CscMatrix<f64>,
     q: &[f64],
     b: &[f64],
     cones: &[SupportedConeT<f64>],
     ldl: &str,
+    watch: Watch,
 ) -> Result<Vec<f64>, LpError> {
     let n = q.len();
     let pm = CscMatrix::zeros((n, n));
@@ -173,20 +183,29 @@ fn run(
         .map_err(|e| LpError::Solver(format!("bad solver settings: {e:?}")))?;
     let mut solver =
         DefaultSolver::new(&pm, q, a, b, cones, settings).map_err(|e| LpError::Solver(format!("solver setup: {e}")))?;
-    if super::trace() {
-        // A factorization can take minutes on a large product: one line per iteration
-        // says how far the solve is.
+    let trace = super::trace();
+    if trace || watch.progress.is_some() {
+        // A factorization can take a minute on a large product: each iteration is told.
         let start = std::time::Instant::now();
         let ldl = ldl.to_string();
         solver.set_termination_callback(move |info: &clarabel::solver::DefaultInfo<f64>| {
-            eprintln!(
-                "lp (clarabel, {ldl}): iteration {} at {:.1} s: primal {:.10}, dual {:.10}, gap {:.1e}",
-                info.iterations,
-                start.elapsed().as_secs_f64(),
-                -info.cost_primal,
-                -info.cost_dual,
-                info.gap_rel
-            );
+            if let Some(p) = watch.progress {
+                p(&format!(
+                    "clarabel ({ldl}), {}: iteration {}, relative gap {:.1e}",
+                    watch.what, info.iterations, info.gap_rel
+                ));
+            }
+            if trace {
+                eprintln!(
+                    "lp (clarabel, {ldl}), {}: iteration {} at {:.1} s: primal {:.10}, dual {:.10}, gap {:.1e}",
+                    watch.what,
+                    info.iterations,
+                    start.elapsed().as_secs_f64(),
+                    -info.cost_primal,
+                    -info.cost_dual,
+                    info.gap_rel
+                );
+            }
             false
         });
     }
@@ -258,7 +277,7 @@ mod tests {
             let mut lp = InteriorLp::new(&t, Limits::NONE).unwrap();
             let mut solve = |ldl| {
                 lp.ldl = ldl;
-                lp.solve(&t, [1.0, 0.0], 0.0).unwrap()
+                lp.solve(&t, [1.0, 0.0], 0.0, None).unwrap()
             };
             let (q, f) = (solve("qdldl"), solve("faer"));
             let value = |x: &[f64]| x.iter().zip(&t.reward).map(|(x, r)| x * r[0]).sum::<f64>();

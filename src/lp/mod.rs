@@ -127,6 +127,7 @@ pub struct Lp<'a> {
     q: quotient::MecQuotient,
     solver: Solver,
     limits: Limits,
+    progress: Option<fn(&str)>,
 }
 
 impl<'a> Lp<'a> {
@@ -135,7 +136,12 @@ impl<'a> Lp<'a> {
         let t = std::time::Instant::now();
         let q = quotient::build(p);
         trace_time(&format!("MEC quotient ({} MECs, {} nodes)", q.mecs.count, q.mdp.n_nodes()), t);
-        Lp { p, q, solver, limits }
+        Lp { p, q, solver, limits, progress: None }
+    }
+
+    /// Tells `progress` how far a long solve is (clarabel's iterations).
+    pub fn with_progress(self, progress: Option<fn(&str)>) -> Self {
+        Lp { progress, ..self }
     }
 
     fn interior(&self) -> Result<interior::InteriorLp, LpError> {
@@ -171,7 +177,7 @@ impl<'a> Lp<'a> {
 
     /// clarabel's answer for `w · r` subject to `Pr(task) ≥ eps`, checked.
     fn clarabel(&self, lp: &interior::InteriorLp, w: [f64; 2], eps: f64) -> Result<Occupancy, LpError> {
-        let x = lp.solve(&self.q.mdp, w, eps)?;
+        let x = lp.solve(&self.q.mdp, w, eps, self.progress)?;
         let occ = self.finish(&x)?;
         self.task_bound(&occ, eps)?;
         Ok(occ)
