@@ -67,7 +67,10 @@ fn signature(p: &ProductMdp, class: &[u32], v: u32, key: &mut Vec<i64>, acc: &mu
                 i += 1;
             }
             key.push(b as i64);
-            key.push((s * (1u64 << 40) as f64).round() as i64);
+            // `round()` is a libm call here (x86-64's baseline has no rounding
+            // instruction); for 0 ≤ x < 2^52, adding ½ is exact and truncation floors,
+            // so this is the same nearest integer at a fraction of the cost.
+            key.push((s * (1u64 << 40) as f64 + 0.5) as i64);
         }
     }
 }
