@@ -21,13 +21,14 @@ fn said(ds: &[Diagnostic], at: &str) -> String {
         .collect()
 }
 
-/// What a compilation says. `quick`: the front end's verdict and the lowered MDP only, without solving (the
-/// power-plant examples take seconds to solve in a debug build; the ignored test
-/// `examples_compile_identically` solves them).
 thread_local! {
+    /// Set while a hostile case runs: its verdict is the front end's (see `outcome`).
     static HOSTILE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
+/// What a compilation says. `quick`: the front end's verdict and the lowered MDP only, without solving (the
+/// power-plant examples take seconds to solve in a debug build; the ignored test
+/// `examples_compile_identically` solves them).
 fn outcome(src: &str, variant: Option<&str>, quick: bool) -> String {
     let opts = Options { variant: variant.map(str::to_string), ..Options::default() };
     if quick {

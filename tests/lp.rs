@@ -85,7 +85,7 @@ fn the_exact_solver_matches_clarabel_on_random_mdps() {
                     continue; // on the edge of feasibility, either answer is fair
                 }
                 let exact = f.solve(eps);
-                let other = ipm.solve(&t, [sign, 0.0], eps);
+                let other = ipm.solve(&t, [sign, 0.0], eps, None);
                 match (exact, other) {
                     (Err(LpError::Infeasible), Err(LpError::Infeasible)) => {
                         assert!(eps > tmax, "case {case}: infeasible at {eps} below the maximum {tmax}");

@@ -110,6 +110,7 @@ fn the_progress_hook_hears_clarabels_iterations() {
     let iterations = |what: &str| heard.iter().filter(|m| m.starts_with("clarabel") && m.contains(what)).count();
     assert!(iterations("the largest task probability: iteration") >= 2, "{heard:?}");
     assert!(iterations("threshold 0.6: iteration") >= 2, "{heard:?}");
-    let stage = heard.iter().position(|m| m.starts_with("solving the occupancy LP")).expect("the LP stage is announced");
+    let stage =
+        heard.iter().position(|m| m.starts_with("solving the occupancy LP")).expect("the LP stage is announced");
     assert!(heard[stage..].iter().any(|m| m.contains("threshold 0.6: iteration 1,")), "{heard:?}");
 }

@@ -35,7 +35,7 @@ pub fn scenario(rng: &mut Rng) -> String {
         .filter(|g| !g.is_empty())
         .collect();
     s += &format!("observe {{ {} }}\n", groups.join(" | "));
-    let mut formula = |rng: &mut Rng| match rng.below(4) {
+    let formula = |rng: &mut Rng| match rng.below(4) {
         0 => format!("G !s{}", rng.below(n)),
         1 => format!("F s{} & F s{}", rng.below(n), rng.below(n)),
         _ => format!("F s{}", 1 + rng.below(n - 1)),
