@@ -197,13 +197,15 @@ fn run(
             }
             if trace {
                 eprintln!(
-                    "lp (clarabel, {ldl}), {}: iteration {} at {:.1} s: primal {:.10}, dual {:.10}, gap {:.1e}",
+                    "lp (clarabel, {ldl}), {}: iteration {} at {:.1} s: objective {:.10} (dual {:.10}), gap {:.1e}, residuals {:.1e} (primal) {:.1e} (dual)",
                     watch.what,
                     info.iterations,
                     start.elapsed().as_secs_f64(),
                     -info.cost_primal,
                     -info.cost_dual,
-                    info.gap_rel
+                    info.gap_rel,
+                    info.res_primal,
+                    info.res_dual
                 );
             }
             false
