@@ -213,7 +213,7 @@ fn run(
     }
     solver.solve();
     let sol = &solver.solution;
-    if super::trace() {
+    if trace {
         eprintln!(
             "lp (clarabel): {n} variables, {} rows, {} nonzeros: {:?} after {} iterations in {:.1} ms",
             b.len(),
