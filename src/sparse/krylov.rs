@@ -281,7 +281,7 @@ impl System {
             let top = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let err = norm * if l1 { scratch.iter().zip(b).map(|(ai, bi)| (bi - ai).abs()).sum() } else { res };
             if !(err <= ACCEPT * top)
-                && let Some(better) = self.refine_extended(b, &x, norm, l1, ACCEPT * top)
+                && let Some(better) = self.refine_extended(b, &x, norm, l1, ACCEPT)
             {
                 out.push(better);
                 continue;
@@ -318,8 +318,10 @@ impl System {
     /// error bound `‖A⁻¹‖∞ · ‖b − A x̃‖` needs a residual below what a residual rounded
     /// to doubles can show (`ε ‖A‖ ‖x‖`). The bound counts the double-double
     /// residual's own rounding and the final rounding of `x`. `Some` once it is below
-    /// `want`.
-    fn refine_extended(&self, b: &[f64], x: &[f64], norm: f64, l1: bool, want: f64) -> Option<Vec<f64>> {
+    /// `accept` times the size of the iterate it bounds: the size of the starting `x`
+    /// says nothing (a BiCGSTAB run that diverged hands over entries of 10^19), while
+    /// an error below `accept · ‖x̃‖∞` proves `‖x‖∞ ≥ (1 − accept) ‖x̃‖∞`.
+    fn refine_extended(&self, b: &[f64], x: &[f64], norm: f64, l1: bool, accept: f64) -> Option<Vec<f64>> {
         const STEPS: usize = 12;
         let n = self.n();
         let (mut hi, mut lo) = (x.to_vec(), vec![0.0; n]);
@@ -352,6 +354,7 @@ impl System {
             if !err.is_finite() {
                 return None;
             }
+            let want = accept * top;
             // Certified at `want`; going on to far below it (while it still improves)
             // costs little and leaves the answer as close as the doubles can hold it.
             if err <= want {
@@ -536,6 +539,27 @@ mod tests {
         assert!(top > 1e3, "the runs stay long: {top}");
         for i in 0..q.len() {
             assert!((it[0][i] - lu[0][i]).abs() <= 1e-8 * top, "{i}: {} vs {}", it[0][i], lu[0][i]);
+        }
+    }
+
+    /// Refinement that starts from a diverged iterate (entries of 10^19, as a BiCGSTAB
+    /// run on a badly conditioned component hands over) is certified against the size
+    /// of what it returns, not of where it started: a bound relative to 10^19 would
+    /// accept answers wrong by hundreds.
+    #[test]
+    fn refinement_from_a_diverged_start_is_certified_against_its_answer() {
+        let q = lattice(20);
+        let b: Vec<f64> = (0..q.len()).map(|i| ((i * 5) % 7) as f64 / 7.0).collect();
+        let mut lu = vec![b.clone()];
+        crate::sparse::lu::solve(&q, false, &mut lu).unwrap();
+        let top = lu[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let mut a = System::new(&q, false).unwrap();
+        let norm = a.inverse_norm().unwrap();
+        let garbage: Vec<f64> = (0..q.len()).map(|i| 1e19 * (((i * 13) % 17) as f64 - 8.0)).collect();
+        if let Some(x) = a.refine_extended(&b, &garbage, norm, false, ACCEPT) {
+            for i in 0..q.len() {
+                assert!((x[i] - lu[0][i]).abs() <= 2.0 * ACCEPT * top, "{i}: {} vs {}", x[i], lu[0][i]);
+            }
         }
     }
 
