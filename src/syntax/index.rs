@@ -4,6 +4,7 @@
 
 use super::ast::*;
 use crate::diag::Span;
+use std::collections::HashMap;
 
 /// What a declaration declares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -97,10 +98,49 @@ pub enum Target<'a> {
 }
 
 /// Every declaration and use of a name in a scenario, in file order.
+///
+/// Names are numbered once, when the index is built: each distinct name gets a dense id,
+/// the declarations and uses of each id are listed, and each use is resolved. A lookup
+/// then costs one hash of the name and a walk over the declarations of that name only,
+/// and resolving the `i`-th use ([`Index::resolved`]) costs nothing.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Index {
     pub defs: Vec<Def>,
     pub refs: Vec<Ref>,
+    names: Names,
+}
+
+/// The numbering of names of an [`Index`].
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Names {
+    id: HashMap<String, u32>,
+    /// The declarations of name `n` are `defs[def_start[n]..def_start[n + 1]]`, indices
+    /// into [`Index::defs`] in file order; the same for uses.
+    def_start: Vec<u32>,
+    defs: Vec<u32>,
+    ref_start: Vec<u32>,
+    refs: Vec<u32>,
+    /// The declaration each use refers to.
+    resolved: Vec<Option<u32>>,
+}
+
+/// The indices `0..keys.len()` grouped by their key (keys are below `n`), in order within
+/// each group: where each group starts (`n + 1` entries) and the grouped indices.
+fn group(n: usize, keys: &[u32]) -> (Vec<u32>, Vec<u32>) {
+    let mut start = vec![0u32; n + 1];
+    for &k in keys {
+        start[k as usize + 1] += 1;
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut next = start.clone();
+    let mut out = vec![0u32; keys.len()];
+    for (i, &k) in keys.iter().enumerate() {
+        out[next[k as usize] as usize] = i as u32;
+        next[k as usize] += 1;
+    }
+    (start, out)
 }
 
 impl Index {
@@ -112,7 +152,56 @@ impl Index {
         for d in &s.decls {
             ix.decl(d, None);
         }
+        ix.number_names();
         ix
+    }
+
+    /// Numbers the names, groups declarations and uses by name and resolves every use.
+    fn number_names(&mut self) {
+        let mut id: HashMap<String, u32> = HashMap::new();
+        let mut number = |name: &str| -> u32 {
+            if let Some(&n) = id.get(name) {
+                return n;
+            }
+            let n = id.len() as u32;
+            id.insert(name.to_string(), n);
+            n
+        };
+        let def_keys: Vec<u32> = self.defs.iter().map(|d| number(&d.name)).collect();
+        let ref_keys: Vec<u32> = self.refs.iter().map(|r| number(&r.name)).collect();
+        let n = id.len();
+        let (def_start, defs) = group(n, &def_keys);
+        let (ref_start, refs) = group(n, &ref_keys);
+        self.names = Names { id, def_start, defs, ref_start, refs, resolved: Vec::new() };
+        let resolved =
+            self.refs.iter().zip(&ref_keys).map(|(r, &k)| self.pick(k, r.kind.targets()).map(|d| d as u32)).collect();
+        self.names.resolved = resolved;
+    }
+
+    /// The declarations of name id `n`, as indices into `defs`, in file order.
+    fn defs_named(&self, n: u32) -> &[u32] {
+        let n = n as usize;
+        match (self.names.def_start.get(n), self.names.def_start.get(n + 1)) {
+            (Some(&a), Some(&b)) => &self.names.defs[a as usize..b as usize],
+            _ => &[],
+        }
+    }
+
+    /// The uses of name id `n`, as indices into `refs`, in file order.
+    fn refs_named(&self, n: u32) -> &[u32] {
+        let n = n as usize;
+        match (self.names.ref_start.get(n), self.names.ref_start.get(n + 1)) {
+            (Some(&a), Some(&b)) => &self.names.refs[a as usize..b as usize],
+            _ => &[],
+        }
+    }
+
+    /// The declaration of name id `n` among `kinds`: a base declaration before one inside
+    /// a variant.
+    fn pick(&self, n: u32, kinds: &[DefKind]) -> Option<usize> {
+        let mut found = self.defs_named(n).iter().map(|&d| d as usize).filter(|&d| kinds.contains(&self.defs[d].kind));
+        let first = found.clone().find(|&d| self.defs[d].variant.is_none());
+        first.or_else(|| found.next())
     }
 
     fn def(&mut self, id: &Ident, kind: DefKind, decl_span: Span, variant: Option<usize>) {
@@ -201,9 +290,8 @@ impl Index {
 
     /// The declaration of `name` among `kinds`: a base declaration before one inside a variant.
     pub fn lookup(&self, name: &str, kinds: &[DefKind]) -> Option<&Def> {
-        let mut found = self.defs.iter().filter(|d| d.name == name && kinds.contains(&d.kind));
-        let first = found.clone().find(|d| d.variant.is_none());
-        first.or_else(|| found.next())
+        let &n = self.names.id.get(name)?;
+        self.pick(n, kinds).map(|d| &self.defs[d])
     }
 
     /// The declaration a use refers to.
@@ -211,9 +299,23 @@ impl Index {
         self.lookup(&r.name, r.kind.targets())
     }
 
+    /// The declaration the `i`-th use (of [`Index::refs`]) refers to, resolved when the
+    /// index was built.
+    pub fn resolved(&self, i: usize) -> Option<&Def> {
+        let d = (*self.names.resolved.get(i)?)?;
+        self.defs.get(d as usize)
+    }
+
+    /// Every declaration of `name`, in file order.
+    pub fn defs_of<'a>(&'a self, name: &str) -> impl Iterator<Item = &'a Def> + 'a {
+        let ids = self.names.id.get(name).map_or(&[][..], |&n| self.defs_named(n));
+        ids.iter().map(|&d| &self.defs[d as usize])
+    }
+
     /// Every use that refers to `def` (by name and namespace).
     pub fn uses_of<'a>(&'a self, def: &'a Def) -> impl Iterator<Item = &'a Ref> + 'a {
-        self.refs.iter().filter(move |r| r.name == def.name && r.kind.targets().contains(&def.kind))
+        let ids = self.names.id.get(&def.name).map_or(&[][..], |&n| self.refs_named(n));
+        ids.iter().map(|&r| &self.refs[r as usize]).filter(move |r| r.kind.targets().contains(&def.kind))
     }
 }
 
@@ -251,6 +353,28 @@ mod tests {
         assert_eq!(ix.resolve(goal).unwrap().kind, DefKind::Label);
         let b = ix.lookup("b", &[DefKind::State]).unwrap();
         assert_eq!(ix.uses_of(b).count(), 3, "transition target, label member, observe class");
+    }
+
+    #[test]
+    fn hashed_lookups_agree_with_a_scan() {
+        let src = "scenario g\ngrid 2 x 1\nstart 0\nregion A = 1\nregion B = 0\nsensor s binary covers 1\ntask F A\nsecret F B\nvariant v { without s B region B = 1 sensor s precise covers 0 }\nvariant w { region C = 0 }\n";
+        let ix = Index::build(&crate::syntax::parse(src).unwrap());
+        let scan = |name: &str, kinds: &[DefKind]| {
+            let mut found = ix.defs.iter().filter(|d| d.name == name && kinds.contains(&d.kind));
+            let first = found.clone().find(|d| d.variant.is_none());
+            first.or_else(|| found.next())
+        };
+        for (i, r) in ix.refs.iter().enumerate() {
+            assert_eq!(ix.resolved(i), scan(&r.name, r.kind.targets()), "{r:?}");
+            assert_eq!(ix.resolve(r), ix.resolved(i));
+        }
+        let c = ix.lookup("C", &[DefKind::Region]).unwrap();
+        assert!(c.variant.is_some(), "only declared inside a variant");
+        assert_eq!(ix.lookup("B", &[DefKind::Region]).unwrap().variant, None, "the base declaration first");
+        assert_eq!(ix.defs_of("B").count(), 2);
+        assert_eq!(ix.lookup("nothing", &[DefKind::Region]), None);
+        let s = ix.lookup("s", &[DefKind::Sensor]).unwrap();
+        assert_eq!(ix.uses_of(s).count(), 1, "`without s`");
     }
 
     #[test]
