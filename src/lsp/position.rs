@@ -90,6 +90,43 @@ impl LineIndex {
     }
 }
 
+/// LSP positions of offsets taken in increasing order, each found from the one before:
+/// a column is counted from the previous offset on the same line, so a run of positions
+/// over one long line costs the line once rather than once per position.
+pub struct Cursor<'a> {
+    text: &'a str,
+    lines: &'a LineIndex,
+    /// The last offset, and its position.
+    at: usize,
+    line: usize,
+    character: usize,
+}
+
+impl<'a> Cursor<'a> {
+    pub fn new(text: &'a str, lines: &'a LineIndex) -> Cursor<'a> {
+        Cursor { text, lines, at: 0, line: 0, character: 0 }
+    }
+
+    /// The position of `offset`, as [`LineIndex::position`] gives it.
+    pub fn position(&mut self, offset: usize) -> Position {
+        let text = self.text;
+        let mut offset = offset.min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        if offset < self.at {
+            let p = self.lines.position(text, offset);
+            (self.at, self.line, self.character) = (offset, p.line as usize, p.character as usize);
+            return p;
+        }
+        let line = self.lines.line_of(offset);
+        let (from, before) = if line == self.line { (self.at, self.character) } else { (self.lines.starts[line], 0) };
+        let units = if self.lines.ascii[line] { offset - from } else { text[from..offset].encode_utf16().count() };
+        (self.at, self.line, self.character) = (offset, line, before + units);
+        Position::new(line as u32, self.character as u32)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,6 +170,16 @@ mod tests {
         // Past the end of a line or of the text.
         assert_eq!(l.offset(t, Position::new(1, 99)), t.find("\n// 😀").unwrap());
         assert_eq!(l.offset(t, Position::new(99, 0)), t.len());
+    }
+
+    #[test]
+    fn a_cursor_agrees_with_the_index() {
+        let t = "ab é😀 cd\n\nx 😀😀 y\r\nz";
+        let l = LineIndex::new(t);
+        let mut c = Cursor::new(t, &l);
+        for off in (0..=t.len() + 2).chain([3, 0, 17, 5]) {
+            assert_eq!(c.position(off), l.position(t, off), "offset {off}");
+        }
     }
 
     #[test]
