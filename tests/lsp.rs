@@ -140,7 +140,7 @@ fn an_editor_session() {
     // The handshake.
     let init = c.call("initialize", json!({ "processId": null, "rootUri": null, "capabilities": {} }));
     let caps = &init["capabilities"];
-    assert_eq!(caps["textDocumentSync"]["change"], 1, "full document sync");
+    assert_eq!(caps["textDocumentSync"]["change"], 2, "incremental document sync");
     assert_eq!(caps["hoverProvider"], true);
     assert_eq!(caps["definitionProvider"], true);
     assert_eq!(caps["documentSymbolProvider"], true);

@@ -1,7 +1,9 @@
 //! The editor features that change or annotate the text: formatting (`opq fmt`), find
 //! references, rename, semantic tokens, inlay hints and quick fixes. They work on the
-//! current text only when it parses (an edit computed from a stale index could damage
-//! the file); [`request`] answers their requests, and `null` when the text does not parse.
+//! current text (an edit computed from an older text could damage the file), and all but
+//! formatting only when it parses; [`request`] answers their requests, and `null` when the
+//! text does not parse. They run on the request thread, not on the request loop: each
+//! parses the text, and some check the scenario.
 
 use super::features::Doc;
 use crate::diag::{Code, Span};
@@ -11,6 +13,7 @@ use lsp_server::{Request, Response};
 use lsp_types::request::{self as req, Request as _};
 use lsp_types::*;
 use std::collections::HashMap;
+use std::sync::Arc;
 
 /// Semantic token types, in the order of the legend (one per kind of name).
 const TOKEN_TYPES: &[(DefKind, SemanticTokenType)] = &[
@@ -44,8 +47,24 @@ pub fn capabilities(c: &mut ServerCapabilities) {
     }));
 }
 
-/// Answers the requests of this module's features; `None` for any other method.
-pub fn request(docs: &HashMap<Uri, Doc>, r: &Request) -> Option<Response> {
+/// Whether [`request`] answers `method`.
+pub fn handles(method: &str) -> bool {
+    matches!(
+        method,
+        req::Formatting::METHOD
+            | req::References::METHOD
+            | req::Rename::METHOD
+            | req::SemanticTokensFullRequest::METHOD
+            | req::InlayHintRequest::METHOD
+            | req::CodeActionRequest::METHOD
+    )
+}
+
+/// Answers the requests of this module's features, on the current text of each document
+/// (`docs`; `None` for a document that is not open or is too large to work on); `None`
+/// for any other method. Long work stops early once `cancelled` says so (the caller then
+/// answers that the request was cancelled).
+pub fn request(docs: &dyn Fn(&Uri) -> Option<Arc<Doc>>, r: &Request, cancelled: &dyn Fn() -> bool) -> Option<Response> {
     fn answer<P: serde::de::DeserializeOwned, R: serde::Serialize>(
         r: &Request,
         f: impl FnOnce(P) -> Result<R, String>,
@@ -62,15 +81,19 @@ pub fn request(docs: &HashMap<Uri, Doc>, r: &Request) -> Option<Response> {
             ),
         }
     }
-    let doc = |uri: &Uri| docs.get(uri).and_then(Parsed::new);
+    // The document, parsed, handed to `f`; `None` when it is not open or does not parse.
+    fn parsed<T>(docs: &dyn Fn(&Uri) -> Option<Arc<Doc>>, uri: &Uri, f: impl FnOnce(&Parsed) -> T) -> Option<T> {
+        let doc = docs(uri)?;
+        Parsed::new(&doc).map(|p| f(&p))
+    }
     Some(match r.method.as_str() {
         req::Formatting::METHOD => {
-            answer(r, |p: DocumentFormattingParams| Ok(docs.get(&p.text_document.uri).and_then(formatting)))
+            answer(r, |p: DocumentFormattingParams| Ok(docs(&p.text_document.uri).and_then(|d| formatting(&d))))
         }
         req::References::METHOD => answer(r, |p: ReferenceParams| {
             let at = p.text_document_position;
             let uri = at.text_document.uri;
-            Ok(doc(&uri).map(|d| {
+            Ok(parsed(docs, &uri, |d| {
                 d.references(at.position, p.context.include_declaration)
                     .into_iter()
                     .map(|range| Location { uri: uri.clone(), range })
@@ -80,19 +103,20 @@ pub fn request(docs: &HashMap<Uri, Doc>, r: &Request) -> Option<Response> {
         req::Rename::METHOD => answer(r, |p: RenameParams| {
             let at = p.text_document_position;
             let uri = at.text_document.uri;
-            let Some(d) = doc(&uri) else { return Err("the file does not parse: fix its syntax first".into()) };
-            let edits = d.rename(at.position, &p.new_name)?;
-            Ok(WorkspaceEdit { changes: Some(HashMap::from([(uri, edits)])), ..WorkspaceEdit::default() })
+            let Some(edits) = parsed(docs, &uri, |d| d.rename(at.position, &p.new_name)) else {
+                return Err("the file does not parse: fix its syntax first".into());
+            };
+            Ok(WorkspaceEdit { changes: Some(HashMap::from([(uri, edits?)])), ..WorkspaceEdit::default() })
         }),
         req::SemanticTokensFullRequest::METHOD => answer(r, |p: SemanticTokensParams| {
-            Ok(doc(&p.text_document.uri).map(|d| SemanticTokensResult::Tokens(d.semantic_tokens())))
+            Ok(parsed(docs, &p.text_document.uri, |d| SemanticTokensResult::Tokens(d.semantic_tokens(cancelled))))
         }),
         req::InlayHintRequest::METHOD => {
-            answer(r, |p: InlayHintParams| Ok(doc(&p.text_document.uri).map(|d| d.inlay_hints())))
+            answer(r, |p: InlayHintParams| Ok(parsed(docs, &p.text_document.uri, |d| d.inlay_hints())))
         }
         req::CodeActionRequest::METHOD => answer(r, |p: CodeActionParams| {
             let uri = p.text_document.uri;
-            Ok(doc(&uri).map(|d| d.code_actions(&uri, p.range)))
+            Ok(parsed(docs, &uri, |d| d.code_actions(&uri, p.range)))
         }),
         _ => return None,
     })
@@ -142,9 +166,8 @@ impl<'d> Parsed<'d> {
     /// Every span of the name of `def`: its declarations (a variant's redeclarations
     /// included) and its uses, in file order.
     fn occurrences(&self, def: &Def, declarations: bool) -> Vec<Span> {
-        let same = |d: &&Def| d.name == def.name && d.kind == def.kind;
         let mut spans: Vec<Span> = Vec::new();
-        for d in self.index.defs.iter().filter(same) {
+        for d in self.index.defs_of(&def.name).filter(|d| d.kind == def.kind) {
             if declarations {
                 spans.push(d.name_span);
             }
@@ -174,9 +197,10 @@ impl<'d> Parsed<'d> {
         if super::features::keyword_doc(new).is_some() {
             return Err(format!("`{new}` is a keyword of the language"));
         }
-        let taken = self.index.defs.iter().find(|d| {
-            d.name == new && !matches!(d.kind, DefKind::Scenario | DefKind::Task | DefKind::Secret | DefKind::Alarm)
-        });
+        let taken = self
+            .index
+            .defs_of(new)
+            .find(|d| !matches!(d.kind, DefKind::Scenario | DefKind::Task | DefKind::Secret | DefKind::Alarm));
         if let Some(d) = taken {
             return Err(format!("`{new}` already names a {}", d.kind.noun()));
         }
@@ -190,7 +214,11 @@ impl<'d> Parsed<'d> {
             .collect())
     }
 
-    fn semantic_tokens(&self) -> SemanticTokens {
+    /// Every declared name and every use that resolves, in file order (cut short, and
+    /// then of no use, once `cancelled` says so).
+    fn semantic_tokens(&self, cancelled: &dyn Fn() -> bool) -> SemanticTokens {
+        /// How many tokens are made between two looks at `cancelled`.
+        const EVERY: usize = 4096;
         let type_of = |k: DefKind| TOKEN_TYPES.iter().position(|(d, _)| *d == k);
         let mut toks: Vec<(Span, u32, u32)> = Vec::new();
         for d in &self.index.defs {
@@ -198,27 +226,37 @@ impl<'d> Parsed<'d> {
                 toks.push((d.name_span, t as u32, 1));
             }
         }
-        for r in &self.index.refs {
-            if let Some(t) = self.index.resolve(r).and_then(|d| type_of(d.kind)) {
-                toks.push((r.span, t as u32, 0));
+        for i in 0..self.index.refs.len() {
+            if i % EVERY == 0 && cancelled() {
+                return SemanticTokens::default();
+            }
+            if let Some(t) = self.index.resolved(i).and_then(|d| type_of(d.kind)) {
+                toks.push((self.index.refs[i].span, t as u32, 0));
             }
         }
         toks.sort_by_key(|t| t.0);
         toks.dedup_by_key(|t| t.0);
+        let text = self.doc.text.as_str();
+        let mut at = super::position::Cursor::new(text, &self.doc.lines);
         let mut data = Vec::with_capacity(toks.len());
         let (mut line, mut col) = (0, 0);
-        for (s, typ, modifiers) in toks {
-            let r = self.range(s);
-            let delta_line = r.start.line - line;
-            let delta_start = if delta_line == 0 { r.start.character - col } else { r.start.character };
+        for (i, (s, typ, modifiers)) in toks.into_iter().enumerate() {
+            if i % EVERY == 0 && cancelled() {
+                return SemanticTokens::default();
+            }
+            let start = at.position(s.start);
+            let end = s.end.clamp(s.start, text.len());
+            let length = text.get(s.start..end).map_or(0, |n| n.encode_utf16().count()) as u32;
+            let delta_line = start.line - line;
+            let delta_start = if delta_line == 0 { start.character - col } else { start.character };
             data.push(SemanticToken {
                 delta_line,
                 delta_start,
-                length: r.end.character.saturating_sub(r.start.character),
+                length,
                 token_type: typ,
                 token_modifiers_bitset: modifiers,
             });
-            (line, col) = (r.start.line, r.start.character);
+            (line, col) = (start.line, start.character);
         }
         SemanticTokens { result_id: None, data }
     }
@@ -463,7 +501,7 @@ mod tests {
     #[test]
     fn rename_reaches_regions_sensors_and_drones_in_variants() {
         let text = include_str!("../../examples/power_plant.opq");
-        let doc = Doc::new(text.to_string(), 1);
+        let doc = Doc::new(text.to_string());
         let p = Parsed::new(&doc).unwrap();
         let at = |needle: &str| doc.lines.position(text, text.find(needle).unwrap());
         let renamed = |needle: &str, new: &str| {

@@ -12,8 +12,8 @@ use lsp_types::{
     CompletionItem, CompletionItemKind, DocumentSymbol, Hover, HoverContents, MarkupContent, MarkupKind, Position,
     Range, SymbolKind,
 };
-use std::cell::{OnceCell, RefCell};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// One line of documentation per keyword of the language (operators included).
 #[rustfmt::skip]
@@ -75,18 +75,18 @@ pub fn keyword_doc(word: &str) -> Option<&'static str> {
 }
 
 /// An open document: its current text and the index of the last text that parsed.
-#[derive(Clone)]
+/// It is shared (read only) between the request loop and the request thread.
 pub struct Doc {
     pub text: String,
     pub lines: LineIndex,
-    pub version: i32,
-    pub good: Option<Good>,
+    /// Shared with the document's later versions while they do not parse.
+    pub good: Option<Arc<Good>>,
     /// Whether `good` is of the current text.
     fresh: bool,
     /// The current text's line numbers by line content, for carrying positions over.
-    lines_by_content: OnceCell<HashMap<String, Vec<usize>>>,
+    lines_by_content: OnceLock<HashMap<String, Vec<usize>>>,
     /// Lines of the good text already carried over: old line to current line.
-    carried: RefCell<HashMap<usize, Option<usize>>>,
+    carried: Mutex<HashMap<usize, Option<usize>>>,
 }
 
 /// The last text that parsed, and its index.
@@ -98,27 +98,37 @@ pub struct Good {
 }
 
 impl Doc {
-    pub fn new(text: String, version: i32) -> Doc {
-        let mut d = Doc {
-            lines: LineIndex::new(&text),
-            text,
-            version,
-            good: None,
-            fresh: false,
-            lines_by_content: OnceCell::new(),
-            carried: RefCell::default(),
-        };
+    #[cfg(test)]
+    pub fn new(text: String) -> Doc {
+        let mut d = Doc::plain(text);
         d.reindex();
         d
     }
 
-    pub fn set_text(&mut self, text: String, version: i32) {
-        self.lines = LineIndex::new(&text);
-        self.text = text;
-        self.version = version;
-        self.lines_by_content = OnceCell::new();
-        self.carried = RefCell::default();
-        self.reindex();
+    /// A document without an index: its text and line index only.
+    pub fn plain(text: String) -> Doc {
+        Doc {
+            lines: LineIndex::new(&text),
+            text,
+            good: None,
+            fresh: false,
+            lines_by_content: OnceLock::new(),
+            carried: Mutex::default(),
+        }
+    }
+
+    /// The next version of `prev`: its index if the new text parses, else `prev`'s last
+    /// good one.
+    pub fn next(prev: Option<&Doc>, text: String) -> Doc {
+        let mut d = Doc::plain(text);
+        d.good = prev.and_then(|p| p.good.clone());
+        d.reindex();
+        d
+    }
+
+    #[cfg(test)]
+    pub fn set_text(&mut self, text: String) {
+        *self = Doc::next(Some(self), text);
     }
 
     /// Rebuilds the index if the text parses; otherwise keeps the last good one.
@@ -128,7 +138,8 @@ impl Doc {
             return;
         }
         if let Ok(ast) = crate::syntax::parse(&self.text) {
-            self.good = Some(Good { index: Index::build(&ast), lines: self.lines.clone(), text: self.text.clone() });
+            let good = Good { index: Index::build(&ast), lines: self.lines.clone(), text: self.text.clone() };
+            self.good = Some(Arc::new(good));
             self.fresh = true;
         }
     }
@@ -166,7 +177,8 @@ impl Doc {
             }
             m
         });
-        let best = *self.carried.borrow_mut().entry(old_line).or_insert_with(|| {
+        let mut carried = self.carried.lock().unwrap_or_else(|e| e.into_inner());
+        let best = *carried.entry(old_line).or_insert_with(|| {
             lines.get(content).and_then(|ls| ls.iter().copied().min_by_key(|&l| l.abs_diff(old_line)))
         });
         Some(self.lines.line_span(&self.text, best?).start + col)
@@ -216,9 +228,9 @@ impl Doc {
             return Some((g, def, span));
         }
         // A stale index: by name alone, a base declaration first.
-        let named = |d: &&Def| d.name == word && !matches!(d.kind, DefKind::Scenario | DefKind::Task | DefKind::Secret);
-        let def = g.index.defs.iter().filter(named).find(|d| d.variant.is_none());
-        let def = def.or_else(|| g.index.defs.iter().find(named))?;
+        let named = |d: &&Def| !matches!(d.kind, DefKind::Scenario | DefKind::Task | DefKind::Secret);
+        let def = g.index.defs_of(word).filter(named).find(|d| d.variant.is_none());
+        let def = def.or_else(|| g.index.defs_of(word).find(named))?;
         Some((g, def, span))
     }
 
@@ -251,6 +263,7 @@ impl Doc {
 
     pub fn completion(&self) -> Vec<CompletionItem> {
         let mut items: Vec<CompletionItem> = Vec::new();
+        let mut named: HashSet<&str> = HashSet::new();
         if let Some(g) = &self.good {
             for d in &g.index.defs {
                 let kind = match d.kind {
@@ -261,7 +274,7 @@ impl Doc {
                     DefKind::Variant => CompletionItemKind::MODULE,
                     _ => continue,
                 };
-                if items.iter().any(|i| i.label == d.name) {
+                if !named.insert(d.name.as_str()) {
                     continue;
                 }
                 items.push(CompletionItem {
@@ -325,14 +338,19 @@ impl Doc {
                 children,
             })
         };
-        let children_of = |parent: Option<usize>| -> Vec<usize> {
-            (1..ix.defs.len()).filter(|&i| ix.defs[i].variant == parent).collect()
-        };
-        let top: Vec<DocumentSymbol> = children_of(None)
-            .into_iter()
+        // The declarations inside each variant, in one pass.
+        let mut inside: HashMap<usize, Vec<usize>> = HashMap::new();
+        for (i, d) in ix.defs.iter().enumerate().skip(1) {
+            if let Some(v) = d.variant {
+                inside.entry(v).or_default().push(i);
+            }
+        }
+        let top: Vec<DocumentSymbol> = (1..ix.defs.len())
+            .filter(|&i| ix.defs[i].variant.is_none())
             .filter_map(|i| {
-                let inner = (ix.defs[i].kind == DefKind::Variant)
-                    .then(|| children_of(Some(i)).into_iter().filter_map(|j| symbol(j, None)).collect());
+                let inner = (ix.defs[i].kind == DefKind::Variant).then(|| {
+                    inside.remove(&i).unwrap_or_default().into_iter().filter_map(|j| symbol(j, None)).collect()
+                });
                 symbol(i, inner)
             })
             .collect();
@@ -377,7 +395,7 @@ mod tests {
 
     #[test]
     fn hover_definition_and_outline() {
-        let doc = Doc::new(SRC.to_string(), 1);
+        let doc = Doc::new(SRC.to_string());
         let h = doc.hover(pos(&doc, "goal\nsecret", 2)).unwrap();
         let HoverContents::Markup(m) = h.contents else { panic!() };
         assert!(m.value.contains("**label** `goal`") && m.value.contains("label goal = b"), "{}", m.value);
@@ -397,10 +415,10 @@ mod tests {
 
     #[test]
     fn a_broken_text_keeps_the_last_index_and_moves_positions_along() {
-        let mut doc = Doc::new(SRC.to_string(), 1);
+        let mut doc = Doc::new(SRC.to_string());
         // Two new lines at the top, and a broken one: the old index carries over.
         let broken = format!("// new\n// lines\n{}initial b:\n", SRC);
-        doc.set_text(broken, 2);
+        doc.set_text(broken);
         assert!(!doc.fresh());
         let d = doc.definition(pos(&doc, "goal\nsecret", 0)).unwrap();
         assert_eq!(d.start, Position::new(8, 6), "label goal, two lines further down");

@@ -1,9 +1,11 @@
 //! `opq lsp`: a language server over stdio (lsp-server's message types, our own framing).
 //!
-//! It runs the same front end as `opq check` on every open and every change (full
-//! document sync) and publishes the diagnostics, converted to UTF-16 positions; it
-//! answers hover, go to definition, completion and document symbols from the name index
-//! of [`crate::syntax::index`]. Only protocol goes to stdout.
+//! It runs the same front end as `opq check` on every open and every change and
+//! publishes the diagnostics, converted to UTF-16 positions; it answers hover, go to
+//! definition, completion and document symbols from the name index of
+//! [`crate::syntax::index`], and the features of [`edits`] (formatting, references,
+//! rename, semantic tokens, inlay hints, quick fixes) on the current text. Only protocol
+//! goes to stdout.
 //!
 //! Hostile input is normal input (issue 10):
 //! - the framing reader ([`read_messages`]) is ours: a `Content-Length` past
@@ -11,11 +13,20 @@
 //!   allocating; invalid JSON gets a `-32700` reply and the server keeps serving; after a
 //!   malformed header (`abc`, `-5`, missing) or a short body it answers `-32700` and
 //!   resynchronises at the next `Content-Length` header;
+//! - changes are incremental: the request loop applies a ranged change to the document's
+//!   chunked [`text::Text`] in about the change's size; a document that grows past
+//!   [`MAX_DOCUMENT`] bytes is no longer followed (one `opq::limit` diagnostic says so)
+//!   until it is sent whole again;
 //! - documents are analysed on their own thread, never on the request loop, so hover and
-//!   completion answer while a big document is checked; an analysis made stale by a newer
-//!   version is dropped (before it starts, between variants, and when it arrives);
-//!   documents past [`MAX_ANALYSED`] bytes are not analysed (one `opq::limit`
-//!   diagnostic says so) and variants are checked only within [`VARIANT_BUDGET`];
+//!   completion answer while a big document is checked; the analysis thread takes a
+//!   changed document's newest state when it is free, so a burst of changes is analysed
+//!   once, and an analysis made stale by a newer state is dropped (between variants, and
+//!   when it arrives); documents past [`MAX_ANALYSED`] bytes are not analysed (one
+//!   `opq::limit` diagnostic says so) and variants are checked only within
+//!   [`VARIANT_BUDGET`];
+//! - the requests of [`edits`], which parse the text and some check it, run on a request
+//!   thread of their own; `$/cancelRequest` answers a request that has not finished with
+//!   `RequestCancelled` (-32800);
 //! - a panic while handling a message or analysing a document is caught: a request gets
 //!   an error response, otherwise a log message, and the server keeps serving.
 
@@ -23,6 +34,7 @@ mod convert;
 mod edits;
 mod features;
 pub mod position;
+mod text;
 
 use crate::diag;
 use features::Doc;
@@ -30,11 +42,12 @@ use lsp_server::{ErrorCode, Message, Notification, Request, RequestId, Response}
 use lsp_types::notification::Notification as _;
 use lsp_types::request::Request as _;
 use lsp_types::{
-    CompletionOptions, CompletionParams, CompletionResponse, DidChangeTextDocumentParams, DidCloseTextDocumentParams,
-    DidOpenTextDocumentParams, DocumentSymbolParams, DocumentSymbolResponse, GotoDefinitionParams,
-    GotoDefinitionResponse, HoverParams, HoverProviderCapability, Location, LogMessageParams, MessageType, OneOf,
-    PositionEncodingKind, PublishDiagnosticsParams, ServerCapabilities, ShowMessageParams, TextDocumentSyncCapability,
-    TextDocumentSyncKind, TextDocumentSyncOptions, Uri, notification, request,
+    CancelParams, CompletionOptions, CompletionParams, CompletionResponse, DidChangeTextDocumentParams,
+    DidCloseTextDocumentParams, DidOpenTextDocumentParams, DocumentSymbolParams, DocumentSymbolResponse,
+    GotoDefinitionParams, GotoDefinitionResponse, HoverParams, HoverProviderCapability, Location, LogMessageParams,
+    MessageType, NumberOrString, OneOf, PositionEncodingKind, PublishDiagnosticsParams, ServerCapabilities,
+    ShowMessageParams, TextDocumentSyncCapability, TextDocumentSyncKind, TextDocumentSyncOptions, Uri, notification,
+    request,
 };
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -42,13 +55,17 @@ use std::collections::HashMap;
 use std::io::{BufRead, Read, Write};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::mpsc::{Receiver, Sender, channel};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
+use text::Text;
 
 /// The largest message body the server reads (64 MiB); a larger `Content-Length` ends it.
 pub const MAX_MESSAGE: u64 = 64 << 20;
 /// The largest document that is analysed (8 MiB); a larger one gets one diagnostic.
 pub const MAX_ANALYSED: usize = 8 << 20;
+/// The largest document the server follows (64 MiB, the largest message): a change that
+/// makes it larger drops its text (one diagnostic says so) until it is sent whole again.
+pub const MAX_DOCUMENT: usize = MAX_MESSAGE as usize;
 /// How long an analysis may go on checking variants after the base scenario.
 pub const VARIANT_BUDGET: Duration = Duration::from_secs(5);
 /// The analysis thread's stack.
@@ -81,6 +98,8 @@ enum Event {
 enum Out {
     Msg(Message),
     Raw(serde_json::Value),
+    /// The server has stopped: the writer writes nothing more.
+    End,
 }
 
 /// Runs the server until `exit`. Returns the process exit code: 0 when `shutdown` came
@@ -103,6 +122,7 @@ pub fn run() -> i32 {
         let mut stdout = std::io::stdout().lock();
         for m in outbox {
             let ok = match m {
+                Out::End => false,
                 Out::Msg(m) => m.write(&mut stdout).is_ok(),
                 Out::Raw(v) => {
                     let body = v.to_string();
@@ -122,21 +142,34 @@ pub fn run() -> i32 {
             return 1;
         }
     };
-    let (jobs, job_inbox) = channel::<Job>();
-    let latest: Latest = Arc::default();
-    let worker_latest = latest.clone();
+    let texts: Arc<Texts> = Arc::default();
+    let analyser_texts = texts.clone();
     let analyser = std::thread::Builder::new()
         .name("opq-lsp-analysis".into())
         .stack_size(ANALYSIS_STACK)
-        .spawn(move || analyse_jobs(job_inbox, &worker_latest, |a| events.send(Event::Analysed(a)).is_ok()));
+        .spawn(move || analyse_jobs(&analyser_texts, |a| events.send(Event::Analysed(a)).is_ok()));
     if let Err(e) = analyser {
         crate::output::message(&format!("opq lsp: cannot start the analysis thread: {e}\n"));
         return 1;
     }
-    let mut server = Server { docs: HashMap::new(), texts: HashMap::new(), out, jobs, latest, seq: 0 };
+    let (work, work_inbox) = channel::<Work>();
+    let inflight: Arc<Inflight> = Arc::default();
+    let (worker_texts, worker_inflight, worker_out) = (texts.clone(), inflight.clone(), out.clone());
+    let worker = std::thread::Builder::new()
+        .name("opq-lsp-requests".into())
+        .stack_size(ANALYSIS_STACK)
+        .spawn(move || serve_requests(work_inbox, &worker_texts, &worker_inflight, &worker_out));
+    if let Err(e) = worker {
+        crate::output::message(&format!("opq lsp: cannot start the request thread: {e}\n"));
+        return 1;
+    }
+    let mut server = Server { docs: HashMap::new(), texts, out, work, inflight, seq: 0 };
     let code = server.serve(&inbox, &watch);
-    // Closing the channel ends the writer once it has written everything. The reader
-    // may still wait on stdin and the analysis may still run; the process exits without them.
+    // The writer ends once it has written everything the request loop sent. The reader
+    // may still wait on stdin, and the analysis and the request thread may still run; the
+    // process exits without them.
+    server.texts.close();
+    let _ = server.out.send(Out::End);
     drop(server);
     let _ = writer.join();
     code
@@ -361,12 +394,66 @@ fn excerpt(s: &str) -> String {
 
 // ------------------------------------------------------------------ analysis
 
-/// The newest job's sequence number of each document.
-type Latest = Arc<Mutex<HashMap<Uri, u64>>>;
+/// The open documents' texts. The request loop applies the changes; the analysis thread
+/// takes the newest text of a changed document when it is free (so a burst of changes is
+/// analysed once, and no queue of copies builds up); the request thread reads the current
+/// text of the document a request is about.
+#[derive(Default)]
+struct Texts {
+    state: Mutex<TextState>,
+    /// Wakes the analysis thread: a document changed, or the server stops.
+    changed: Condvar,
+}
 
-enum Job {
-    Analyse { uri: Uri, seq: u64, version: i32, text: String },
-    Close(Uri),
+#[derive(Default)]
+struct TextState {
+    docs: HashMap<Uri, Open>,
+    /// The server stops: the analysis thread ends.
+    closed: bool,
+}
+
+struct Open {
+    /// `None` once a change made the document larger than [`MAX_DOCUMENT`].
+    text: Option<Text>,
+    version: i32,
+    /// Unique to each state of the document: an analysis of an older one is stale.
+    seq: u64,
+    /// The `seq` the analysis thread took last.
+    taken: u64,
+}
+
+impl Texts {
+    fn lock(&self) -> MutexGuard<'_, TextState> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn is_latest(&self, uri: &Uri, seq: u64) -> bool {
+        self.lock().docs.get(uri).is_some_and(|o| o.seq == seq)
+    }
+
+    /// Ends the analysis thread (once it has finished its analysis).
+    fn close(&self) {
+        self.lock().closed = true;
+        self.changed.notify_all();
+    }
+}
+
+/// What the analysis thread analyses: the text, or why it is not analysed.
+enum Body {
+    Text(String),
+    /// Larger than [`MAX_ANALYSED`] (this many bytes).
+    TooLarge(usize),
+    /// Grown past [`MAX_DOCUMENT`]; its text is no longer kept.
+    Dropped,
+    /// A copy of this many bytes could not be allocated.
+    NoMemory(usize),
+}
+
+struct Job {
+    uri: Uri,
+    seq: u64,
+    version: i32,
+    body: Body,
 }
 
 struct Analysis {
@@ -374,71 +461,91 @@ struct Analysis {
     seq: u64,
     version: i32,
     /// The analysed document, for hover and the like (`None` when too large).
-    doc: Option<Doc>,
+    doc: Option<Arc<Doc>>,
     diagnostics: Result<Vec<lsp_types::Diagnostic>, String>,
 }
 
-fn is_latest(latest: &Latest, uri: &Uri, seq: u64) -> bool {
-    latest.lock().map(|m| m.get(uri) == Some(&seq)).unwrap_or(true)
+/// The next document to analyse, in its newest state; `None` once the server stops.
+/// Forgets the analysed documents that were closed.
+// A `Uri` holds a `Cell` (for decoding in place), which its hash and equality do not read.
+#[allow(clippy::mutable_key_type)]
+fn next_job(texts: &Texts, docs: &mut HashMap<Uri, Arc<Doc>>) -> Option<Job> {
+    let mut st = texts.lock();
+    loop {
+        if st.closed {
+            return None;
+        }
+        docs.retain(|u, _| st.docs.contains_key(u));
+        if let Some((uri, open)) = st.docs.iter_mut().find(|(_, o)| o.seq > o.taken) {
+            open.taken = open.seq;
+            let body = match &open.text {
+                None => Body::Dropped,
+                Some(t) if t.len() > MAX_ANALYSED => Body::TooLarge(t.len()),
+                Some(t) => t.contents().map_or(Body::NoMemory(t.len()), Body::Text),
+            };
+            return Some(Job { uri: uri.clone(), seq: open.seq, version: open.version, body });
+        }
+        st = texts.changed.wait(st).unwrap_or_else(|e| e.into_inner());
+    }
 }
 
-/// The analysis thread: the newest job of each document, one after another.
-fn analyse_jobs(inbox: Receiver<Job>, latest: &Latest, mut send: impl FnMut(Analysis) -> bool) {
-    let mut docs: HashMap<Uri, Doc> = HashMap::new();
-    while let Ok(first) = inbox.recv() {
-        let mut batch = vec![first];
-        batch.extend(inbox.try_iter());
-        for job in batch {
-            match job {
-                Job::Close(uri) => {
-                    docs.remove(&uri);
-                }
-                Job::Analyse { uri, seq, version, text } => {
-                    if !is_latest(latest, &uri, seq) {
-                        continue;
-                    }
-                    let stale = || !is_latest(latest, &uri, seq);
-                    let result = guarded(|| analyse(&mut docs, &uri, version, text, &stale));
-                    let (doc, diagnostics) = match result {
-                        Ok((doc, d)) => (doc, Ok(d)),
-                        Err(p) => {
-                            docs.remove(&uri);
-                            (None, Err(p))
-                        }
-                    };
-                    if !send(Analysis { uri, seq, version, doc, diagnostics }) {
-                        return;
-                    }
-                }
+/// The analysis thread: the newest state of each changed document, one after another.
+// A `Uri` holds a `Cell` (for decoding in place), which its hash and equality do not read.
+#[allow(clippy::mutable_key_type)]
+fn analyse_jobs(texts: &Texts, mut send: impl FnMut(Analysis) -> bool) {
+    let mut docs: HashMap<Uri, Arc<Doc>> = HashMap::new();
+    while let Some(Job { uri, seq, version, body }) = next_job(texts, &mut docs) {
+        let stale = || !texts.is_latest(&uri, seq);
+        let result = guarded(|| analyse(&mut docs, &uri, body, &stale));
+        let (doc, diagnostics) = match result {
+            Ok((doc, d)) => (doc, Ok(d)),
+            Err(p) => {
+                docs.remove(&uri);
+                (None, Err(p))
             }
+        };
+        if !send(Analysis { uri, seq, version, doc, diagnostics }) {
+            return;
         }
     }
 }
 
 /// The document's new state and its diagnostics, in LSP form.
+// A `Uri` holds a `Cell` (for decoding in place), which its hash and equality do not read.
+#[allow(clippy::mutable_key_type)]
 fn analyse(
-    docs: &mut HashMap<Uri, Doc>,
+    docs: &mut HashMap<Uri, Arc<Doc>>,
     uri: &Uri,
-    version: i32,
-    text: String,
+    body: Body,
     stale: &dyn Fn() -> bool,
-) -> (Option<Doc>, Vec<lsp_types::Diagnostic>) {
-    if text.len() > MAX_ANALYSED {
-        docs.remove(uri);
-        let d = diag::Diagnostic::error(
-            diag::Code::Limit,
-            format!("this document is {} bytes; opq lsp analyses documents of up to {MAX_ANALYSED} bytes", text.len()),
-        )
-        .help("split the scenario, or check it on the command line with `opq check`");
-        return (None, vec![convert::diagnostic(&d, uri, "", &position::LineIndex::new(""))]);
-    }
-    let doc = match docs.get_mut(uri) {
-        Some(d) => {
-            d.set_text(text, version);
-            d
-        }
-        None => docs.entry(uri.clone()).or_insert_with(|| Doc::new(text, version)),
+) -> (Option<Arc<Doc>>, Vec<lsp_types::Diagnostic>) {
+    let refused = |message: String| {
+        let d = diag::Diagnostic::error(diag::Code::Limit, message)
+            .help("split the scenario, or check it on the command line with `opq check`");
+        convert::diagnostic(&d, uri, "", &position::LineIndex::new(""))
     };
+    let text = match body {
+        Body::Text(t) => t,
+        Body::TooLarge(len) => {
+            docs.remove(uri);
+            let m = format!("this document is {len} bytes; opq lsp analyses documents of up to {MAX_ANALYSED} bytes");
+            return (None, vec![refused(m)]);
+        }
+        Body::Dropped => {
+            docs.remove(uri);
+            let m = format!(
+                "this document grew past {MAX_DOCUMENT} bytes; opq lsp no longer follows it (until it is reopened or \
+                 sent whole)"
+            );
+            return (None, vec![refused(m)]);
+        }
+        Body::NoMemory(len) => {
+            docs.remove(uri);
+            return (None, vec![refused(format!("there is no memory for a copy of this document ({len} bytes)"))]);
+        }
+    };
+    let doc = Arc::new(Doc::next(docs.get(uri).map(|d| &**d), text));
+    docs.insert(uri.clone(), doc.clone());
     // A scenario that imports its model (`model prism ...`) is checked with the files
     // beside it, as `opq check` would.
     let files = uri
@@ -447,7 +554,7 @@ fn analyse(
         .map(|p| crate::import::read_imports(&doc.text, std::path::Path::new(p)))
         .unwrap_or_default();
     let deadline = Instant::now() + VARIANT_BUDGET;
-    let (diags, unchecked) = diagnostics_within(doc, &files, &|| Instant::now() > deadline || stale());
+    let (diags, unchecked) = diagnostics_within(&doc, &files, &|| Instant::now() > deadline || stale());
     let mut out: Vec<lsp_types::Diagnostic> =
         diags.iter().map(|d| convert::diagnostic(d, uri, &doc.text, &doc.lines)).collect();
     if unchecked > 0 && !stale() {
@@ -458,7 +565,7 @@ fn analyse(
         .help("`opq check --variant NAME` checks one variant");
         out.push(convert::diagnostic(&d, uri, &doc.text, &doc.lines));
     }
-    (Some(doc.clone()), out)
+    (Some(doc), out)
 }
 
 /// What `opq check` reports for the base scenario, and besides, each variant's own
@@ -500,12 +607,14 @@ fn diagnostics_within(
 /// successive versions, then ask hover, definition, completion and the outline at each
 /// `(line, UTF-16 character)` of the last one. For the fuzz harness (`examples/fuzz.rs`).
 #[doc(hidden)]
+// A `Uri` holds a `Cell` (for decoding in place), which its hash and equality do not read.
+#[allow(clippy::mutable_key_type)]
 pub fn exercise(texts: &[&str], positions: &[(u32, u32)]) {
     let uri: Uri = "file:///fuzz.opq".parse().expect("a valid URI");
     let mut docs = HashMap::new();
     let mut last = None;
-    for (v, t) in texts.iter().enumerate() {
-        last = analyse(&mut docs, &uri, v as i32, t.to_string(), &|| false).0;
+    for t in texts {
+        last = analyse(&mut docs, &uri, Body::Text(t.to_string()), &|| false).0;
     }
     let Some(doc) = last else { return };
     for &(line, character) in positions {
@@ -517,6 +626,33 @@ pub fn exercise(texts: &[&str], positions: &[(u32, u32)]) {
     let _ = doc.symbols();
 }
 
+/// A ranged change for [`exercise_changes`]: `((start line, start character), (end line,
+/// end character), text)`.
+#[doc(hidden)]
+pub type Change<'a> = ((u32, u32), (u32, u32), &'a str);
+
+/// Ranged changes as the server applies them, against the same changes applied plainly
+/// (a line index of the whole text, then a replacement): panics when the texts differ.
+/// Positions are UTF-16, out of range or inside a character as they come. For the fuzz
+/// harness.
+#[doc(hidden)]
+pub fn exercise_changes(text: &str, changes: &[Change]) {
+    let mut plain = text.to_string();
+    let mut t = Text::new(text);
+    for (i, &((l0, c0), (l1, c1), with)) in changes.iter().enumerate() {
+        let (start, end) = (lsp_types::Position::new(l0, c0), lsp_types::Position::new(l1, c1));
+        let lines = position::LineIndex::new(&plain);
+        let a = lines.offset(&plain, start);
+        let b = lines.offset(&plain, end).max(a);
+        plain.replace_range(a..b, with);
+        let a = t.offset(start);
+        let b = t.offset(end).max(a);
+        t.replace(a..b, with);
+        assert_eq!(t.len(), plain.len(), "after change {i} of {changes:?}");
+    }
+    assert!(t.contents().as_deref() == Some(plain.as_str()), "the changed texts differ after {changes:?}");
+}
+
 // ------------------------------------------------------------------ the request loop
 
 fn capabilities() -> ServerCapabilities {
@@ -524,7 +660,7 @@ fn capabilities() -> ServerCapabilities {
         position_encoding: Some(PositionEncodingKind::UTF16),
         text_document_sync: Some(TextDocumentSyncCapability::Options(TextDocumentSyncOptions {
             open_close: Some(true),
-            change: Some(TextDocumentSyncKind::FULL),
+            change: Some(TextDocumentSyncKind::INCREMENTAL),
             ..TextDocumentSyncOptions::default()
         })),
         hover_provider: Some(HoverProviderCapability::Simple(true)),
@@ -551,14 +687,101 @@ fn error(req: &Request, code: ErrorCode, message: String) -> Response {
     Response::new_err(req.id.clone(), code as i32, message)
 }
 
+/// The `$/cancelRequest` answer.
+fn cancelled(req: &Request) -> Response {
+    error(req, ErrorCode::RequestCanceled, format!("{} was cancelled", req.method))
+}
+
+/// The requests handed to the request thread and not answered yet, and whether each was
+/// cancelled.
+#[derive(Default)]
+struct Inflight(Mutex<HashMap<RequestId, bool>>);
+
+impl Inflight {
+    fn lock(&self) -> MutexGuard<'_, HashMap<RequestId, bool>> {
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+    fn start(&self, id: &RequestId) {
+        self.lock().insert(id.clone(), false);
+    }
+    /// Marks a request cancelled; a request that is not in flight is already answered.
+    fn cancel(&self, id: &RequestId) {
+        if let Some(c) = self.lock().get_mut(id) {
+            *c = true;
+        }
+    }
+    fn is_cancelled(&self, id: &RequestId) -> bool {
+        self.lock().get(id).copied().unwrap_or(false)
+    }
+    fn done(&self, id: &RequestId) {
+        self.lock().remove(id);
+    }
+}
+
+/// A request for the request thread, with the last analysis of its document (when it is
+/// of the document's current state, the request needs no copy of the text).
+struct Work {
+    req: Request,
+    analysed: Option<(Uri, u64, Arc<Doc>)>,
+}
+
+/// The request thread: the requests whose answers take long (they parse the document,
+/// some check it), in order, each on the current text of its document. A request
+/// cancelled before or while it runs is answered with `RequestCancelled`.
+fn serve_requests(inbox: Receiver<Work>, texts: &Texts, inflight: &Inflight, out: &Sender<Out>) {
+    for Work { req, analysed } in inbox {
+        let is_cancelled = || inflight.is_cancelled(&req.id);
+        let resp = if is_cancelled() {
+            None
+        } else {
+            let docs = |uri: &Uri| current(texts, uri, analysed.as_ref());
+            Some(match guarded(|| edits::request(&docs, &req, &is_cancelled)) {
+                Ok(Some(r)) => r,
+                Ok(None) => {
+                    error(&req, ErrorCode::MethodNotFound, format!("opq lsp does not support `{}`", req.method))
+                }
+                Err(p) => error(&req, ErrorCode::InternalError, format!("opq lsp failed on {}: {p}", req.method)),
+            })
+        };
+        let resp = resp.filter(|_| !is_cancelled()).unwrap_or_else(|| cancelled(&req));
+        inflight.done(&req.id);
+        if out.send(Out::Msg(resp.into())).is_err() {
+            return;
+        }
+    }
+}
+
+/// The current state of an open document: its last analysis when that is of the current
+/// text, else the current text (without an index). `None` when the document is not open
+/// or is larger than [`MAX_ANALYSED`].
+fn current(texts: &Texts, uri: &Uri, analysed: Option<&(Uri, u64, Arc<Doc>)>) -> Option<Arc<Doc>> {
+    let st = texts.lock();
+    let open = st.docs.get(uri)?;
+    if let Some((u, seq, doc)) = analysed
+        && u == uri
+        && *seq == open.seq
+    {
+        return Some(doc.clone());
+    }
+    let text = open.text.as_ref().filter(|t| t.len() <= MAX_ANALYSED)?.contents()?;
+    drop(st);
+    Some(Arc::new(Doc::plain(text)))
+}
+
+/// The document a request is about (`params.textDocument.uri`).
+fn request_uri(req: &Request) -> Option<Uri> {
+    req.params.get("textDocument")?.get("uri")?.as_str()?.parse().ok()
+}
+
 struct Server {
-    /// The last analysed state of each open document: what hover and the like read.
-    docs: HashMap<Uri, Doc>,
+    /// The last analysed state of each open document (and its `seq`): what hover and the
+    /// like read.
+    docs: HashMap<Uri, (u64, Arc<Doc>)>,
     /// The current text and version of each open document.
-    texts: HashMap<Uri, (String, i32)>,
+    texts: Arc<Texts>,
     out: Sender<Out>,
-    jobs: Sender<Job>,
-    latest: Latest,
+    work: Sender<Work>,
+    inflight: Arc<Inflight>,
     seq: u64,
 }
 
@@ -630,6 +853,9 @@ impl Server {
                         Response::new_ok(req.id.clone(), ())
                     } else if shutdown {
                         error(&req, ErrorCode::InvalidRequest, "the server is shutting down".into())
+                    } else if edits::handles(&req.method) {
+                        self.hand_off(req);
+                        continue;
                     } else {
                         match guarded(|| self.request(&req)) {
                             Ok(r) => r,
@@ -687,27 +913,41 @@ impl Server {
         self.send(Notification::new(notification::ShowMessage::METHOD.into(), params).into());
     }
 
-    fn request(&mut self, req: &Request) -> Response {
-        if let Some(r) = edits::request(&self.docs, req) {
-            return r;
+    /// Passes a request to the request thread.
+    fn hand_off(&mut self, req: Request) {
+        let analysed = request_uri(&req).and_then(|u| self.docs.get(&u).map(|(seq, d)| (u, *seq, d.clone())));
+        self.inflight.start(&req.id);
+        let id = req.id.clone();
+        if let Err(e) = self.work.send(Work { req, analysed }) {
+            self.inflight.done(&id);
+            let req = e.0.req;
+            self.send(error(&req, ErrorCode::InternalError, "opq lsp: the request thread has stopped".into()).into());
         }
+    }
+
+    /// The last analysis of a document.
+    fn doc(&self, uri: &Uri) -> Option<&Doc> {
+        self.docs.get(uri).map(|(_, d)| &**d)
+    }
+
+    fn request(&mut self, req: &Request) -> Response {
         match req.method.as_str() {
             request::HoverRequest::METHOD => self.reply(req, |s, p: HoverParams| {
                 let at = p.text_document_position_params;
-                s.docs.get(&at.text_document.uri).and_then(|d| d.hover(at.position))
+                s.doc(&at.text_document.uri).and_then(|d| d.hover(at.position))
             }),
             request::GotoDefinition::METHOD => self.reply(req, |s, p: GotoDefinitionParams| {
                 let at = p.text_document_position_params;
                 let uri = at.text_document.uri;
-                let range = s.docs.get(&uri).and_then(|d| d.definition(at.position))?;
+                let range = s.doc(&uri).and_then(|d| d.definition(at.position))?;
                 Some(GotoDefinitionResponse::Scalar(Location { uri, range }))
             }),
             request::Completion::METHOD => self.reply(req, |s, p: CompletionParams| {
-                let doc = s.docs.get(&p.text_document_position.text_document.uri)?;
+                let doc = s.doc(&p.text_document_position.text_document.uri)?;
                 Some(CompletionResponse::Array(doc.completion()))
             }),
             request::DocumentSymbolRequest::METHOD => self.reply(req, |s, p: DocumentSymbolParams| {
-                let doc = s.docs.get(&p.text_document.uri)?;
+                let doc = s.doc(&p.text_document.uri)?;
                 Some(DocumentSymbolResponse::Nested(doc.symbols()))
             }),
             m => error(req, ErrorCode::MethodNotFound, format!("opq lsp does not support `{m}`")),
@@ -727,39 +967,52 @@ impl Server {
             notification::DidOpenTextDocument::METHOD => {
                 let Ok(p): Result<DidOpenTextDocumentParams, _> = Self::decode(n) else { return self.bad(n) };
                 let d = p.text_document;
-                self.texts.insert(d.uri.clone(), (d.text, d.version));
-                self.schedule(&d.uri);
+                let text = Some(Text::new(&d.text));
+                self.seq += 1;
+                let open = Open { text, version: d.version, seq: self.seq, taken: 0 };
+                self.texts.lock().docs.insert(d.uri, open);
+                self.texts.changed.notify_all();
             }
             notification::DidChangeTextDocument::METHOD => {
                 let Ok(p): Result<DidChangeTextDocumentParams, _> = Self::decode(n) else { return self.bad(n) };
-                let uri = p.text_document.uri;
-                let Some((text, version)) = self.texts.get_mut(&uri) else { return };
+                let mut st = self.texts.lock();
+                let Some(open) = st.docs.get_mut(&p.text_document.uri) else { return };
                 for change in p.content_changes {
                     match change.range {
-                        // Full sync is what the server asks for; a ranged change is applied anyway.
                         Some(r) => {
-                            let lines = position::LineIndex::new(text);
-                            let start = lines.offset(text, r.start);
-                            let end = lines.offset(text, r.end).max(start);
-                            text.replace_range(start..end, &change.text);
+                            let Some(text) = open.text.as_mut() else { continue };
+                            let start = text.offset(r.start);
+                            let end = text.offset(r.end).max(start);
+                            if text.len() - (end - start) + change.text.len() > MAX_DOCUMENT {
+                                open.text = None;
+                            } else {
+                                text.replace(start..end, &change.text);
+                            }
                         }
-                        None => *text = change.text,
+                        None => open.text = (change.text.len() <= MAX_DOCUMENT).then(|| Text::new(&change.text)),
                     }
                 }
-                *version = p.text_document.version;
-                self.schedule(&uri);
+                open.version = p.text_document.version;
+                self.seq += 1;
+                open.seq = self.seq;
+                drop(st);
+                self.texts.changed.notify_all();
             }
             notification::DidCloseTextDocument::METHOD => {
                 let Ok(p): Result<DidCloseTextDocumentParams, _> = Self::decode(n) else { return self.bad(n) };
                 let uri = p.text_document.uri;
-                self.texts.remove(&uri);
+                self.texts.lock().docs.remove(&uri);
                 self.docs.remove(&uri);
-                if let Ok(mut l) = self.latest.lock() {
-                    l.remove(&uri);
-                }
-                let _ = self.jobs.send(Job::Close(uri.clone()));
                 let params = PublishDiagnosticsParams { uri, diagnostics: Vec::new(), version: None };
                 self.send(Notification::new(notification::PublishDiagnostics::METHOD.into(), params).into());
+            }
+            notification::Cancel::METHOD => {
+                let Ok(p): Result<CancelParams, _> = Self::decode(n) else { return self.bad(n) };
+                let id = match p.id {
+                    NumberOrString::Number(n) => RequestId::from(n),
+                    NumberOrString::String(s) => RequestId::from(s),
+                };
+                self.inflight.cancel(&id);
             }
             _ => {}
         }
@@ -773,27 +1026,14 @@ impl Server {
         self.log(MessageType::WARNING, format!("opq lsp: ignored {} with invalid parameters", n.method));
     }
 
-    /// Hands the document's current text to the analysis thread; older jobs of it go stale.
-    fn schedule(&mut self, uri: &Uri) {
-        let Some((text, version)) = self.texts.get(uri) else { return };
-        self.seq += 1;
-        if let Ok(mut l) = self.latest.lock() {
-            l.insert(uri.clone(), self.seq);
-        }
-        let job = Job::Analyse { uri: uri.clone(), seq: self.seq, version: *version, text: text.clone() };
-        if self.jobs.send(job).is_err() {
-            self.log(MessageType::ERROR, "opq lsp: the analysis thread has stopped".into());
-        }
-    }
-
     /// Takes an analysis unless a newer version of its document (or its closing) made it stale.
     fn analysed(&mut self, a: Analysis) {
-        if !is_latest(&self.latest, &a.uri, a.seq) || !self.texts.contains_key(&a.uri) {
+        if !self.texts.is_latest(&a.uri, a.seq) {
             return;
         }
         match a.doc {
             Some(d) => {
-                self.docs.insert(a.uri.clone(), d);
+                self.docs.insert(a.uri.clone(), (a.seq, d));
             }
             None => {
                 self.docs.remove(&a.uri);
@@ -891,7 +1131,7 @@ mod tests {
     fn a_missing_objective_or_threshold_is_an_error_in_the_editor() {
         let base = "scenario s\nstates a b\nactions go\ninitial a\ntransitions {\n a go -> b\n b go -> b\n}\nobserve { a | b }\ntask F b\nsecret F a\n";
         let codes = |text: &str| -> Vec<diag::Code> {
-            diagnostics(&Doc::new(text.to_string(), 1)).iter().map(|d| d.code).collect()
+            diagnostics(&Doc::new(text.to_string())).iter().map(|d| d.code).collect()
         };
         assert_eq!(codes(base), [diag::Code::Objective, diag::Code::Threshold]);
         assert_eq!(codes(&format!("{base}objective opacity\nthresholds 0.5\n")), []);
@@ -900,25 +1140,27 @@ mod tests {
     #[test]
     fn variants_add_their_own_problems() {
         let src = "scenario g\ngrid 2 x 1\nstart 0\nregion A = 1\nsensor s binary covers 1\ntask F A\nsecret F A\nvariant v { without nothing }\n";
-        let d = diagnostics(&Doc::new(src.to_string(), 1));
+        let d = diagnostics(&Doc::new(src.to_string()));
         assert!(d.iter().any(|d| d.message.starts_with("in variant `v`: ") && d.code == diag::Code::Variant), "{d:?}");
     }
 
     #[test]
-    fn stale_analyses_are_dropped() {
-        let (jobs, inbox) = channel();
-        let latest: Latest = Arc::default();
+    fn a_burst_of_changes_is_analysed_once_in_its_newest_state() {
+        let texts = Texts::default();
         let uri: Uri = "file:///x.opq".parse().unwrap();
-        latest.lock().unwrap().insert(uri.clone(), 2);
-        let text = "scenario a\n".to_string();
-        jobs.send(Job::Analyse { uri: uri.clone(), seq: 1, version: 1, text: text.clone() }).unwrap();
-        jobs.send(Job::Analyse { uri: uri.clone(), seq: 2, version: 2, text }).unwrap();
-        drop(jobs);
+        let mut open = Open { text: Some(Text::new("scenario a\n")), version: 1, seq: 1, taken: 0 };
+        for v in 2..=5 {
+            let t = open.text.as_mut().unwrap();
+            t.replace(t.len()..t.len(), "// more\n");
+            (open.version, open.seq) = (v, v as u64);
+        }
+        texts.lock().docs.insert(uri.clone(), open);
         let mut got = Vec::new();
-        analyse_jobs(inbox, &latest, |a| {
-            got.push((a.seq, a.version));
+        analyse_jobs(&texts, |a| {
+            got.push((a.seq, a.version, a.doc.map(|d| d.text.clone())));
+            texts.close();
             true
         });
-        assert_eq!(got, vec![(2, 2)]);
+        assert_eq!(got, vec![(5, 5, Some(format!("scenario a\n{}", "// more\n".repeat(4))))]);
     }
 }
