@@ -10,7 +10,8 @@
 //! corpus (`examples/`, `tests/diagnostics/`, `tests/hostile/` and generated inputs). Each
 //! runs through parse → check (the base scenario and its variants) → rendered
 //! diagnostics (which must hold no control character) → LSP positions and the language
-//! server's features (hover, definition, completion, outline at odd positions), and small
+//! server's features (hover, definition, completion, outline at odd positions) and its
+//! ranged changes (against the same changes applied plainly), and small
 //! ones on through lowering, the product and the LP (`compile`, both solvers now and then,
 //! which must agree), the output formats, simulation and exact evaluation. `opq ltlf`'s route (formula → DFA) is fuzzed too.
 //!
@@ -317,6 +318,29 @@ fn run(input: &[u8], small: bool, salt: u64) {
             (0..6u64).map(|i| (((salt >> (8 * i)) % lines) as u32, ((salt >> (4 * i + 3)) % 90) as u32)).collect();
         let cut = src.char_indices().nth((salt % 97) as usize).map_or(src.len(), |(i, _)| i);
         opq::lsp::exercise(&[&src[..cut], src], &positions);
+    }
+    if salt % 5 == 2 {
+        // Ranged changes, as an editor sends them and as a hostile client does: random
+        // ranges, ends before starts, past the end of a line or of the text, between the
+        // halves of a surrogate pair; the server's text must be the plainly changed one.
+        let mut r = Rng(salt | 1);
+        let lines = src.lines().count() + 3;
+        let mut n = src.len().min(64);
+        while !src.is_char_boundary(n) {
+            n -= 1;
+        }
+        let head = &src[..n];
+        let pieces = ["", "x", "\n", "\r\n", "é", "😀", "ab\ncd", "\u{1b}", "states a b\n"];
+        let changes: Vec<opq::lsp::Change> = (0..r.range(1, 12))
+            .map(|_| {
+                let p = |r: &mut Rng| (r.below(lines) as u32, r.below(40) as u32);
+                let start = p(&mut r);
+                let end = if r.chance(0.3) { start } else { p(&mut r) };
+                let with = if r.chance(0.2) { head } else { *r.pick(&pieces) };
+                (start, end, with)
+            })
+            .collect();
+        opq::lsp::exercise_changes(src, &changes);
     }
     let (checked, diags) = pipeline::front_end(src, None);
     judge(src, &diags);
