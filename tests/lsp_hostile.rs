@@ -335,7 +335,7 @@ fn two_thousand_ranged_changes_of_a_big_document_are_applied_as_they_come() {
     let loop_time = t0.elapsed();
     // The request loop took the changes as they came: it answered in seconds (applying each
     // change to the whole text took minutes in a test build).
-    assert!(loop_time < Duration::from_secs(20), "the changes held the request loop for {loop_time:?}");
+    assert!(loop_time < Duration::from_secs(10), "the changes held the request loop for {loop_time:?}");
     s.wait_for("the diagnostics of the last version", |v| is_diagnostics(v) && v["params"]["version"] == 2002, |_| {});
     let id = s.send_request("textDocument/hover", hover);
     let h = s.response(id);
@@ -358,13 +358,15 @@ fn two_thousand_ranged_changes_of_a_big_document_are_applied_as_they_come() {
     }
 }
 
-/// A 2 MB scenario of 120,000 labels, each naming two states: 360,000 names to colour.
+/// A 2 MB scenario of 120,000 labels, each naming two states declared after all of them:
+/// 360,000 names to colour, and each use's declaration far down the file.
 fn many_labels() -> (String, usize) {
     let n = 120_000;
-    let mut text = SMALL.to_string();
+    let mut text = "scenario s\n".to_string();
     for i in 0..n {
         text.push_str(&format!("label l{i} = a b\n"));
     }
+    text.push_str(SMALL.split_once('\n').unwrap().1);
     (text, n)
 }
 
