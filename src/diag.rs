@@ -369,26 +369,55 @@ pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style)
 /// Lines longer than this (in bytes) are not drawn in a report.
 const MAX_SNIPPET_LINE: usize = 2000;
 
-/// The closest candidate by edit distance, for "did you mean" help lines.
+/// The most characters of a quoted excerpt (see [`excerpt`]).
+pub const EXCERPT_CHARS: usize = 60;
+
+/// `s` as a diagnostic may quote it: at most [`EXCERPT_CHARS`] characters (then `…`),
+/// control characters escaped. Whatever a file holds, a message shows only this much.
+pub fn excerpt(s: &str) -> String {
+    let mut cut = s.char_indices().nth(EXCERPT_CHARS).map_or(s, |(i, _)| &s[..i]).to_string();
+    if cut.len() < s.len() {
+        cut.push('…');
+    }
+    escape_controls(&cut).into_owned()
+}
+
+/// Names longer than this (in characters) get no suggestion: nobody mistypes them.
+const SUGGEST_MAX_CHARS: usize = 64;
+/// At most this many candidates are compared, so a suggestion costs the same however
+/// many names a file declares.
+const SUGGEST_MAX_CANDIDATES: usize = 10_000;
+
+/// The closest candidate by edit distance, for "did you mean" help lines. Bounded: long
+/// names get none, only the first [`SUGGEST_MAX_CANDIDATES`] candidates of a plausible
+/// length are compared, and each comparison is of at most [`SUGGEST_MAX_CHARS`] chars.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    if name.len() > 4 * SUGGEST_MAX_CHARS || name.chars().count() > SUGGEST_MAX_CHARS {
+        return None;
+    }
+    let name: Vec<char> = name.chars().collect();
     let limit = (name.len() / 3).max(1);
     candidates
         .into_iter()
-        .map(|c| (edit_distance(name, c), c))
+        .take(SUGGEST_MAX_CANDIDATES)
+        // A candidate whose length differs by more than the limit cannot be close.
+        .filter(|c| c.len() <= 4 * (name.len() + limit) && c.chars().count().abs_diff(name.len()) <= limit)
+        .map(|c| (edit_distance(&name, c), c))
         .filter(|(d, _)| *d <= limit)
         .min_by_key(|(d, c)| (*d, *c))
         .map(|(_, c)| c)
 }
 
-fn edit_distance(a: &str, b: &str) -> usize {
+fn edit_distance(a: &[char], b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();
     let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
+    let mut cur = vec![0; b.len() + 1];
+    for (i, ca) in a.iter().enumerate() {
+        cur[0] = i + 1;
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
         }
-        prev = cur;
+        std::mem::swap(&mut prev, &mut cur);
     }
     prev[b.len()]
 }
@@ -426,6 +455,24 @@ mod tests {
         let line = out.lines().find(|l| l.contains("states a a")).unwrap();
         let mark = out.lines().skip_while(|l| !l.contains("states a a")).nth(1).unwrap();
         assert_eq!(mark.rfind(['^', '|']), line.rfind('a'), "{out}");
+    }
+
+    #[test]
+    fn suggestions_are_bounded() {
+        assert_eq!(suggest("stat", ["state", "stop"]), Some("state"));
+        assert_eq!(suggest("zzzz", ["state"]), None);
+        let long = "x".repeat(10_000);
+        assert_eq!(suggest(&long, [long.as_str()]), None);
+        let many: Vec<String> = (0..50_000).map(|i| format!("name{i}")).collect();
+        assert_eq!(suggest("name4999x", many.iter().map(String::as_str)), Some("name4999"));
+    }
+
+    #[test]
+    fn excerpts_are_short_and_escaped() {
+        assert_eq!(excerpt("ab\u{1b}c"), "ab\\u{1b}c");
+        let e = excerpt(&"\0".repeat(1000));
+        assert!(e.ends_with('…') && e.len() < 60 * 6 + 4, "{e}");
+        assert!(!e.chars().any(|c| c.is_control()));
     }
 
     #[test]
