@@ -24,6 +24,12 @@ struct Cli {
     /// Print no warnings (errors are still printed).
     #[arg(long, global = true)]
     quiet: bool,
+    /// The most bytes opq reads from any one input file [default: 64 MiB for a scenario, 256 MiB for an imported model file or a policy file].
+    #[arg(long, global = true, value_name = "BYTES", value_parser = clap::value_parser!(u64).range(1..))]
+    max_input_bytes: Option<u64>,
+    /// A folder that imported model files may come from, besides the scenario's own (repeatable).
+    #[arg(long = "import-dir", global = true, value_name = "DIR")]
+    import_dirs: Vec<PathBuf>,
 }
 
 /// `--quiet`: warnings are not printed.
@@ -294,14 +300,21 @@ pub(crate) fn report(diags: &[Diagnostic], name: &str, source: &str) {
     output::report(diags, name, source);
 }
 
-/// Reads a scenario (or policy) file as UTF-8. Invalid UTF-8 is an `opq::io` error at the
-/// first bad byte, with its offset.
+/// Reads a scenario file as UTF-8, within its size limit (see [`crate::input`]).
+/// Invalid UTF-8 is an `opq::io` error at the first bad byte, with its offset.
 pub(crate) fn read(path: &Path) -> Result<String, i32> {
+    read_as(path, crate::input::Kind::Scenario)
+}
+
+/// Reads a policy file (`--policy`) as [`read`] reads a scenario.
+pub(crate) fn read_policy(path: &Path) -> Result<String, i32> {
+    read_as(path, crate::input::Kind::Policy)
+}
+
+fn read_as(path: &Path, kind: crate::input::Kind) -> Result<String, i32> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| {
-        let d = Diagnostic::error(Code::Io, format!("cannot read {}: {e}", diag::escape_controls(&name)))
-            .help("check the path and its permissions");
-        report(&[d], &name, "");
+    let bytes = crate::input::read_named(path, kind).map_err(|r| {
+        report(&[r.diagnostic(&name, kind)], &name, "");
         1
     })?;
     String::from_utf8(bytes).map_err(|e| {
@@ -420,6 +433,7 @@ pub fn main() -> i32 {
         }
     };
     output::set_quiet(cli.quiet);
+    crate::input::configure(crate::input::Settings { max_bytes: cli.max_input_bytes, import_dirs: cli.import_dirs });
     let code = run(cli.command);
     clear_progress();
     code
@@ -816,7 +830,7 @@ fn evaluate_command(
             ("uniform".to_string(), String::new(), vec![p])
         }
         (false, Some(path)) => {
-            let text = match read(path) {
+            let text = match read_policy(path) {
                 Ok(s) => s,
                 Err(code) => return code,
             };

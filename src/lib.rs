@@ -3,8 +3,8 @@
 //! The stages, in the order data flows through them: [`syntax`] → [`check`] →
 //! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
-//! [`cli`], [`report`], [`export`], [`import`], [`formatter`], [`lsp`] and [`sim`] sit
-//! on top. Each stage has its own data type and one entry function. Shared by the
+//! [`cli`], [`report`], [`export`], [`import`] (over [`input`]), [`formatter`], [`lsp`]
+//! and [`sim`] sit on top. Each stage has its own data type and one entry function. Shared by the
 //! stages: [`sparse`] (sparse LU and Markov-chain solves), [`limit`], [`output`],
 //! [`rng`], [`hash`], [`parallel`] and [`diag`].
 
@@ -16,6 +16,7 @@ pub mod export;
 pub mod formatter;
 pub mod hash;
 pub mod import;
+pub mod input;
 pub mod limit;
 pub mod lp;
 pub mod lsp;

@@ -24,7 +24,7 @@
 //! Lines starting with `#` and blank lines are skipped.
 
 use super::{Cx, ExplicitSpec};
-use crate::diag::{Code, Diagnostic, Span};
+use crate::diag::{Code, Diagnostic, Span, excerpt};
 use crate::syntax::ast::{Decl, DeclKind, PathLit};
 use std::collections::HashMap;
 
@@ -32,12 +32,33 @@ use std::collections::HashMap;
 /// `Err` holds the reason a file could not be read.
 #[derive(Clone, Debug, Default)]
 pub struct Files {
-    pub files: Vec<(String, Result<String, String>)>,
+    pub files: Vec<(String, Result<String, ImportError>)>,
 }
 
 impl Files {
-    pub fn get(&self, path: &str) -> Option<&Result<String, String>> {
+    pub fn get(&self, path: &str) -> Option<&Result<String, ImportError>> {
         self.files.iter().find(|(p, _)| p == path).map(|(_, r)| r)
+    }
+}
+
+/// Why an imported file was not read: the diagnostic's code, the reason (after
+/// "cannot read FILE: ") and what to do (a default help line when `None`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ImportError {
+    pub code: Code,
+    pub reason: String,
+    pub help: Option<String>,
+}
+
+impl From<String> for ImportError {
+    fn from(reason: String) -> Self {
+        ImportError { code: Code::Io, reason, help: None }
+    }
+}
+
+impl From<&str> for ImportError {
+    fn from(reason: &str) -> Self {
+        reason.to_string().into()
     }
 }
 
@@ -175,15 +196,19 @@ fn file_text<'a>(cx: &mut Cx, files: &'a Files, path: &PathLit) -> Option<&'a st
         Some(Ok(t)) => Some(t),
         Some(Err(e)) => {
             cx.push(
-                Diagnostic::error(Code::Io, format!("cannot read {}: {e}", path.value))
+                Diagnostic::error(e.code, format!("cannot read {}: {}", excerpt(&path.value), e.reason))
                     .at(path.span, "this file")
-                    .help("paths are relative to the scenario file; check the path and its permissions"),
+                    .help(
+                        e.help
+                            .as_deref()
+                            .unwrap_or("paths are relative to the scenario file; check the path and its permissions"),
+                    ),
             );
             None
         }
         None => {
             cx.push(
-                Diagnostic::error(Code::Io, format!("{} was not read", path.value))
+                Diagnostic::error(Code::Io, format!("{} was not read", excerpt(&path.value)))
                     .at(path.span, "this file")
                     .help("imported models are read by `opq compile`, `check`, `export`, `simulate` and `evaluate`"),
             );

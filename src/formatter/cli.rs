@@ -23,19 +23,32 @@ pub fn run(files: &[PathBuf], check: bool) -> i32 {
     let inputs: Vec<Option<&PathBuf>> = if files.is_empty() { vec![None] } else { files.iter().map(Some).collect() };
     for path in inputs {
         let name = path.map_or("<stdin>".to_string(), |p| p.display().to_string());
-        let source = match path {
-            Some(p) => std::fs::read_to_string(p),
+        let kind = crate::input::Kind::Scenario;
+        let bytes = match path {
+            Some(p) => crate::input::read_named(p, kind),
             None => {
-                let mut s = String::new();
-                std::io::stdin().read_to_string(&mut s).map(|_| s)
+                let limit = crate::input::settings().limit(kind);
+                let mut b = Vec::new();
+                match std::io::stdin().lock().take(limit.saturating_add(1)).read_to_end(&mut b) {
+                    Ok(n) if n as u64 > limit => {
+                        Err(crate::input::Refusal::TooLarge { size: n as u64, limit, at_least: true })
+                    }
+                    Ok(_) => Ok(b),
+                    Err(e) => Err(crate::input::Refusal::Io(e)),
+                }
             }
         };
-        let source = match source {
-            Ok(s) => s,
-            Err(e) => {
-                let d = Diagnostic::error(Code::Io, format!("cannot read {name}: {e}"))
-                    .help("check the path and its permissions (and that the file is UTF-8)");
+        let source = match bytes.map(String::from_utf8) {
+            Ok(Ok(s)) => s,
+            Ok(Err(_)) => {
+                let d = Diagnostic::error(Code::Io, format!("cannot read {name}: it is not valid UTF-8"))
+                    .help("opq reads scenarios as UTF-8: re-save the file as UTF-8");
                 report(&d, &name, "");
+                status = 1;
+                continue;
+            }
+            Err(r) => {
+                report(&r.diagnostic(&name, kind), &name, "");
                 status = 1;
                 continue;
             }

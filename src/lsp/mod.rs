@@ -617,6 +617,7 @@ impl Server {
                             error(&req, ErrorCode::InvalidRequest, "the server is initialized already".into())
                         } else {
                             initialized = true;
+                            crate::import::allow_editor_dirs(&req.params);
                             let result = serde_json::json!({
                                 "capabilities": capabilities(),
                                 "serverInfo": { "name": "opq", "version": env!("CARGO_PKG_VERSION") },

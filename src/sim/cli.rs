@@ -2,7 +2,7 @@
 //! [`super::load`]) simulated on the MDP and compared with their exact evaluation.
 
 use super::{Model, Simulator, load, output};
-use crate::cli::{read, report};
+use crate::cli::{read, read_policy, report};
 use crate::diag::{Code, Diagnostic};
 use crate::pipeline;
 use crate::syntax::ast::Objective;
@@ -34,7 +34,7 @@ pub fn simulate_policy_file(
         }
     };
     report(&warnings, &name, &src);
-    let text = match read(policy) {
+    let text = match read_policy(policy) {
         Ok(s) => s,
         Err(code) => return code,
     };
