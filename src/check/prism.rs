@@ -90,12 +90,15 @@ impl<'a> Reader<'a> {
         Reader { path, errors: Vec::new(), dropped: 0 }
     }
     fn error(&mut self, line: usize, col: usize, msg: impl std::fmt::Display, help: &str) {
+        self.coded(Code::Import, line, col, msg, help);
+    }
+    fn coded(&mut self, code: Code, line: usize, col: usize, msg: impl std::fmt::Display, help: &str) {
         if self.errors.len() >= MAX_PER_FILE {
             self.dropped += 1;
             return;
         }
         self.errors.push(
-            Diagnostic::error(Code::Import, format!("{}:{line}:{col}: {msg}", self.path.value))
+            Diagnostic::error(code, format!("{}:{line}:{col}: {msg}", excerpt(&self.path.value)))
                 .at(self.path.span, "in this file")
                 .help(help.to_string()),
         );
@@ -107,9 +110,12 @@ impl<'a> Reader<'a> {
         }
         if self.dropped > 0 {
             cx.push(
-                Diagnostic::error(Code::Import, format!("{}: {} more malformed lines", self.path.value, self.dropped))
-                    .at(self.path.span, "in this file")
-                    .help("fix the lines above first; the file may not be in the expected format at all"),
+                Diagnostic::error(
+                    Code::Import,
+                    format!("{}: {} more malformed lines", excerpt(&self.path.value), self.dropped),
+                )
+                .at(self.path.span, "in this file")
+                .help("fix the lines above first; the file may not be in the expected format at all"),
             );
         }
         ok
@@ -161,7 +167,7 @@ fn index(r: &mut Reader, line: usize, (col, f): (usize, &str), what: &str, below
             None
         }
         Err(_) => {
-            r.error(line, col, format!("expected {what}, found `{f}`"), "indices are whole numbers from 0");
+            r.error(line, col, format!("expected {what}, found `{}`", excerpt(f)), "indices are whole numbers from 0");
             None
         }
     }
@@ -174,7 +180,7 @@ fn probability(r: &mut Reader, line: usize, (col, f): (usize, &str)) -> Option<f
             r.error(
                 line,
                 col,
-                format!("probability {f} is not in (0, 1]"),
+                format!("probability {} is not in (0, 1]", excerpt(f)),
                 "a transition's probability is a positive number at most 1",
             );
             None
@@ -183,7 +189,7 @@ fn probability(r: &mut Reader, line: usize, (col, f): (usize, &str)) -> Option<f
             r.error(
                 line,
                 col,
-                format!("expected a probability, found `{f}`"),
+                format!("expected a probability, found `{}`", excerpt(f)),
                 "write probabilities as decimals, such as 0.5 or 5e-1",
             );
             None
@@ -240,14 +246,15 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
             r.error(
                 hl,
                 1,
-                format!("expected `STATES CHOICES TRANSITIONS`, found `{}`", header.trim()),
+                format!("expected `STATES CHOICES TRANSITIONS`, found `{}`", excerpt(header.trim())),
                 "the first line of an MDP's .tra file is `n c m`; a POMDP's is not supported",
             );
             return None;
         }
     };
     if n > MAX_STATES {
-        r.error(
+        r.coded(
+            Code::Limit,
             hl,
             1,
             format!("the header announces {n} states, more than the {MAX_STATES} opq imports"),
@@ -290,7 +297,11 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
                     r.error(
                         ln,
                         rest[2.min(rest.len() - 1)].0,
-                        format!("choice {k} of state {s} has two actions, `{}` and `{name}`", c.1),
+                        format!(
+                            "choice {k} of state {s} has two actions, `{}` and `{}`",
+                            excerpt(&c.1),
+                            excerpt(&name)
+                        ),
                         "every transition of one choice carries the same action",
                     );
                 } else if c.2.iter().any(|e| e.0 == t) {
@@ -343,6 +354,31 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
             "fix the count in the first line",
         );
     }
+    // The header's count of states sizes the tables of every later stage, so it must be
+    // backed by the data: every state appears in a transition, as a source or a target.
+    let mut seen: Vec<u32> = Vec::new();
+    for (s, _, succ, _) in &choices {
+        seen.push(*s);
+        seen.extend(succ.iter().map(|e| e.0));
+    }
+    seen.sort_unstable();
+    seen.dedup();
+    if seen.len() < n {
+        let missing = seen.iter().enumerate().find(|&(i, &s)| i as u32 != s).map_or(seen.len(), |(i, _)| i);
+        if r.errors.is_empty() {
+            r.error(
+                hl,
+                1,
+                format!(
+                    "the header announces {n} states, but the transitions mention only {} of them (state {missing} is in none)",
+                    seen.len()
+                ),
+                "every state appears in a transition, as a source or a target; fix the count in the first line",
+            );
+        }
+        return None;
+    }
+    drop(seen);
     // A dropped line would make its choice's sum wrong too: report the line alone.
     let clean = r.errors.is_empty();
     for (s, a, succ, ln) in choices.iter().filter(|_| clean) {
@@ -351,7 +387,7 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
             r.error(
                 *ln,
                 1,
-                format!("the probabilities of choice `{a}` of state {s} sum to {sum}, not 1"),
+                format!("the probabilities of choice `{}` of state {s} sum to {sum}, not 1", excerpt(a)),
                 "the transitions of each choice must sum to 1 (within 1e-9)",
             );
         }
@@ -383,7 +419,7 @@ fn labels(r: &mut Reader, text: &str, n: usize) -> Option<(Vec<String>, Vec<Vec<
             r.error(
                 hl,
                 col,
-                format!("expected `INDEX=\"NAME\"`, found `{f}`"),
+                format!("expected `INDEX=\"NAME\"`, found `{}`", excerpt(f)),
                 "the first line declares the labels: `0=\"init\" 1=\"deadlock\" 2=\"goal\"`",
             );
             continue;
@@ -410,7 +446,7 @@ fn labels(r: &mut Reader, text: &str, n: usize) -> Option<(Vec<String>, Vec<Vec<
             r.error(
                 ln,
                 1,
-                format!("expected `STATE: LABELS`, found `{}`", l.trim()),
+                format!("expected `STATE: LABELS`, found `{}`", excerpt(l.trim())),
                 "each line gives a state and the indices of its labels, e.g. `3: 2 4`",
             );
             continue;
@@ -434,7 +470,7 @@ fn labels(r: &mut Reader, text: &str, n: usize) -> Option<(Vec<String>, Vec<Vec<
                 None => r.error(
                     ln,
                     off + col,
-                    format!("`{f}` is not a label index of the first line"),
+                    format!("`{}` is not a label index of the first line", excerpt(f)),
                     "use the indices the first line declares",
                 ),
             }
@@ -452,7 +488,12 @@ fn state_names(r: &mut Reader, text: &str, n: usize) -> Option<Vec<String>> {
     };
     let h = header.trim();
     let Some(vars) = h.strip_prefix('(').and_then(|x| x.strip_suffix(')')) else {
-        r.error(hl, 1, format!("expected `(VARIABLES)`, found `{h}`"), "the first line lists the variables: `(x,y)`");
+        r.error(
+            hl,
+            1,
+            format!("expected `(VARIABLES)`, found `{}`", excerpt(h)),
+            "the first line lists the variables: `(x,y)`",
+        );
         return None;
     };
     let vars: Vec<&str> = vars.split(',').map(str::trim).collect();
@@ -466,7 +507,7 @@ fn state_names(r: &mut Reader, text: &str, n: usize) -> Option<Vec<String>> {
             r.error(
                 ln,
                 1,
-                format!("expected `INDEX:(VALUES)`, found `{}`", l.trim()),
+                format!("expected `INDEX:(VALUES)`, found `{}`", excerpt(l.trim())),
                 "each line gives a state's index and its values, e.g. `3:(1,0)`",
             );
             continue;
@@ -511,7 +552,7 @@ fn pairs<'t>(r: &mut Reader, text: &'t str, n: usize, what: &str) -> Vec<(u32, &
             r.error(
                 ln,
                 1,
-                format!("expected `STATE {what}`, found `{}`", l.trim()),
+                format!("expected `STATE {what}`, found `{}`", excerpt(l.trim())),
                 &format!("one state per line: its index and its {what}"),
             );
             continue;
@@ -601,7 +642,7 @@ pub(super) fn check(d: &Decl, files: &Files, cx: &mut Cx) -> Option<ExplicitSpec
             r.error(
                 ln,
                 1,
-                format!("state {s} has a second choice with action `{a}` (the first is on line {first})"),
+                format!("state {s} has a second choice with action `{}` (the first is on line {first})", excerpt(&a)),
                 "opq needs the choices of a state to carry distinct actions; rename one",
             );
             continue;
@@ -688,7 +729,7 @@ pub(super) fn check(d: &Decl, files: &Files, cx: &mut Cx) -> Option<ExplicitSpec
             [s] => vec![(*s, 1.0)],
             _ => {
                 cx.push(
-                    Diagnostic::error(Code::Import, format!("{}: {} states carry the label \"init\"; opq needs one", labels_path.value, init_states.len()))
+                    Diagnostic::error(Code::Import, format!("{}: {} states carry the label \"init\"; opq needs one", excerpt(&labels_path.value), init_states.len()))
                         .at(labels_path.span, "in this file")
                         .help("label exactly one state \"init\", or give the initial distribution with `initial \"m.init\"` (lines `STATE PROBABILITY`)"),
                 );
@@ -702,7 +743,7 @@ pub(super) fn check(d: &Decl, files: &Files, cx: &mut Cx) -> Option<ExplicitSpec
     for (n, what) in names.iter().map(|n| (n, "a state")).chain(label_names.iter().map(|l| (l, "a label"))) {
         if let Some(prev) = seen_names.insert(n.as_str(), what) {
             cx.push(
-                Diagnostic::error(Code::DuplicateName, format!("`{n}` names both {prev} and {what} of the imported model"))
+                Diagnostic::error(Code::DuplicateName, format!("`{}` names both {prev} and {what} of the imported model", excerpt(n)))
                     .at(path.span, "imported here")
                     .help("state names (from the .sta file, or `stateN`) and labels are propositions of one namespace; rename the label"),
             );
