@@ -825,7 +825,7 @@ fn evaluate_command(
                 threshold_text: None,
                 recorded_value: None,
                 recorded_task_probability: None,
-                dist,
+                dist: load::Rows::from_dense(dist),
             };
             ("uniform".to_string(), String::new(), vec![p])
         }

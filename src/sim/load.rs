@@ -6,20 +6,61 @@
 //! malformed JSON (with its line and column), an unknown state or action, an action not
 //! enabled at its state, probabilities outside [0, 1] or not summing to 1 (within 1e-6),
 //! a state given twice, and a state the policy reaches but does not cover.
+//!
+//! What is built is bounded by the file, not the product: the file's size is bounded
+//! before it is read ([`crate::input`]), its results ([`MAX_RESULTS`]) and each result's
+//! rows (one per product state at most) are counted while they are parsed and refused
+//! past their bound with `opq::limit`, and a policy is kept as its rows ([`Rows`]), not
+//! as a table over every product state.
 
 use super::Model;
 use crate::diag::{Code, Diagnostic, Span, suggest};
 use crate::product::{ProductMdp, START, STOP, TOP};
 use crate::report::knowledge::{MemoryNames, SecretKnowledge, letter_name};
 use serde::Deserialize;
-use serde::de::{MapAccess, Visitor};
+use serde::de::{DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use serde_json::value::RawValue;
-use std::cell::OnceCell;
-use std::collections::HashMap;
+use std::cell::{Cell, OnceCell};
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write;
 
 /// Probabilities of a row must sum to 1 within this.
 pub const SUM_TOLERANCE: f64 = 1e-6;
+
+/// The most results (policies) a policy file may hold: `opq compile` writes one per
+/// threshold.
+pub const MAX_RESULTS: usize = 10_000;
+
+/// A policy as its rows: `(product state, [(choice, probability)])`, sorted by state. As
+/// large as the file that gave it, not as the product.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Rows(Vec<(u32, Vec<(u32, f64)>)>);
+
+impl Rows {
+    /// The rows of a dense table (the states with an empty distribution left out).
+    pub fn from_dense(dist: Vec<Vec<(u32, f64)>>) -> Rows {
+        Rows(dist.into_iter().enumerate().filter(|(_, d)| !d.is_empty()).map(|(v, d)| (v as u32, d)).collect())
+    }
+
+    /// The dense table over `n` product states that the simulator takes.
+    pub fn dense(&self, n: usize) -> Result<Vec<Vec<(u32, f64)>>, String> {
+        let mut out = Vec::new();
+        crate::limit::reserve(&mut out, n, "the policy's table").map_err(|e| e.message())?;
+        out.resize_with(n, Vec::new);
+        for (v, d) in &self.0 {
+            if let Some(slot) = out.get_mut(*v as usize) {
+                slot.clone_from(d);
+            }
+        }
+        Ok(out)
+    }
+}
+
+impl crate::policy::evaluate::Distribution for Rows {
+    fn at(&self, v: u32) -> &[(u32, f64)] {
+        self.0.binary_search_by_key(&v, |r| r.0).map_or(&[], |i| self.0[i].1.as_slice())
+    }
+}
 
 /// One policy of the file, mapped to product states and choices.
 #[derive(Clone, Debug)]
@@ -30,8 +71,9 @@ pub struct LoadedPolicy {
     /// The values the file says the policy has (`value`, `task_probability`), if any.
     pub recorded_value: Option<f64>,
     pub recorded_task_probability: Option<f64>,
-    /// `dist[v] = [(choice, probability)]`, as `policy::evaluate::evaluate` takes it.
-    pub dist: Vec<Vec<(u32, f64)>>,
+    /// The distribution at each product state the file gives, as
+    /// `policy::evaluate::evaluate` takes it.
+    pub dist: Rows,
 }
 
 impl LoadedPolicy {
@@ -55,8 +97,9 @@ struct FileJson<'a> {
     scenario: Option<String>,
     #[serde(default)]
     objective: Option<String>,
+    /// Read one by one ([`bounded_list`]), so that their number is bounded.
     #[serde(borrow)]
-    results: Vec<ResultJson<'a>>,
+    results: &'a RawValue,
 }
 
 #[derive(Deserialize)]
@@ -69,9 +112,73 @@ struct ResultJson<'a> {
     value: Option<f64>,
     #[serde(default)]
     task_probability: Option<f64>,
-    /// Rows are read one by one, so that each error points into its row.
+    /// Rows are read one by one, so that each error points into its row, and their
+    /// number is bounded ([`bounded_list`]).
     #[serde(borrow)]
-    policy: Vec<&'a RawValue>,
+    policy: &'a RawValue,
+}
+
+/// A JSON list read as its items, unparsed; past `max` items the read stops and
+/// `exceeded` is set, so that a file cannot make a list larger than opq can use.
+struct BoundedList<'c> {
+    max: usize,
+    exceeded: &'c Cell<bool>,
+}
+
+impl<'de> DeserializeSeed<'de> for BoundedList<'_> {
+    type Value = Vec<&'de RawValue>;
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for BoundedList<'_> {
+    type Value = Vec<&'de RawValue>;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a sequence")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        let mut v = Vec::new();
+        while let Some(item) = seq.next_element::<&'de RawValue>()? {
+            if v.len() == self.max {
+                self.exceeded.set(true);
+                return Err(serde::de::Error::custom(format!("more than {} items", self.max)));
+            }
+            v.push(item);
+        }
+        Ok(v)
+    }
+}
+
+/// The items of the list `raw` (a part of `text`), at most `max` of them; `what` names
+/// them in the diagnostics ("results", "rows").
+fn bounded_list<'a>(
+    text: &str,
+    raw: &'a RawValue,
+    max: usize,
+    at: &str,
+    what: &str,
+) -> Result<Vec<&'a RawValue>, Diagnostic> {
+    let exceeded = Cell::new(false);
+    let mut de = serde_json::Deserializer::from_str(raw.get());
+    BoundedList { max, exceeded: &exceeded }.deserialize(&mut de).map_err(|e| {
+        if exceeded.get() {
+            Diagnostic::error(
+                Code::Limit,
+                format!("{at} has more than {} {what}, more than opq can use here", crate::limit::group(max as u64)),
+            )
+            .at(span_of(text, raw), "this list")
+            .help(match what {
+                "results" => "a policy file holds one result per threshold, as `opq compile --format json` writes it; split the file".to_string(),
+                _ => "a result has one row per state of the product MDP at most; check that the file was written for this scenario".to_string(),
+            })
+        } else {
+            let (m, span) = json_error(text, raw, &e);
+            policy_error(format!("{at}: `{what}` is not a list: {m}"))
+                .at(span, "here")
+                .help("a policy file is the JSON that `opq compile --format json` writes")
+        }
+    })
 }
 
 /// A row: the MDP state by name, the memory by numbers (`task_state`, `opaque_state`),
@@ -386,7 +493,8 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
             format!("the policy file was written for scenario `{name}`, not `{}`", m.checked.name),
         ));
     }
-    if file.results.is_empty() {
+    let results = bounded_list(text, file.results, MAX_RESULTS, "the policy file", "results").map_err(|d| vec![d])?;
+    if results.is_empty() {
         return Err(vec![policy_error("the policy file holds no results").help(
             "a policy file is the JSON that `opq compile --format json` writes, with one policy per threshold",
         )]);
@@ -415,17 +523,37 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
 
     let mut errors = Vec::new();
     let mut policies = Vec::new();
-    let many = file.results.len() > 1;
-    for (ri, res) in file.results.iter().enumerate() {
+    let many = results.len() > 1;
+    for (ri, &raw_res) in results.iter().enumerate() {
+        let res: ResultJson = match serde_json::from_str(raw_res.get()) {
+            Ok(r) => r,
+            Err(e) => {
+                let (msg, span) = json_error(text, raw_res, &e);
+                errors.push(policy_error(format!("result {}: {msg}", ri + 1)).at(span, "in this result").help(
+                    "a result has `policy` (its rows) and may have `threshold`, `threshold_text`, `value` and `task_probability`",
+                ));
+                continue;
+            }
+        };
         let which = match (many, res.threshold) {
             (_, Some(t)) => format!("threshold {}", crate::check::fmt_num(t)),
             (true, None) => format!("result {}", ri + 1),
             (false, None) => "the policy".into(),
         };
-        let mut dist: Vec<Vec<(u32, f64)>> = vec![Vec::new(); p.n_states()];
-        let mut given = vec![false; p.n_states()];
+        // One row per product state at most; the start state's may be left out.
+        let rows = match bounded_list(text, res.policy, p.n_states(), &which, "rows") {
+            Ok(r) => r,
+            Err(d) => {
+                errors.push(d);
+                continue;
+            }
+        };
+        // The rows given, by product state: as many as the file has, never a table
+        // over every product state.
+        let mut dist: HashMap<u32, Vec<(u32, f64)>> = HashMap::new();
+        let mut given: HashSet<u32> = HashSet::new();
         let errors_before = errors.len();
-        for (ji, &raw_row) in res.policy.iter().enumerate() {
+        for (ji, &raw_row) in rows.iter().enumerate() {
             let row_span = span_of(text, raw_row);
             let row: RowJson = match serde_json::from_str(raw_row.get()) {
                 Ok(r) => r,
@@ -554,7 +682,7 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
                     continue;
                 }
             };
-            if std::mem::replace(&mut given[v as usize], true) {
+            if !given.insert(v) {
                 errors.push(
                     policy_error(format!("{at}: the state {} is given twice", describe(v)))
                         .at(row_span, "the second row for it")
@@ -649,28 +777,31 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
             acts.retain(|x| x.1 > 0.0);
             acts.iter_mut().for_each(|x| x.1 /= sum);
             acts.sort_by_key(|x| x.0);
-            dist[v as usize] = acts;
+            if !acts.is_empty() {
+                dist.insert(v, acts);
+            }
         }
         // The start state has a single choice: a file may leave it out.
-        let v0 = ProductMdp::INITIAL as usize;
-        if dist[v0].is_empty() && !given[v0] {
-            dist[v0] = p.choices(ProductMdp::INITIAL).map(|c| (c as u32, 1.0)).collect();
+        let v0 = ProductMdp::INITIAL;
+        if !given.contains(&v0) {
+            dist.insert(v0, p.choices(v0).map(|c| (c as u32, 1.0)).collect());
         }
+        drop(given);
         if errors.len() == errors_before {
-            // Every state the policy reaches must be covered.
-            let mut seen = vec![false; p.n_states()];
-            let mut stack = vec![ProductMdp::INITIAL];
-            seen[v0] = true;
+            // Every state the policy reaches must be covered. The search stops at the
+            // states without a row, so it is as large as the rows.
+            let mut seen: HashSet<u32> = HashSet::from([v0]);
+            let mut stack = vec![v0];
             let mut uncovered = Vec::new();
             while let Some(v) = stack.pop() {
-                if dist[v as usize].is_empty() {
+                let Some(d) = dist.get(&v) else {
                     uncovered.push(v);
                     continue;
-                }
-                for &(c, _) in &dist[v as usize] {
+                };
+                for &(c, _) in d {
                     for e in p.succs(c as usize) {
                         let t = p.succ_target[e];
-                        if p.succ_prob[e] > 0.0 && !std::mem::replace(&mut seen[t as usize], true) {
+                        if p.succ_prob[e] > 0.0 && seen.insert(t) {
                             stack.push(t);
                         }
                     }
@@ -701,7 +832,11 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
             threshold_text,
             recorded_value: res.value,
             recorded_task_probability: res.task_probability,
-            dist,
+            dist: {
+                let mut rows: Vec<(u32, Vec<(u32, f64)>)> = dist.into_iter().collect();
+                rows.sort_unstable_by_key(|r| r.0);
+                Rows(rows)
+            },
         });
     }
     if errors.is_empty() {

@@ -828,7 +828,7 @@ pub fn simulate_loaded(
     seed: u64,
 ) -> Result<Report, String> {
     let exact = crate::policy::evaluate::evaluate(product, &policy.dist)?;
-    let outcome = sim.run_parallel(&policy.dist, runs, seed, 0)?;
+    let outcome = sim.run_parallel(&policy.dist.dense(product.n_states())?, runs, seed, 0)?;
     let (value, exact_value) = match objective {
         Objective::Opacity => (outcome.opaque, exact.opacity),
         Objective::Transparency => (runs - outcome.opaque, exact.transparency),
