@@ -308,7 +308,10 @@ fn escape_with_map(s: &str) -> (std::borrow::Cow<'_, str>, Vec<(usize, usize)>) 
 /// Renders diagnostics as miette reports, one after another. Control characters of the
 /// source, the file name and the messages are escaped (see [`escape_controls`]).
 pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style) -> String {
-    let (shown, map) = escape_with_map(source);
+    // Only a snippet needs the source: when none is drawn (every span is on a line too
+    // long to draw), a source of megabytes is not escaped for nothing.
+    let draws = diags.iter().flat_map(|d| d.primary.iter().chain(&d.secondary)).any(|(s, _)| !on_long_line(source, s));
+    let (shown, map) = if draws { escape_with_map(source) } else { (std::borrow::Cow::Borrowed(""), Vec::new()) };
     // A byte offset of `source` in `shown`: after the escapes of the characters before it.
     let moved = |off: usize| {
         let k = map.partition_point(|&(at, _)| at < off);
@@ -333,12 +336,7 @@ pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style)
     for d in diags {
         // miette cannot draw a snippet of a very long line (it pads with the column as a
         // width, which panics past 65535); say where instead of drawing it.
-        let long = |s: &Span| {
-            let start = s.start.min(source.len());
-            let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
-            let line_end = source[start..].find('\n').map_or(source.len(), |i| start + i);
-            line_end - line_start > MAX_SNIPPET_LINE
-        };
+        let long = |s: &Span| on_long_line(source, s);
         let placed;
         let d = if d.primary.iter().chain(&d.secondary).any(|(s, _)| long(s)) {
             let at = |s: &Span| {
@@ -368,6 +366,14 @@ pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style)
         let _ = handler.render_report(&mut out, &r);
     }
     out
+}
+
+/// Whether the span starts on a line too long to draw (see [`MAX_SNIPPET_LINE`]).
+fn on_long_line(source: &str, s: &Span) -> bool {
+    let start = s.start.min(source.len());
+    let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = source[start..].find('\n').map_or(source.len(), |i| start + i);
+    line_end - line_start > MAX_SNIPPET_LINE
 }
 
 /// Lines longer than this (in bytes) are not drawn in a report.

@@ -650,14 +650,15 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     let found = if at_end {
         "the end of the file".to_string()
     } else if !word.is_empty() {
-        format!("`{word}`")
+        // A word may be megabytes long: quote the start of it.
+        format!("`{}`", crate::diag::excerpt(word))
     } else {
         let c = source[pos..].chars().next().unwrap_or(' ');
         format!("`{c}`")
     };
     let prev = previous_token(source, pos);
     let message = match prev {
-        Some(prev) => format!("expected {expected} after `{prev}`, found {found}"),
+        Some(prev) => format!("expected {expected} after `{}`, found {found}", crate::diag::excerpt(prev)),
         None => format!("expected {expected}, found {found}"),
     };
     let len = if at_end { 0 } else { word.len().max(source[pos..].chars().next().map_or(0, char::len_utf8)) };
@@ -684,9 +685,10 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
         d = d.help(format!("`{word}` is a keyword of the language and cannot be used as a name; rename it"));
     } else if let Some((b, open, close)) = unclosed {
         let line = source[..b].matches('\n').count() + 1;
-        d = d
-            .also(Span::new(b, b + 1), "opened here")
-            .help(format!("the `{open}` on line {line} is never closed: add `{close}` before `{word}`"));
+        d = d.also(Span::new(b, b + 1), "opened here").help(format!(
+            "the `{open}` on line {line} is never closed: add `{close}` before `{}`",
+            crate::diag::excerpt(word)
+        ));
     } else if unfinished {
         let form = current_declaration(source, pos).and_then(|k| FORMS.iter().find(|(f, _)| *f == k));
         d = d.help(match form {
