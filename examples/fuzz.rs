@@ -12,7 +12,10 @@
 //! diagnostics (which must hold no control character) → LSP positions and the language
 //! server's features (hover, definition, completion, outline at odd positions), and small
 //! ones on through lowering, the product and the LP (`compile`, both solvers now and then,
-//! which must agree), the output formats, simulation and exact evaluation. `opq ltlf`'s route (formula → DFA) is fuzzed too.
+//! which must agree), the output formats, simulation and exact evaluation. `opq ltlf`'s route (formula → DFA) is fuzzed too,
+//! and so are imports (the input's bytes as a `.tra` or `.lab` file, whose diagnostics
+//! must quote only an excerpt) and policy files (the input as a policy of the running
+//! example, loaded and evaluated).
 //!
 //! The work runs in a child process (this same program with `--worker`), which writes
 //! each input to `OUT/current.opq` before running it. A panic is caught in the child
@@ -318,6 +321,12 @@ fn run(input: &[u8], small: bool, salt: u64) {
         let cut = src.char_indices().nth((salt % 97) as usize).map_or(src.len(), |(i, _)| i);
         opq::lsp::exercise(&[&src[..cut], src], &positions);
     }
+    if salt % 13 == 2 {
+        imports(input, salt);
+    }
+    if salt % 13 == 3 {
+        policy_file(src);
+    }
     let (checked, diags) = pipeline::front_end(src, None);
     judge(src, &diags);
     let Some(checked) = checked else { return };
@@ -374,6 +383,44 @@ fn run(input: &[u8], small: bool, salt: u64) {
             );
         }
     }
+}
+
+/// The input's bytes as the imported `.tra` (or `.lab`) file of a fixed scenario: the
+/// checker reads it into a model or reports it, quoting no more than an excerpt.
+fn imports(input: &[u8], salt: u64) {
+    const SRC: &str = "scenario f\nmodel prism \"m.tra\" labels \"m.lab\"\ntask F goal\nsecret F goal\n";
+    const TRA: &str = "2 2 3\n0 0 1 0.5 go\n0 0 0 0.5 go\n0 1 1 1 jump\n";
+    const LAB: &str = "0=\"init\" 1=\"deadlock\" 2=\"goal\"\n0: 0\n1: 2\n";
+    let text = String::from_utf8_lossy(input).into_owned();
+    let (tra, lab) = if salt % 2 == 0 { (text, LAB.to_string()) } else { (TRA.to_string(), text) };
+    let files = pipeline::Files { files: vec![("m.tra".into(), Ok(tra)), ("m.lab".into(), Ok(lab))] };
+    let (_, diags) = pipeline::front_end_with(SRC, None, &files);
+    judge(SRC, &diags);
+    for d in &diags {
+        assert!(d.message.len() < 1000, "a diagnostic quotes too much of an imported file: {} bytes", d.message.len());
+    }
+}
+
+/// The input as a policy file for the running example (compiled once).
+fn policy_file(src: &str) {
+    thread_local! {
+        static COMPILED: Option<opq::pipeline::Compiled> = {
+            let s = include_str!("running_example.opq");
+            pipeline::compile(s, &Options::default()).ok().map(|c| c.0)
+        };
+    }
+    COMPILED.with(|c| {
+        let Some(c) = c else { return };
+        match opq::sim::load::load(src, &opq::sim::Model::of_compiled(c)) {
+            Ok((f, w)) => {
+                judge(src, &w);
+                for p in f.policies.iter().take(3) {
+                    let _ = opq::policy::evaluate::evaluate(&c.product, &p.dist);
+                }
+            }
+            Err(d) => judge(src, &d),
+        }
+    });
 }
 
 /// Every diagnostic renders, with no control character reaching the terminal, and its
