@@ -392,7 +392,7 @@ fn imports(input: &[u8], salt: u64) {
     const TRA: &str = "2 2 3\n0 0 1 0.5 go\n0 0 0 0.5 go\n0 1 1 1 jump\n";
     const LAB: &str = "0=\"init\" 1=\"deadlock\" 2=\"goal\"\n0: 0\n1: 2\n";
     let text = String::from_utf8_lossy(input).into_owned();
-    let (tra, lab) = if salt % 2 == 0 { (text, LAB.to_string()) } else { (TRA.to_string(), text) };
+    let (tra, lab) = if salt.is_multiple_of(2) { (text, LAB.to_string()) } else { (TRA.to_string(), text) };
     let files = pipeline::Files { files: vec![("m.tra".into(), Ok(tra)), ("m.lab".into(), Ok(lab))] };
     let (_, diags) = pipeline::front_end_with(SRC, None, &files);
     judge(SRC, &diags);
