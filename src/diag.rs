@@ -118,10 +118,14 @@ codes! {
         "Warning: every play is opaque, or every play is transparent, whatever the policy. So every policy has the same value under this observer and the objective decides nothing. The message gives the reason: for example no move is ever observed, or the secret has one outcome on every play, or the observer tells the outcome from every observation word. Choose another observer (`observer clock | changes | events`), other sensors or another secret.";
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
+    ImportOutside => "opq::import-outside",
+        "An imported file lies outside the folders imports may come from. A scenario's `model prism \"m.tra\" ...` reads files from the scenario's own folder and below, once `..` and symbolic links are resolved, so that a scenario from elsewhere cannot make opq read (and quote) any file on the machine. Move the file next to the scenario, or allow its folder explicitly: `--import-dir DIR` on the command line (repeatable), or the language server's `importDirs` initialization option in an editor.";
+    NotAFile => "opq::not-a-file",
+        "An imported path is not a regular file. opq reads imported models only from regular files: a FIFO could block it forever, a device (`/dev/zero`, `/dev/stdin`) never ends or belongs to someone else, a folder holds no model. The file's type is checked on the opened file, which is opened without blocking. Copy the data into a regular file and import that.";
     Nesting => "opq::nesting",
         "A formula is nested too deeply. opq reads formulas nested up to 1000 levels: parentheses, unary operators (`! X WX F G`) and chains of binary operators (`a -> b -> ...`, `a U b U ...`) each add a level. Deeper formulas are refused rather than risking the stack; factor the formula, for example with a label or region for a repeated part, or write a long conjunction with fewer levels of nesting.";
     Limit => "opq::limit",
-        "A stage of the compiler would build more than its size limit. Before lowering a grid with drones, during the subset construction of the opaque-observation DFA, while building the product MDP and before the LP, opq estimates or counts what it builds and stops at `--max-states N` states (default 2000000), with at most 64 entries per state in its largest tables (a formula's own DFA stops at 2 transitions and 2 construction steps per state of the limit, 4000000 each by default). `--solver clarabel` counts the LDL factor of its KKT matrix under clarabel's own ordering before the solve and refuses one of more than 64 entries per state of the limit: on large cyclic products that factor is far bigger than the LP, and the default solver builds none. It also stops, with this code, when the memory for a table cannot be allocated. The message gives the estimate, the limit and the declarations that drive the size. Shrink those (fewer precise sensors, shorter drone routes, a smaller grid or secret region), or raise the limit with `--max-states N` if the machine has the memory.";
+        "A stage of the compiler would build more than its size limit. Before lowering a grid with drones, during the subset construction of the opaque-observation DFA, while building the product MDP and before the LP, opq estimates or counts what it builds and stops at `--max-states N` states (default 2000000), with at most 64 entries per state in its largest tables (a formula's own DFA stops at 2 transitions and 2 construction steps per state of the limit, 4000000 each by default). `--solver clarabel` counts the LDL factor of its KKT matrix under clarabel's own ordering before the solve and refuses one of more than 64 entries per state of the limit: on large cyclic products that factor is far bigger than the LP, and the default solver builds none. It also stops, with this code, when the memory for a table cannot be allocated. Input files are bounded the same way before they are read: a scenario of more than 64 MiB, an imported model file or a policy file of more than 256 MiB is refused (`--max-input-bytes N` sets the limit of every input file), as is a policy file with more results or rows than the scenario can use. The message gives the estimate, the limit and the declarations that drive the size. Shrink those (fewer precise sensors, shorter drone routes, a smaller grid or secret region), or raise the limit with `--max-states N` if the machine has the memory.";
     SolverFallback => "opq::solver-fallback",
         "Warning: the exact solver failed, so clarabel solved the LP instead. The default solver (policy iteration) could not solve this LP; clarabel's interior-point method did, and its answer passed the same checks (flow residuals, task bound, the policy evaluated on the full product). The result is right, only slower and more randomized; please report the scenario, since the exact route should not fail.";
     Import => "opq::import",
@@ -304,7 +308,10 @@ fn escape_with_map(s: &str) -> (std::borrow::Cow<'_, str>, Vec<(usize, usize)>) 
 /// Renders diagnostics as miette reports, one after another. Control characters of the
 /// source, the file name and the messages are escaped (see [`escape_controls`]).
 pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style) -> String {
-    let (shown, map) = escape_with_map(source);
+    // Only a snippet needs the source: when none is drawn (every span is on a line too
+    // long to draw), a source of megabytes is not escaped for nothing.
+    let draws = diags.iter().flat_map(|d| d.primary.iter().chain(&d.secondary)).any(|(s, _)| !on_long_line(source, s));
+    let (shown, map) = if draws { escape_with_map(source) } else { (std::borrow::Cow::Borrowed(""), Vec::new()) };
     // A byte offset of `source` in `shown`: after the escapes of the characters before it.
     let moved = |off: usize| {
         let k = map.partition_point(|&(at, _)| at < off);
@@ -329,12 +336,7 @@ pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style)
     for d in diags {
         // miette cannot draw a snippet of a very long line (it pads with the column as a
         // width, which panics past 65535); say where instead of drawing it.
-        let long = |s: &Span| {
-            let start = s.start.min(source.len());
-            let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
-            let line_end = source[start..].find('\n').map_or(source.len(), |i| start + i);
-            line_end - line_start > MAX_SNIPPET_LINE
-        };
+        let long = |s: &Span| on_long_line(source, s);
         let placed;
         let d = if d.primary.iter().chain(&d.secondary).any(|(s, _)| long(s)) {
             let at = |s: &Span| {
@@ -366,29 +368,66 @@ pub fn render(diags: &[Diagnostic], file_name: &str, source: &str, style: Style)
     out
 }
 
+/// Whether the span starts on a line too long to draw (see [`MAX_SNIPPET_LINE`]).
+fn on_long_line(source: &str, s: &Span) -> bool {
+    let start = s.start.min(source.len());
+    let line_start = source[..start].rfind('\n').map_or(0, |i| i + 1);
+    let line_end = source[start..].find('\n').map_or(source.len(), |i| start + i);
+    line_end - line_start > MAX_SNIPPET_LINE
+}
+
 /// Lines longer than this (in bytes) are not drawn in a report.
 const MAX_SNIPPET_LINE: usize = 2000;
 
-/// The closest candidate by edit distance, for "did you mean" help lines.
+/// The most characters of a quoted excerpt (see [`excerpt`]).
+pub const EXCERPT_CHARS: usize = 60;
+
+/// `s` as a diagnostic may quote it: at most [`EXCERPT_CHARS`] characters (then `…`),
+/// control characters escaped. Whatever a file holds, a message shows only this much.
+pub fn excerpt(s: &str) -> String {
+    let mut cut = s.char_indices().nth(EXCERPT_CHARS).map_or(s, |(i, _)| &s[..i]).to_string();
+    if cut.len() < s.len() {
+        cut.push('…');
+    }
+    escape_controls(&cut).into_owned()
+}
+
+/// Names longer than this (in characters) get no suggestion: nobody mistypes them.
+const SUGGEST_MAX_CHARS: usize = 64;
+/// At most this many candidates are compared, so a suggestion costs the same however
+/// many names a file declares.
+const SUGGEST_MAX_CANDIDATES: usize = 10_000;
+
+/// The closest candidate by edit distance, for "did you mean" help lines. Bounded: long
+/// names get none, only the first [`SUGGEST_MAX_CANDIDATES`] candidates of a plausible
+/// length are compared, and each comparison is of at most [`SUGGEST_MAX_CHARS`] chars.
 pub fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    if name.len() > 4 * SUGGEST_MAX_CHARS || name.chars().count() > SUGGEST_MAX_CHARS {
+        return None;
+    }
+    let name: Vec<char> = name.chars().collect();
     let limit = (name.len() / 3).max(1);
     candidates
         .into_iter()
-        .map(|c| (edit_distance(name, c), c))
+        .take(SUGGEST_MAX_CANDIDATES)
+        // A candidate whose length differs by more than the limit cannot be close.
+        .filter(|c| c.len() <= 4 * (name.len() + limit) && c.chars().count().abs_diff(name.len()) <= limit)
+        .map(|c| (edit_distance(&name, c), c))
         .filter(|(d, _)| *d <= limit)
         .min_by_key(|(d, c)| (*d, *c))
         .map(|(_, c)| c)
 }
 
-fn edit_distance(a: &str, b: &str) -> usize {
+fn edit_distance(a: &[char], b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();
     let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
+    let mut cur = vec![0; b.len() + 1];
+    for (i, ca) in a.iter().enumerate() {
+        cur[0] = i + 1;
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
         }
-        prev = cur;
+        std::mem::swap(&mut prev, &mut cur);
     }
     prev[b.len()]
 }
@@ -426,6 +465,24 @@ mod tests {
         let line = out.lines().find(|l| l.contains("states a a")).unwrap();
         let mark = out.lines().skip_while(|l| !l.contains("states a a")).nth(1).unwrap();
         assert_eq!(mark.rfind(['^', '|']), line.rfind('a'), "{out}");
+    }
+
+    #[test]
+    fn suggestions_are_bounded() {
+        assert_eq!(suggest("stat", ["state", "stop"]), Some("state"));
+        assert_eq!(suggest("zzzz", ["state"]), None);
+        let long = "x".repeat(10_000);
+        assert_eq!(suggest(&long, [long.as_str()]), None);
+        let many: Vec<String> = (0..50_000).map(|i| format!("name{i}")).collect();
+        assert_eq!(suggest("name4999x", many.iter().map(String::as_str)), Some("name4999"));
+    }
+
+    #[test]
+    fn excerpts_are_short_and_escaped() {
+        assert_eq!(excerpt("ab\u{1b}c"), "ab\\u{1b}c");
+        let e = excerpt(&"\0".repeat(1000));
+        assert!(e.ends_with('…') && e.len() < 60 * 6 + 4, "{e}");
+        assert!(!e.chars().any(|c| c.is_control()));
     }
 
     #[test]
