@@ -301,7 +301,7 @@ fn deep(input: &[u8]) -> bool {
 fn run(input: &[u8], small: bool, salt: u64) {
     let src = String::from_utf8_lossy(input);
     let src = src.as_ref();
-    if salt % 7 == 0 {
+    if salt.is_multiple_of(7) {
         // `opq ltlf`'s route: a formula to its minimal DFA.
         if let Ok(f) = opq::syntax::parse_formula(src) {
             let mut atoms = std::collections::BTreeSet::new();
@@ -365,8 +365,8 @@ fn run(input: &[u8], small: bool, salt: u64) {
         1 => Some(Objective::Transparency),
         _ => None,
     };
-    let thresholds = (salt % 5 == 0).then(|| vec![0.0, 0.3, 0.9]);
-    let variant = checked.variants.first().filter(|_| salt % 4 == 0).cloned();
+    let thresholds = salt.is_multiple_of(5).then(|| vec![0.0, 0.3, 0.9]);
+    let variant = checked.variants.first().filter(|_| salt.is_multiple_of(4)).cloned();
     let opts = Options { objective, thresholds, variant, solver: Solver::PolicyIteration, ..Options::default() };
     match pipeline::compile(src, &opts) {
         Ok((c, w)) => {
@@ -377,12 +377,12 @@ fn run(input: &[u8], small: bool, salt: u64) {
             }
             let _ = fmt::json(&view, false);
             let _ = fmt::csv(&view);
-            if salt % 3 == 0 {
+            if salt.is_multiple_of(3) {
                 // Simulation and exact evaluation of the policies, and of the uniform one.
                 let _ = opq::sim::simulate_all(&c, 40, salt);
                 let _ = opq::policy::evaluate::evaluate(&c.product, &opq::policy::evaluate::uniform(&c.product));
             }
-            if salt % 11 == 0 {
+            if salt.is_multiple_of(11) {
                 // The two solvers are independent routes to the same optimum.
                 let opts = Options { solver: Solver::Clarabel, ..opts };
                 if let Ok((d, _)) = pipeline::compile(src, &opts) {

@@ -32,8 +32,6 @@ struct Cli {
     import_dirs: Vec<PathBuf>,
 }
 
-/// `--quiet`: warnings are not printed.
-
 /// How `opq compile`'s table shows a policy.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 enum PolicyView {
@@ -526,7 +524,7 @@ fn run(cmd: Command) -> i32 {
                 (Format::Table, many) => {
                     let mut t = fmt::comparison(many);
                     for v in many {
-                        t.push_str("\n");
+                        t.push('\n');
                         t.push_str(&fmt::table(v, topts));
                     }
                     t
@@ -691,7 +689,7 @@ fn run(cmd: Command) -> i32 {
                 }
                 emit(None, &s)
             }
-            Some(c) => match Code::from_str(&c) {
+            Some(c) => match Code::named(&c) {
                 Some(code) => emit(None, &format!("{}\n\n{}\n", code.as_str(), code.explain())),
                 None => {
                     output::message(&format!(

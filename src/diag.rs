@@ -43,7 +43,8 @@ macro_rules! codes {
             pub fn explain(self) -> &'static str {
                 match self { $(Code::$variant => $explain),* }
             }
-            pub fn from_str(s: &str) -> Option<Code> {
+            /// The code named `s`, with or without its `opq::` prefix.
+            pub fn named(s: &str) -> Option<Code> {
                 let s = s.strip_prefix("opq::").unwrap_or(s);
                 Code::ALL.iter().copied().find(|c| c.as_str().strip_prefix("opq::") == Some(s))
             }
@@ -489,8 +490,8 @@ mod tests {
     fn codes_are_distinct_and_round_trip() {
         for (i, a) in Code::ALL.iter().enumerate() {
             assert!(a.as_str().starts_with("opq::"), "{a}");
-            assert_eq!(Code::from_str(a.as_str()), Some(*a));
-            assert_eq!(Code::from_str(a.as_str().trim_start_matches("opq::")), Some(*a));
+            assert_eq!(Code::named(a.as_str()), Some(*a));
+            assert_eq!(Code::named(a.as_str().trim_start_matches("opq::")), Some(*a));
             for b in &Code::ALL[i + 1..] {
                 assert_ne!(a.as_str(), b.as_str());
             }

@@ -74,7 +74,7 @@ fn expectations(source: &str) -> Result<Vec<Expected>, String> {
         };
         let rest = rest.trim_start();
         let (code, text) = rest.split_once(' ').unwrap_or((rest, ""));
-        let code = Code::from_str(code).ok_or_else(|| format!("line {}: no diagnostic code `{code}`", i + 1))?;
+        let code = Code::named(code).ok_or_else(|| format!("line {}: no diagnostic code `{code}`", i + 1))?;
         let line_no = i + 1;
         let target = if marks == "?" {
             None

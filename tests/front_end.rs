@@ -45,7 +45,9 @@ fn grid(rng: &mut Rng) -> String {
 
 /// Whether `class` is a bisimulation of `p`, checked from the definition.
 fn is_bisimulation(p: &ProductMdp, class: &[u32]) -> bool {
-    let profile = |v: u32| -> Vec<(u32, bool, bool, Vec<(u32, u64)>)> {
+    // Per choice: action, task reward, opaque reward, and the rounded successors.
+    type Profile = Vec<(u32, bool, bool, Vec<(u32, u64)>)>;
+    let profile = |v: u32| -> Profile {
         p.choices(v)
             .map(|c| {
                 let mut to: Vec<(u32, f64)> =

@@ -4,7 +4,7 @@
 //! a coded `opq::policy` diagnostic at its line and column, with a help line.
 
 use serde_json::{Value, json};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn opq(args: &[&str]) -> (String, String, i32) {
@@ -24,7 +24,7 @@ fn scratch(name: &str, text: &str) -> PathBuf {
 }
 
 /// `opq evaluate --format json`'s results: (threshold, PH, PT, task probability).
-fn evaluate(scenario: &str, policy: &PathBuf) -> Vec<[f64; 4]> {
+fn evaluate(scenario: &str, policy: &Path) -> Vec<[f64; 4]> {
     let (out, err, code) = opq(&["evaluate", scenario, "--policy", policy.to_str().unwrap(), "--format", "json"]);
     assert_eq!(code, 0, "{err}");
     let j: Value = serde_json::from_str(&out).unwrap();

@@ -4,14 +4,17 @@ use super::{Cx, Names, once, preview};
 use crate::diag::{Code, Diagnostic};
 use crate::syntax::ast::*;
 
+/// `(state, action, successors with their probabilities)`: one row of `transitions`.
+pub type TransitionRow = (u32, u32, Vec<(u32, f64)>);
+
 /// A validated explicit MDP, names resolved to dense ids.
 #[derive(Clone, Debug)]
 pub struct ExplicitSpec {
     pub states: Vec<String>,
     pub actions: Vec<String>,
     pub initial: Vec<(u32, f64)>,
-    /// `(state, action, successors)`, at most one row per state-action pair.
-    pub rows: Vec<(u32, u32, Vec<(u32, f64)>)>,
+    /// At most one row per state-action pair.
+    pub rows: Vec<TransitionRow>,
     /// Extra labels: proposition name and the states where it holds.
     pub labels: Vec<(String, Vec<u32>)>,
     /// The observation partition: `class_of[s]`, and each class's display name.
@@ -83,7 +86,7 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, observer: Observer, cx:
     }
 
     // Transition rows.
-    let mut rows: Vec<(u32, u32, Vec<(u32, f64)>)> = Vec::new();
+    let mut rows: Vec<TransitionRow> = Vec::new();
     let mut row_at: std::collections::HashMap<(u32, u32), crate::diag::Span> = Default::default();
     let mut has_incoming = vec![false; states.len()];
     for d in decls {
@@ -246,7 +249,7 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, observer: Observer, cx:
         ineffective_silent(&rows, &class_of, &silent_spans, &class_names, cx);
     }
     let init = init?;
-    ok.then(|| ExplicitSpec {
+    ok.then_some(ExplicitSpec {
         states: states.names,
         actions: actions.names,
         initial: init,
@@ -261,7 +264,7 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, observer: Observer, cx:
 /// Under `observer changes`, a move within a class emits nothing anyway: a silent class
 /// that is entered only from its own states (or never) changes no observation word.
 fn ineffective_silent(
-    rows: &[(u32, u32, Vec<(u32, f64)>)],
+    rows: &[TransitionRow],
     class_of: &[u32],
     silent: &[Option<crate::diag::Span>],
     names: &[String],

@@ -115,14 +115,14 @@ pub(super) fn apply_variant(s: &Scenario, variant: Option<&str>, cx: &mut Cx) ->
                 DeclKind::Variant { items, .. } => items,
                 _ => unreachable!(),
             } {
-                if let VariantItem::Decl(inner) = item {
-                    if matches!(inner.kind, DeclKind::Variant { .. } | DeclKind::Grid { .. }) {
-                        cx.push(
+                if let VariantItem::Decl(inner) = item
+                    && matches!(inner.kind, DeclKind::Variant { .. } | DeclKind::Grid { .. })
+                {
+                    cx.push(
                             Diagnostic::error(Code::Variant, "a variant cannot declare a grid or another variant")
                                 .at(inner.keyword, "not allowed in a variant")
                                 .help("a variant changes the sensors, drones, regions, walls, alarms, slip, start, observer, formulas or thresholds of the base scenario"),
                         );
-                    }
                 }
             }
         }
@@ -286,10 +286,10 @@ fn empty_range(sp: Span, what: &str) -> Diagnostic {
 fn cell_span(items: &[CellItem], geometry: &Geometry, cell: u32) -> Span {
     let mut cx = Cx::default();
     for item in items {
-        if let Some(cs) = geometry.cells(&mut cx, std::slice::from_ref(item), "") {
-            if cs.binary_search(&cell).is_ok() {
-                return item.span();
-            }
+        if let Some(cs) = geometry.cells(&mut cx, std::slice::from_ref(item), "")
+            && cs.binary_search(&cell).is_ok()
+        {
+            return item.span();
         }
     }
     items.first().map(CellItem::span).unwrap_or_default()
@@ -502,7 +502,7 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
         );
     }
     let start_dist = start_dist?;
-    ok.then(|| GridSpec {
+    ok.then_some(GridSpec {
         width: width as u32,
         height: height as u32,
         wall,

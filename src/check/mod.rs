@@ -10,7 +10,7 @@ use crate::diag::{Code, Diagnostic, Span, suggest};
 use crate::syntax::ast::*;
 use std::collections::HashMap;
 
-pub use explicit::ExplicitSpec;
+pub use explicit::{ExplicitSpec, TransitionRow};
 pub use grid::GridSpec;
 pub use prism::Files;
 
@@ -477,20 +477,20 @@ fn check_inner(
     });
     let mut ths = Vec::new();
     let mut th_spans = Vec::new();
-    if let Some(d) = thresholds {
-        if let DeclKind::Thresholds(ps) = &d.kind {
-            for p in ps {
-                let v = cx.prob(p, "threshold");
-                if v == 0.0 {
-                    cx.push(
-                        Diagnostic::warning(Code::TrivialThreshold, "a threshold of 0 constrains nothing")
-                            .at(p.span, "trivial threshold")
-                            .help("the result is the unconstrained optimum; remove it unless that is what you want"),
-                    );
-                }
-                ths.push(v);
-                th_spans.push(p.span);
+    if let Some(d) = thresholds
+        && let DeclKind::Thresholds(ps) = &d.kind
+    {
+        for p in ps {
+            let v = cx.prob(p, "threshold");
+            if v == 0.0 {
+                cx.push(
+                    Diagnostic::warning(Code::TrivialThreshold, "a threshold of 0 constrains nothing")
+                        .at(p.span, "trivial threshold")
+                        .help("the result is the unconstrained optimum; remove it unless that is what you want"),
+                );
             }
+            ths.push(v);
+            th_spans.push(p.span);
         }
     }
     let name_of = |d: Option<&Decl>, default: &str| match d.map(|d| &d.kind) {

@@ -395,8 +395,11 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
     Some((n, choices))
 }
 
+/// What a `.lab` file says: label names, the states of each label, and the initial states.
+type LabFile = (Vec<String>, Vec<Vec<u32>>, Vec<u32>);
+
 /// The `.lab` file: label names (built-ins dropped) and each state's labels.
-fn labels(r: &mut Reader, text: &str, n: usize) -> Option<(Vec<String>, Vec<Vec<u32>>, Vec<u32>)> {
+fn labels(r: &mut Reader, text: &str, n: usize) -> Option<LabFile> {
     let mut it = lines(text);
     let Some((hl, header)) = it.next() else {
         r.error(

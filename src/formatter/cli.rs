@@ -72,13 +72,13 @@ pub fn run(files: &[PathBuf], check: bool) -> i32 {
             if !out(&formatted) {
                 return 1;
             }
-        } else if let Some(p) = path.filter(|_| formatted != source) {
-            if let Err(e) = output::write_file(p, formatted.as_bytes()) {
-                let d = Diagnostic::error(Code::Io, format!("cannot write {name}: {e}"))
-                    .help("check that the folder is writable");
-                report(&d, &name, "");
-                status = 1;
-            }
+        } else if let Some(p) = path.filter(|_| formatted != source)
+            && let Err(e) = output::write_file(p, formatted.as_bytes())
+        {
+            let d = Diagnostic::error(Code::Io, format!("cannot write {name}: {e}"))
+                .help("check that the folder is writable");
+            report(&d, &name, "");
+            status = 1;
         }
     }
     status

@@ -39,7 +39,7 @@ struct Tok<'a> {
 
 impl Tok<'_> {
     fn is(&self, s: &str) -> bool {
-        self.kind == Kind::Punct && self.text == s || self.kind == Kind::Ident && self.text == s
+        (self.kind == Kind::Punct || self.kind == Kind::Ident) && self.text == s
     }
     fn comment(&self) -> bool {
         matches!(self.kind, Kind::LineComment | Kind::BlockComment)
@@ -67,8 +67,8 @@ fn lex(src: &str) -> Vec<Tok<'_>> {
         }
         let (kind, len) = if rest.starts_with("//") {
             (Kind::LineComment, rest.find('\n').unwrap_or(rest.len()))
-        } else if rest.starts_with("/*") {
-            (Kind::BlockComment, rest[2..].find("*/").map_or(rest.len(), |n| n + 4))
+        } else if let Some(inside) = rest.strip_prefix("/*") {
+            (Kind::BlockComment, inside.find("*/").map_or(rest.len(), |n| n + 4))
         } else if c.is_ascii_alphabetic() || c == '_' {
             (Kind::Ident, rest.find(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).unwrap_or(rest.len()))
         } else if c.is_ascii_digit() || (c == '.' && digit(i + 1)) {
@@ -249,10 +249,10 @@ pub fn layout(source: &str) -> String {
     for (i, t) in toks.iter().enumerate() {
         if t.is("{") {
             stack.push(i);
-        } else if t.is("}") {
-            if let Some(o) = stack.pop() {
-                close_of[o] = i;
-            }
+        } else if t.is("}")
+            && let Some(o) = stack.pop()
+        {
+            close_of[o] = i;
         }
     }
     let mut multi = vec![false; n]; // by the index of `{` and of its `}`
@@ -333,17 +333,13 @@ pub fn layout(source: &str) -> String {
         } else {
             let p = &toks[i - 1];
             let inner_multi = open_multi.last().copied().unwrap_or(true);
-            if p.kind == Kind::LineComment {
-                true
-            } else if t.is("}") && multi[i] {
+            if p.kind == Kind::LineComment || (t.is("}") && multi[i]) {
                 true
             } else if p.is("{") && multi[i - 1] {
                 t.kind != Kind::LineComment || t.newlines > 0
             } else if row_at[i].is_some() {
                 true
-            } else if in_row[i] {
-                false
-            } else if t.is("{") {
+            } else if in_row[i] || t.is("{") {
                 false
             } else if t.kind == Kind::Ident
                 && declaration_keyword(t.text)

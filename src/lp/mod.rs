@@ -158,7 +158,7 @@ impl<'a> Lp<'a> {
         let t = &self.q.mdp;
         match self.solver {
             Solver::PolicyIteration => {
-                let exact = frontier::max_task(t).map_err(LpError::from).and_then(|s| {
+                let exact = frontier::max_task(t).and_then(|s| {
                     let occ = self.finish(&s.x)?;
                     // Policy iteration's own value of its policy against the occupancy's.
                     if (occ.task_probability - s.bound).abs() > TOLERANCE {

@@ -380,14 +380,14 @@ impl<'d> Parsed<'d> {
                             vec![(Span::new(decl.span.end, decl.span.end), format!(" {name}"))],
                         );
                     }
-                    if d.code == Code::UnknownProposition || d.message.starts_with("unknown proposition") {
-                        if let Some(decl) = states_decl {
-                            let end = line_end(text, decl.span.end);
-                            action(
-                                format!("Declare label `{name}` (holding nowhere: `label {name} = none`)"),
-                                vec![(Span::new(end, end), format!("\nlabel {name} = none"))],
-                            );
-                        }
+                    if (d.code == Code::UnknownProposition || d.message.starts_with("unknown proposition"))
+                        && let Some(decl) = states_decl
+                    {
+                        let end = line_end(text, decl.span.end);
+                        action(
+                            format!("Declare label `{name}` (holding nowhere: `label {name} = none`)"),
+                            vec![(Span::new(end, end), format!("\nlabel {name} = none"))],
+                        );
                     }
                 }
                 Code::UnusedLabel | Code::UnusedRegion | Code::UnusedSensor => {
@@ -445,18 +445,18 @@ impl<'d> Parsed<'d> {
                 _ => Vec::new(),
             })
             .collect();
-        if let (false, Some(checked)) = (thresholds.is_empty(), checked.as_ref()) {
-            if let Some(best) = max_task_probability(checked) {
-                let lowered = (best * 1e6).floor() / 1e6;
-                for (p, _) in thresholds.iter().filter(|(p, _)| p.value > best + 1e-9) {
-                    action(
-                        format!(
-                            "Lower the threshold to {}, the largest achievable task probability",
-                            crate::check::fmt_num(lowered)
-                        ),
-                        vec![(p.span, crate::check::fmt_num(lowered))],
-                    );
-                }
+        if let (false, Some(checked)) = (thresholds.is_empty(), checked.as_ref())
+            && let Some(best) = max_task_probability(checked)
+        {
+            let lowered = (best * 1e6).floor() / 1e6;
+            for (p, _) in thresholds.iter().filter(|(p, _)| p.value > best + 1e-9) {
+                action(
+                    format!(
+                        "Lower the threshold to {}, the largest achievable task probability",
+                        crate::check::fmt_num(lowered)
+                    ),
+                    vec![(p.span, crate::check::fmt_num(lowered))],
+                );
             }
         }
         actions

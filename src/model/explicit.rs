@@ -22,7 +22,7 @@ pub(super) fn lower(e: &ExplicitSpec, observer: Observer) -> Mdp {
             label[s as usize].push((n + i) as u32);
         }
     }
-    let mut rows: Vec<Vec<&(u32, u32, Vec<(u32, f64)>)>> = vec![Vec::new(); n];
+    let mut rows: Vec<Vec<&crate::check::TransitionRow>> = vec![Vec::new(); n];
     for r in &e.rows {
         rows[r.0 as usize].push(r);
     }

@@ -242,6 +242,9 @@ fn solve_sharing(
     super::lu::solve(q, transpose, rhs)
 }
 
+/// The values `h` and the visits `x` of one chain, by state.
+pub type ValuesAndVisits<const K: usize> = (Vec<[f64; K]>, Vec<[f64; 1]>);
+
 /// The expected total rewards `h = r + P h` ([`values`]) and the expected visits
 /// `x = b + Pᵀ x` ([`visits`]) of one chain, the same bit for bit as those two (the
 /// rewards `r(u)` asked for once per state, so they need not be listed): one
@@ -252,7 +255,7 @@ pub fn values_and_visits<const K: usize>(
     c: &Chain,
     r: &dyn Fn(usize) -> [f64; K],
     b: &[[f64; 1]],
-) -> Result<(Vec<[f64; K]>, Vec<[f64; 1]>), String> {
+) -> Result<ValuesAndVisits<K>, String> {
     let comps = components(c);
     let norms = Norms::new(&comps);
     let (h, x) = crate::parallel::join(
