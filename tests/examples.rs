@@ -1,7 +1,8 @@
 //! Every shipped scenario (`examples/*.opq`, and any `.opq` under `docs/`) and every
 //! variant in it compiles, passes its own verification, gives the values stored in
 //! `tests/expected/examples.txt`, and agrees with a seeded simulation on the original
-//! MDP. clarabel, an independent interior-point route, reaches the same values on every
+//! MDP (no value beyond 4 standard errors, and the 95% intervals hold the values about
+//! as often as they should). clarabel, an independent interior-point route, reaches the same values on every
 //! one whose product is small enough to solve in seconds.
 //!
 //! After a deliberate change of a value, regenerate the stored values with
@@ -132,9 +133,17 @@ fn cases() -> Vec<(PathBuf, Option<String>, String)> {
 #[test]
 fn every_shipped_scenario_and_variant_gives_its_stored_values_and_agrees_with_simulation() {
     let mut got = Vec::new();
-    for (file, variant, src) in cases() {
+    // How many of the 95% intervals (value and task, every threshold) hold the LP's value.
+    let (mut covered, mut intervals) = (0, 0);
+    for (k, (file, variant, src)) in cases().into_iter().enumerate() {
         let c = compile_one(&file, &src, variant.as_deref(), Solver::PolicyIteration);
-        for r in simulate_all(&c, RUNS, SEED).unwrap() {
+        // A seed of its own per case: variants with the same policy would otherwise
+        // draw the same runs and miss together.
+        for r in simulate_all(&c, RUNS, SEED + k as u64).unwrap() {
+            let inside = |(lo, hi): (f64, f64), x: f64| lo - 1e-9 <= x && x <= hi + 1e-9;
+            covered += inside(r.value.ci95(), r.lp_value) as usize;
+            covered += inside(r.task.ci95(), r.lp_task_probability) as usize;
+            intervals += 2;
             let problems = r.disagreements();
             assert!(problems.is_empty(), "{} variant {variant:?}: {problems:#?}", file.display());
             let o = &r.outcome;
@@ -147,6 +156,10 @@ fn every_shipped_scenario_and_variant_gives_its_stored_values_and_agrees_with_si
         }
         got.extend(rows_of(&file, variant.as_deref(), &c));
     }
+    // Each holds its value with probability 0.95 (the degenerate ones, of a value 0 or
+    // 1, always), so about 3 of the 96 miss; 10 misses are four standard deviations
+    // more, as a simulation of the wrong chain or a biased judge would give.
+    assert!(covered * 10 >= intervals * 9, "only {covered} of {intervals} 95% intervals hold the LP's value");
     let path = Path::new(ROOT).join(EXPECTED);
     if std::env::var_os("OPQ_BLESS").is_some() {
         let mut text = String::from(
