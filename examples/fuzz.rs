@@ -382,6 +382,9 @@ fn run(input: &[u8], small: bool, salt: u64) {
                 let _ = opq::sim::simulate_all(&c, 40, salt);
                 let _ = opq::policy::evaluate::evaluate(&c.product, &opq::policy::evaluate::uniform(&c.product));
             }
+            if salt % 7 == 1 {
+                exports(src, &opts);
+            }
             if salt.is_multiple_of(11) {
                 // The two solvers are independent routes to the same optimum.
                 let opts = Options { solver: Solver::Clarabel, ..opts };
@@ -422,6 +425,51 @@ fn imports(input: &[u8], salt: u64) {
     judge(SRC, &diags);
     for d in &diags {
         assert!(d.message.len() < 1000, "a diagnostic quotes too much of an imported file: {} bytes", d.message.len());
+    }
+}
+
+/// Every export of a scenario that compiles: each file is made whole, a `.tra` file's
+/// header counts what follows it, and the scenario's MDP written as `model.*` imports
+/// back without an error.
+fn exports(src: &str, opts: &Options) {
+    use opq::export::{Request, Target};
+    let req = Request {
+        objective: opts.objective,
+        thresholds: Some(opts.thresholds.clone().map_or(vec![0.3], |t| t[..1].to_vec())),
+        variant: opts.variant.clone(),
+        max_dot_states: 200,
+        ..Request::default()
+    };
+    for target in
+        [Target::Prism, Target::PrismModel, Target::Storm, Target::PrismDtmc, Target::Dot, Target::Mps, Target::Lp]
+    {
+        let files = match opq::export::export(src, target, &req) {
+            Ok((files, w)) => {
+                judge(src, &w);
+                files
+            }
+            Err(d) => {
+                judge(src, &d);
+                continue;
+            }
+        };
+        let texts: Vec<(String, String)> = files.iter().map(|f| (f.name.clone(), f.text())).collect();
+        for (name, text) in &texts {
+            if name.ends_with(".tra") {
+                let mut lines = text.lines();
+                let header: Vec<usize> = lines.next().unwrap_or("").split(' ').filter_map(|w| w.parse().ok()).collect();
+                let rows = lines.filter(|l| !l.is_empty()).count();
+                assert_eq!(header.last().copied(), Some(rows), "{name}: the header {header:?} against {rows} rows");
+            }
+        }
+        let model: Vec<(String, Result<String, opq::check::prism::ImportError>)> =
+            texts.iter().filter(|(n, _)| n.starts_with("model.")).map(|(n, t)| (n.clone(), Ok(t.clone()))).collect();
+        if target == Target::Prism && !model.is_empty() {
+            let back = "scenario back\nmodel prism \"model.tra\" labels \"model.lab\" states \"model.sta\" observe \"model.obs\" initial \"model.init\"\ntask F true\nsecret F true\n";
+            let (_, diags) = pipeline::front_end_with(back, None, &pipeline::Files { files: model });
+            let errors: Vec<&str> = diags.iter().filter(|d| d.is_error()).map(|d| d.message.as_str()).collect();
+            assert!(errors.is_empty(), "the exported model does not import back: {errors:?}");
+        }
     }
 }
 

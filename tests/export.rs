@@ -404,6 +404,16 @@ fn explicit_files_import_back_with_the_same_values() {
     round_trip(PLANT, "task F C\nsecret F B & F A\n", Objective::Opacity, &[0.4, 0.7]);
 }
 
+/// A state without choices (only `stop` is enabled there) is written with no transition;
+/// its line in the states and labels files backs the header's count on the way back.
+#[test]
+fn states_without_choices_import_back() {
+    const SRC: &str = "scenario ends\nstates s1 s2 s3\nactions a\ninitial s1\ntransitions {\n  s1 a -> s2: 0.5, s3: 0.5\n}\nobserve { s1 | s2 s3 }\ntask F s2\nsecret F s3\nobjective opacity\nthresholds 0.3\n";
+    round_trip(SRC, "task F s2\nsecret F s3\n", Objective::Opacity, &[0.3, 0.5]);
+    const ALONE: &str = "scenario alone\nstates s1\nactions a\ninitial s1\ntransitions {\n}\nobserve { s1 }\ntask F s1\nsecret F s1\nobjective opacity\nthresholds 0.5\n";
+    round_trip(ALONE, "task F s1\nsecret F s1\n", Objective::Opacity, &[0.5]);
+}
+
 #[test]
 fn random_scenarios_survive_the_round_trip() {
     let mut rng = Rng::new(14);

@@ -203,7 +203,7 @@ fn huge_imports_and_claimed_sizes_are_refused() {
     d.write("claim.tra", "20000000 1 1\n0 0 0 1 go\n");
     let s = d.importing("claim.opq", "claim.tra", "m.lab");
     let err = refused(&[], &s, "opq::import");
-    assert!(err.contains("20000000 states") && err.contains("mention only 1"), "{err}");
+    assert!(err.contains("20000000 states") && err.contains("describe at most 3 of them"), "{err}");
 }
 
 /// The running example, with a policy file of `results`; `opq evaluate`'s outcome.

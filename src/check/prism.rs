@@ -225,8 +225,9 @@ fn file_text<'a>(cx: &mut Cx, files: &'a Files, path: &PathLit) -> Option<&'a st
 
 type Choice = (u32, String, Vec<(u32, f64)>, usize);
 
-/// The `.tra` file: state count and choices `(state, action, successors, line)`.
-fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
+/// The `.tra` file: the state count, the choices `(state, action, successors, line)`, and
+/// how many states the transitions mention.
+fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>, usize)> {
     let mut it = lines(text);
     let Some((hl, header)) = it.next() else {
         r.error(
@@ -354,8 +355,8 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
             "fix the count in the first line",
         );
     }
-    // The header's count of states sizes the tables of every later stage, so it must be
-    // backed by the data: every state appears in a transition, as a source or a target.
+    // The states the transitions mention, as a source or a target: with the lines of the
+    // labels and states files, what backs the header's count (see [`check`]).
     let mut seen: Vec<u32> = Vec::new();
     for (s, _, succ, _) in &choices {
         seen.push(*s);
@@ -363,21 +364,7 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
     }
     seen.sort_unstable();
     seen.dedup();
-    if seen.len() < n {
-        let missing = seen.iter().enumerate().find(|&(i, &s)| i as u32 != s).map_or(seen.len(), |(i, _)| i);
-        if r.errors.is_empty() {
-            r.error(
-                hl,
-                1,
-                format!(
-                    "the header announces {n} states, but the transitions mention only {} of them (state {missing} is in none)",
-                    seen.len()
-                ),
-                "every state appears in a transition, as a source or a target; fix the count in the first line",
-            );
-        }
-        return None;
-    }
+    let mentioned = seen.len();
     drop(seen);
     // A dropped line would make its choice's sum wrong too: report the line alone.
     let clean = r.errors.is_empty();
@@ -392,7 +379,7 @@ fn transitions(r: &mut Reader, text: &str) -> Option<(usize, Vec<Choice>)> {
             );
         }
     }
-    Some((n, choices))
+    Some((n, choices, mentioned))
 }
 
 /// What a `.lab` file says: label names, the states of each label, and the initial states.
@@ -609,9 +596,33 @@ pub(super) fn check(d: &Decl, files: &Files, cx: &mut Cx) -> Option<ExplicitSpec
     let mut r = Reader::new(path);
     let tra = transitions(&mut r, tra_text);
     ok &= r.finish(cx);
-    let (n, choices) = tra?;
+    let (n, choices, mentioned) = tra?;
 
     let lab_text = file_text(cx, files, labels_path)?;
+    // The header's count of states sizes the tables of every later stage, so the data
+    // must back it: a state a transition mentions, or one with a line of its own in the
+    // labels or states file (a state without choices, where only `stop` is enabled, is
+    // written so). 25 bytes claiming 20,000,000 states are refused before anything of
+    // that size is allocated.
+    let listed = |t: &str| lines(t).count().saturating_sub(1);
+    let sta_lines = match by_kind.get("states") {
+        Some(p) => listed(file_text(cx, files, p)?),
+        None => 0,
+    };
+    let backed = mentioned.saturating_add(listed(lab_text)).saturating_add(sta_lines);
+    if n > backed {
+        let mut r = Reader::new(path);
+        r.error(
+            1,
+            1,
+            format!(
+                "the header announces {n} states, but the files describe at most {backed} of them (the transitions mention {mentioned})"
+            ),
+            "every state appears in a transition or has a line in the labels or states file; fix the count in the first line",
+        );
+        r.finish(cx);
+        return None;
+    }
     let mut r = Reader::new(labels_path);
     let lab = labels(&mut r, lab_text, n);
     ok &= r.finish(cx);
