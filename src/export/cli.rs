@@ -27,20 +27,17 @@ pub fn run(file: &Path, to: Target, dir: &PathBuf, mut req: Request) -> i32 {
         crate::cli::report(&[d], &name, "");
         return 1;
     }
-    for f in &files {
-        if let Err(e) = super::write_file(dir, f) {
-            let d = Diagnostic::error(Code::Io, format!("cannot write {}: {e}", dir.join(&f.name).display()))
-                .help("check the folder and its permissions");
-            crate::cli::report(&[d], &name, "");
-            return 1;
-        }
+    let names: Vec<&str> = files.iter().map(|f| f.name.as_str()).collect();
+    if let Err(d) = super::write_files(dir, &files) {
+        crate::cli::report(&[d], &name, "");
+        return 1;
     }
     // The list of files written goes to stderr: stdout carries results only.
-    eprintln!(
-        "{}: wrote {} to {}",
-        name,
-        files.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "),
-        dir.display()
-    );
+    crate::output::message(&format!(
+        "{}: wrote {} to {}\n",
+        crate::diag::escape_controls(&name),
+        names.join(", "),
+        crate::diag::escape_controls(&dir.display().to_string())
+    ));
     0
 }

@@ -5,7 +5,7 @@
 //! automaton, and the occupancy LP as MPS and CPLEX LP files.
 //!
 //! Like the pipeline, this module does no IO: [`export`] turns a source into named file
-//! contents; the command line writes them with [`write_file`]. One file per format.
+//! contents; the command line writes them with [`write_files`]. One file per format.
 
 pub mod cli;
 pub mod dot;
@@ -246,10 +246,11 @@ fn one_threshold(built: &Built, req: &Request) -> Result<f64, Vec<Diagnostic>> {
     }
 }
 
-/// Writes one exported file into `dir`. Every write of `opq export` goes through here,
-/// so the safe output of `src/output.rs` can take over in one place.
-pub fn write_file(dir: &Path, file: &OutFile) -> std::io::Result<()> {
-    crate::output::write_file_with(&dir.join(&file.name), |w| file.write_to(w))
+/// Writes the exported files into `dir`, all or none (see [`crate::output::write_into`]):
+/// every write of `opq export` goes through here.
+pub fn write_files(dir: &Path, files: &[OutFile]) -> Result<(), Diagnostic> {
+    let names: Vec<&str> = files.iter().map(|f| f.name.as_str()).collect();
+    crate::output::write_into(dir, &names, |i, w| files[i].write_to(w))
 }
 
 /// Shortest decimal that reads back as the same `f64` (what every reader parses).
