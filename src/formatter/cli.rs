@@ -24,6 +24,8 @@ pub fn run(files: &[PathBuf], check: bool) -> i32 {
     for path in inputs {
         let name = path.map_or("<stdin>".to_string(), |p| p.display().to_string());
         let kind = crate::input::Kind::Scenario;
+        // Looked at before it is read, so that a change made while it is formatted is seen.
+        let original = path.filter(|_| !check).map(|p| output::Original::before_reading(p));
         let bytes = match path {
             Some(p) => crate::input::read_named(p, kind),
             None => {
@@ -72,10 +74,14 @@ pub fn run(files: &[PathBuf], check: bool) -> i32 {
             if !out(&formatted) {
                 return 1;
             }
-        } else if let Some(p) = path.filter(|_| formatted != source) {
-            if let Err(e) = output::write_file(p, formatted.as_bytes()) {
-                let d = Diagnostic::error(Code::Io, format!("cannot write {name}: {e}"))
-                    .help("check that the folder is writable");
+        } else if formatted != source {
+            let rewritten = match &original {
+                Some(Ok(o)) => output::rewrite(o, source.as_bytes(), formatted.as_bytes(), &name),
+                Some(Err(e)) => Err(Diagnostic::error(Code::Io, format!("cannot write {name}: {e}"))
+                    .help("check that the file and its folder exist and are readable")),
+                None => Ok(()),
+            };
+            if let Err(d) = rewritten {
                 report(&d, &name, "");
                 status = 1;
             }
