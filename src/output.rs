@@ -272,9 +272,13 @@ impl Original {
         Ok(Original { path, meta })
     }
 
-    /// Whether the file is still the one read, with the contents `read`: the same file
-    /// (device and inode), length and modification time, and the same bytes.
+    /// Whether the file is still the one read, with the contents `read`: the same bytes,
+    /// then the same file (device and inode), length and modification time. The bytes
+    /// come first, so that a change made while they are read shows in the time.
     fn unchanged(&self, read: &[u8]) -> bool {
+        if !matches!(crate::input::read_bytes(&self.path, read.len() as u64, true), Ok(b) if b == read) {
+            return false;
+        }
         let Ok(now) = fs::symlink_metadata(&self.path) else { return false };
         #[cfg(unix)]
         {
@@ -284,10 +288,7 @@ impl Original {
                 return false;
             }
         }
-        if !now.is_file() || now.len() != self.meta.len() || now.len() != read.len() as u64 {
-            return false;
-        }
-        matches!(crate::input::read_bytes(&self.path, read.len() as u64, true), Ok(b) if b == read)
+        now.is_file() && now.len() == self.meta.len() && now.len() == read.len() as u64
     }
 }
 
