@@ -1,5 +1,6 @@
-//! Safe output (issue 10, item 5), through the real binary: `-o` onto regular files,
-//! links, FIFOs, devices and folders; write errors on stdout; closed pipes.
+//! Safe output through the real binary: `-o` onto regular files, links, FIFOs, devices
+//! and folders; exports into a folder; long names; signals while a file is written; write
+//! errors on stdout; closed pipes.
 
 use std::fs;
 use std::io::Read;
@@ -120,8 +121,8 @@ fn a_full_device_is_an_error_and_stays_a_device() {
 
 #[cfg(unix)]
 #[test]
-fn an_export_written_as_it_is_made_reports_a_full_device() {
-    // `product.tra` is streamed (product-sized); a failed write is still an error.
+fn an_export_replaces_a_link_to_a_device_rather_than_writing_it() {
+    use std::os::unix::fs::FileTypeExt;
     let full = Path::new("/dev/full");
     if !full.exists() {
         return;
@@ -129,10 +130,118 @@ fn an_export_written_as_it_is_made_reports_a_full_device() {
     let d = scratch("export-full");
     std::os::unix::fs::symlink(full, d.join("product.tra")).unwrap();
     let o = run(&["export", "--to", "prism", EXAMPLE, d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(fs::symlink_metadata(d.join("product.tra")).unwrap().is_file(), "the link stayed");
+    assert!(fs::read_to_string(d.join("product.tra")).unwrap().lines().count() > 1);
+    assert!(fs::symlink_metadata(full).unwrap().file_type().is_char_device());
+    let _ = fs::remove_dir_all(&d);
+}
+
+/// The names in `d`, sorted.
+fn names(d: &Path) -> Vec<String> {
+    let mut v: Vec<String> = fs::read_dir(d).unwrap().flatten().map(|e| e.file_name().into_string().unwrap()).collect();
+    v.sort();
+    v
+}
+
+/// `product.tra` is streamed (product-sized); a write that fails part way (here at the
+/// file size limit, `ulimit -f`) is an error, and the folder keeps its old files, with
+/// no temporary file left.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_export_that_fails_while_written_leaves_the_folder_as_it_was() {
+    use std::os::unix::process::CommandExt;
+    let d = scratch("export-fsize");
+    let o = run(&["export", "--to", "prism", EXAMPLE, d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let before = names(&d);
+    for n in &before {
+        fs::write(d.join(n), "old").unwrap();
+    }
+    let mut c = opq(&["export", "--to", "prism", EXAMPLE, d.to_str().unwrap()]);
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        c.pre_exec(|| {
+            // Past the limit a write fails with EFBIG instead of raising SIGXFSZ.
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            let limit = libc::rlimit { rlim_cur: 500, rlim_max: 500 };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &limit) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let o = c.output().unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("opq::io") && stderr(&o).contains("product.tra"), "{}", stderr(&o));
-    let o = run(&["export", "--to", "prism", EXAMPLE, scratch("export-ok").to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("nothing in"), "{}", stderr(&o));
+    assert_eq!(names(&d), before, "a temporary file was left");
+    for n in &before {
+        assert_eq!(fs::read_to_string(d.join(n)).unwrap(), "old", "{n} changed");
+    }
+    let _ = fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_long_legal_output_name_is_written() {
+    let d = scratch("long-name");
+    for len in [240, 250, 255] {
+        let name = "p".repeat(len - 5) + ".json";
+        let out = d.join(&name);
+        let o = run(&["compile", EXAMPLE, "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{len} bytes: {}", stderr(&o));
+        assert!(fs::read_to_string(&out).unwrap().contains("running_example"));
+        // Again, over the file just written.
+        let o = run(&["compile", EXAMPLE, "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{len} bytes: {}", stderr(&o));
+        fs::remove_file(&out).unwrap();
+    }
+    assert!(names(&d).is_empty(), "{:?}", names(&d));
+    let _ = fs::remove_dir_all(&d);
+}
+
+/// SIGINT or SIGTERM while `-o` is written (a JSON result of 18 MB, written as it is made)
+/// removes the temporary file, keeps the old result, and ends opq with the signal.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_interrupted_write_leaves_no_temporary_file() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::time::{Duration, Instant};
+    let plant = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/power_plant.opq");
+    let temporary = |d: &Path| names(d).into_iter().find(|n| n.contains(".opq-tmp."));
+    for (sig, label) in [(libc::SIGINT, "SIGINT"), (libc::SIGTERM, "SIGTERM")] {
+        let d = scratch(&format!("signal-{sig}"));
+        let out = d.join("out.json");
+        fs::write(&out, "old").unwrap();
+        let mut c = opq(&["compile", plant, "--variant", "long_route", "-o", out.to_str().unwrap()]);
+        // A signal ignored by whatever started the tests would stay ignored in opq.
+        // SAFETY: only async-signal-safe calls between fork and exec.
+        unsafe {
+            std::os::unix::process::CommandExt::pre_exec(&mut c, move || {
+                libc::signal(sig, libc::SIG_DFL);
+                Ok(())
+            });
+        }
+        let mut child = c.stderr(Stdio::piped()).spawn().unwrap();
+        let start = Instant::now();
+        while temporary(&d).is_none() {
+            assert!(child.try_wait().unwrap().is_none(), "{label}: opq ended before its temporary file was seen");
+            assert!(start.elapsed() < Duration::from_secs(120), "{label}: no temporary file in 120 s");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        // SAFETY: a signal to our own child, which has not been waited for.
+        assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, sig) }, 0);
+        let o = child.wait_with_output().unwrap();
+        assert!(
+            o.status.signal() == Some(sig) || o.status.code() == Some(128 + sig),
+            "{label}: {:?} {}",
+            o.status,
+            stderr(&o)
+        );
+        assert_eq!(temporary(&d), None, "{label}: the temporary file was left");
+        assert_eq!(fs::read_to_string(&out).unwrap(), "old", "{label}");
+        let _ = fs::remove_dir_all(&d);
+    }
 }
 
 #[test]
