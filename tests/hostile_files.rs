@@ -1,6 +1,6 @@
 //! Hostile inputs that need files made at test time (see `tests/hostile/README.md`):
 //! FIFOs, links, sparse files of gigabytes, folders around the scenario, a secret in
-//! the environment. Each runs the real binary with a deadline and checks the coded
+//! the environment; and links and folders planted in the folder an export writes to. Each runs the real binary with a deadline and checks the coded
 //! diagnostic, and that nothing of what opq must not read reaches stderr.
 
 #[path = "support/lsp_frames.rs"]
@@ -301,4 +301,62 @@ fn the_language_server_reads_imports_by_the_same_rules() {
     let other = d.path("other");
     let c = codes(&lsp_diagnostics(&uri, &text("../other/m.tra"), &[&other]));
     assert!(!c.iter().any(|c| c == "opq::import-outside" || c == "opq::io"), "{c:?}");
+}
+
+/// An export folder whose file names are links out of it: a link to a file outside, a
+/// dangling link, and a link to a folder. Each is replaced by a new file in the folder,
+/// and nothing outside it is written or made.
+#[cfg(unix)]
+#[test]
+fn an_export_never_writes_through_a_link_in_its_folder() {
+    let d = Dir::new("export-links");
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq");
+    let out = d.path("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let victim = d.write("o/v", "not opq's to write\n");
+    std::os::unix::fs::symlink("../o/v", out.join("product.tra")).unwrap();
+    std::os::unix::fs::symlink("../o/made-by-opq", out.join("product.lab")).unwrap();
+    std::os::unix::fs::symlink(d.path("o"), out.join("product.sta")).unwrap();
+    let (code, err) =
+        opq(&["export".into(), "--to".into(), "prism".into(), scenario.into(), out.as_os_str().to_owned()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "not opq's to write\n", "written through a link");
+    let outside: Vec<_> = std::fs::read_dir(d.path("o")).unwrap().flatten().map(|e| e.file_name()).collect();
+    assert_eq!(outside, ["v"], "a file was made outside the export folder");
+    for name in ["product.tra", "product.lab", "product.sta"] {
+        let m = std::fs::symlink_metadata(out.join(name)).unwrap();
+        assert!(m.is_file(), "{name} is still a link");
+        assert!(m.len() > 0, "{name} is empty");
+    }
+}
+
+/// A folder in place of one of the files is refused before anything is written: the
+/// files before it in the list are not replaced either (the folder is never half
+/// exported).
+#[test]
+fn an_export_blocked_by_a_folder_changes_no_file() {
+    let d = Dir::new("export-folder");
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq");
+    let out = d.path("out");
+    let export = || opq(&["export".into(), "--to".into(), "prism".into(), scenario.into(), out.as_os_str().to_owned()]);
+    assert_eq!(export().0, 0);
+    let mut names: Vec<String> =
+        std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name().into_string().unwrap()).collect();
+    names.sort();
+    for n in &names {
+        std::fs::write(out.join(n), "old").unwrap();
+    }
+    // `product.props` comes after the product's own files in the list.
+    std::fs::remove_file(out.join("product.props")).unwrap();
+    d.write("out/product.props/keep", "a folder that is not empty");
+    let (code, err) = export();
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("opq::io") && err.contains("product.props") && err.contains("folder"), "{err}");
+    for n in names.iter().filter(|n| *n != "product.props") {
+        assert_eq!(std::fs::read_to_string(out.join(n)).unwrap(), "old", "{n} was replaced");
+    }
+    let mut after: Vec<String> =
+        std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name().into_string().unwrap()).collect();
+    after.sort();
+    assert_eq!(after, names, "a temporary file was left");
 }
