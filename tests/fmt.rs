@@ -298,3 +298,166 @@ fn fmt_check_prints_a_diff_and_fails() {
     assert!(String::from_utf8_lossy(&r.stderr).contains("opq::syntax"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `opq fmt` on files made in a fresh folder.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new(name: &str) -> Scratch {
+        let d = std::env::temp_dir().join(format!("opq-fmt-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Scratch(d)
+    }
+    fn file(&self, name: &str, text: &str) -> PathBuf {
+        let f = self.0.join(name);
+        std::fs::write(&f, text).unwrap();
+        f
+    }
+    /// The folder's entries, sorted (a temporary file left behind shows here).
+    fn names(&self) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(&self.0)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+const UNFORMATTED: &str = "scenario x\nstates  a\n";
+const FORMATTED: &str = "scenario x\nstates a\n";
+
+fn fmt_files(files: &[&Path]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_opq")).arg("fmt").args(files).output().unwrap()
+}
+
+#[cfg(unix)]
+#[test]
+fn fmt_keeps_the_owner_group_and_mode_of_a_file() {
+    use std::os::unix::fs::{MetadataExt, PermissionsExt};
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } != 0 {
+        println!("skipped: giving a file to uid 65534 needs root");
+        return;
+    }
+    let d = Scratch::new("owner");
+    let f = d.file("theirs.opq", UNFORMATTED);
+    std::os::unix::fs::chown(&f, Some(65534), Some(65534)).unwrap();
+    std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o640)).unwrap();
+    let o = fmt_files(&[&f]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(&f).unwrap(), FORMATTED);
+    let m = std::fs::metadata(&f).unwrap();
+    assert_eq!((m.uid(), m.gid(), m.mode() & 0o7777), (65534, 65534, 0o640), "owner, group or mode changed");
+    assert_eq!(d.names(), ["theirs.opq"]);
+}
+
+#[cfg(unix)]
+#[test]
+fn fmt_refuses_a_read_only_file_and_formats_the_others() {
+    use std::os::unix::fs::PermissionsExt;
+    let d = Scratch::new("read-only");
+    let ro = d.file("ro.opq", UNFORMATTED);
+    std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o444)).unwrap();
+    let ok = d.file("ok.opq", UNFORMATTED);
+    let o = fmt_files(&[&ro, &ok]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("opq::io") && err.contains("ro.opq") && err.contains("read-only"), "{err}");
+    assert!(o.stdout.is_empty());
+    assert_eq!(std::fs::read_to_string(&ro).unwrap(), UNFORMATTED, "a read-only file was replaced");
+    assert_eq!(std::fs::metadata(&ro).unwrap().permissions().mode() & 0o777, 0o444);
+    assert_eq!(std::fs::read_to_string(&ok).unwrap(), FORMATTED);
+    // A read-only file that is already formatted needs no write: no complaint.
+    std::fs::set_permissions(&ok, std::fs::Permissions::from_mode(0o444)).unwrap();
+    assert_eq!(fmt_files(&[&ok]).status.code(), Some(0));
+    assert_eq!(d.names(), ["ok.opq", "ro.opq"]);
+}
+
+/// A line appended while `opq fmt` writes its temporary file survives: the file is left
+/// as it is and the change reported. The append is made while opq is stopped with its
+/// temporary file on disk, before the rename.
+#[cfg(target_os = "linux")]
+#[test]
+fn fmt_leaves_a_file_that_changed_while_it_ran() {
+    use std::io::Write;
+    use std::time::{Duration, Instant};
+    let d = Scratch::new("changed");
+    let body = format!("{UNFORMATTED}{}", "// a comment line, to give the file some size\n".repeat(200_000));
+    let mut caught = 0;
+    for _ in 0..20 {
+        let f = d.file("x.opq", &body);
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_opq"))
+            .arg("fmt")
+            .arg(&f)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let pid = child.id() as libc::pid_t;
+        let temporary = || d.names().iter().any(|n| n.contains(".opq-tmp."));
+        let start = Instant::now();
+        while !temporary() && start.elapsed() < Duration::from_secs(20) && child.try_wait().unwrap().is_none() {}
+        // SAFETY: signals to our own child, which has not been waited for.
+        unsafe { libc::kill(pid, libc::SIGSTOP) };
+        let stopped_in_time = temporary();
+        if stopped_in_time {
+            std::fs::OpenOptions::new().append(true).open(&f).unwrap().write_all(b"// appended\n").unwrap();
+        }
+        unsafe { libc::kill(pid, libc::SIGCONT) };
+        let o = child.wait_with_output().unwrap();
+        if !stopped_in_time {
+            continue;
+        }
+        caught += 1;
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("x.opq") && err.contains("changed since opq read it"), "{err}");
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), format!("{body}// appended\n"), "the appended line was lost");
+        assert_eq!(d.names(), ["x.opq"], "a temporary file was left");
+        break;
+    }
+    assert!(caught > 0, "opq fmt was never caught with its temporary file on disk");
+}
+
+#[cfg(unix)]
+#[test]
+fn fmt_rewrites_only_regular_files() {
+    let d = Scratch::new("fifo");
+    let fifo = d.0.join("p.opq");
+    assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::write(fifo, UNFORMATTED).unwrap())
+    };
+    // Before, opq wrote the formatted text back into the FIFO, which blocks with no reader.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_opq"))
+        .arg("fmt")
+        .arg(&fifo)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(20) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("opq fmt on a FIFO did not finish in 20 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let o = child.wait_with_output().unwrap();
+    writer.join().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("p.opq") && err.contains("a FIFO"), "{err}");
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+}
