@@ -315,6 +315,13 @@ mod registry {
                 if unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) } != 0 {
                     return;
                 }
+                // The handler must never block: past a full pipe, a signal is dropped
+                // (the watcher needs only the first).
+                // SAFETY: fcntl on a descriptor just made.
+                unsafe {
+                    let flags = libc::fcntl(fds[1], libc::F_GETFL);
+                    libc::fcntl(fds[1], libc::F_SETFL, flags | libc::O_NONBLOCK);
+                }
                 let read = fds[0];
                 if std::thread::Builder::new().name("opq-signals".into()).spawn(move || watch(read)).is_err() {
                     // SAFETY: closing the descriptors just made.
