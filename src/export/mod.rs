@@ -1,4 +1,4 @@
-//! Exports for the tools users already trust (issue 14): the product MDP in PRISM's
+//! Exports for the tools users already trust: the product MDP in PRISM's
 //! explicit format and Storm's DRN with the property that states opq's problem, the
 //! scenario's MDP as a PRISM-language module and as explicit files opq imports back,
 //! the induced Markov chain and the scheduler of a policy, Graphviz DOT of every
