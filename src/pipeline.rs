@@ -361,8 +361,56 @@ fn build_checked(
     lp::trace_time(&format!("product ({} states)", product.n_states()), t);
     timings.total = ms(t0);
     let mut warnings = warnings;
-    warnings.extend(crate::opacity::trivial_observer(&checked, &mdp, &opaque, &product));
+    warnings.extend(trivial_observer(&checked, &mdp, &opaque, &product));
     Ok((Built { checked, mdp, task, secret, opaque, product, timings }, warnings))
+}
+
+/// The warning of semantics.md §3b's point that an observer may decide everything: when
+/// every play is opaque, or every play transparent, whatever the policy (every reachable
+/// stop of the product MDP has the same opacity reward), with the reason.
+fn trivial_observer(
+    checked: &Checked,
+    mdp: &Mdp,
+    opaque: &OpaqueDfa,
+    product: &ProductMdp,
+) -> Option<crate::diag::Diagnostic> {
+    use crate::diag::{Code, Diagnostic};
+    let stops = (0..product.n_choices()).filter(|&c| product.choice_action[c] == product::STOP);
+    let (mut any_opaque, mut any_transparent) = (false, false);
+    for c in stops {
+        any_opaque |= product.opaque_reward[c];
+        any_transparent |= !product.opaque_reward[c];
+    }
+    if any_opaque && any_transparent {
+        return None;
+    }
+    let observer = checked.observer.as_str();
+    let all_silent = (0..mdp.n_transitions()).all(|e| mdp.is_silent(e));
+    let (verdict, reason) = if any_opaque {
+        let reason = if all_silent {
+            "no move emits anything, so every play shows the observer the same word `⋊ ⋉`"
+        } else {
+            "every observation word is shared by a play that satisfies the secret and one that violates it"
+        };
+        ("opaque", reason)
+    } else {
+        let reason = match opaque.secret_outcomes {
+            (false, _) => "no play satisfies the secret",
+            (_, false) => "every play satisfies the secret",
+            _ => "the observer tells from every observation word whether the secret holds",
+        };
+        ("transparent", reason)
+    };
+    let mut d = Diagnostic::warning(
+        Code::TrivialObserver,
+        format!("under `observer {observer}` every play is {verdict}, whatever the policy: {reason}"),
+    )
+    .help("every policy then has the same opacity; choose another observer, other sensors or another secret");
+    d = match checked.observer_span {
+        Some(sp) => d.at(sp, "this observer"),
+        None => d.at(checked.secret.span, "this secret"),
+    };
+    Some(d)
 }
 
 /// Thresholds given on the command line that are not probabilities (the file's own are

@@ -1,8 +1,9 @@
 //! Finite automata over dense letter alphabets `0..n_letters`, one file per algorithm
 //! (after Spot): [`Dfa`] and [`Nfa`] here, `powerset` (determinization), `epsilon`
-//! (determinization with ε-closure), `product` (intersection of NFAs) and `minimize`
+//! (determinization with ε-closure, each subset closed by `closure`), `product` (intersection of NFAs) and `minimize`
 //! (partition refinement).
 
+pub mod closure;
 pub mod epsilon;
 pub mod minimize;
 pub mod powerset;

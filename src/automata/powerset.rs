@@ -25,7 +25,7 @@ pub fn determinize_within(nfa: &Nfa, accept: impl Fn(&[u32]) -> bool, limits: Li
 }
 
 /// The subset construction, with ε-closure when `eps` names the letter that is the empty
-/// word (semantics.md §3b; see [`super::epsilon`]): every subset is then closed under
+/// word (semantics.md §3b; see [`super::closure`]): every subset is then closed under
 /// ε-moves and the ε column of each row is the identity. One routine for both, so the
 /// size limits hold for every observer.
 pub(super) fn subset_construction(
@@ -42,7 +42,7 @@ pub(super) fn subset_construction(
     init.sort_unstable();
     init.dedup();
     if let Some(e) = eps {
-        super::epsilon::Closure::new(nfa, e).close(&mut init);
+        super::closure::Closure::new(nfa, e).close(&mut init);
     }
     subsets.insert(&init, WHAT)?;
     let mut delta: Vec<u32> = Vec::new();
@@ -95,7 +95,7 @@ pub(super) fn subset_construction(
 pub struct Successors<'a> {
     nfa: &'a Nfa,
     eps: Option<u32>,
-    closure: Option<super::epsilon::Closure<'a>>,
+    closure: Option<super::closure::Closure<'a>>,
     buckets: Vec<Vec<u32>>,
     used: Vec<u32>,
     seen: Stamps,
@@ -121,7 +121,7 @@ impl<'a> Successors<'a> {
         Successors {
             nfa,
             eps,
-            closure: eps.map(|e| super::epsilon::Closure::new(nfa, e)),
+            closure: eps.map(|e| super::closure::Closure::new(nfa, e)),
             buckets: vec![Vec::new(); nfa.n_letters as usize],
             used: Vec::new(),
             seen: Stamps::new(nfa.n_states()),

@@ -41,8 +41,7 @@ fn write(e: &ExplicitProduct, scenario: &str, s: &mut dyn Write) {
         }
         let _ = s.write_char('\n');
         for c in e.choices(v) {
-            let _ =
-                writeln!(s, "\taction {}", e.action(c).map_or("__NOLABEL__".to_string(), super::prism_model::ident));
+            let _ = writeln!(s, "\taction {}", e.action(c).map_or("__NOLABEL__".to_string(), super::ident::ident));
             for &(t, p) in e.succ(c) {
                 let _ = writeln!(s, "\t\t{t} : {}", num(p));
             }

@@ -11,6 +11,7 @@ pub mod cli;
 pub mod dot;
 pub mod drn;
 pub mod explicit;
+pub mod ident;
 pub mod lp_file;
 pub mod mps;
 pub mod prism;

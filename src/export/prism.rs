@@ -26,7 +26,7 @@ fn tra_mdp(e: &ExplicitProduct, s: &mut dyn Write) {
             for &(t, p) in e.succ(c) {
                 let _ = write!(s, "{v} {k} {t} {}", num(p));
                 if let Some(a) = e.action(c) {
-                    let _ = write!(s, " {}", super::prism_model::ident(a));
+                    let _ = write!(s, " {}", super::ident::ident(a));
                 }
                 let _ = s.write_char('\n');
             }
@@ -143,7 +143,7 @@ pub fn model_files(b: &Built, stem: &str) -> Option<Vec<OutFile>> {
                     "{s} {k} {} {} {}",
                     m.succ_target[i],
                     num(m.succ_prob[i]),
-                    super::prism_model::ident(&m.action_names[m.row_action[r] as usize])
+                    super::ident::ident(&m.action_names[m.row_action[r] as usize])
                 );
             }
         }
@@ -260,7 +260,7 @@ pub fn dtmc_files(c: &Compiled, r: &ThresholdResult) -> Vec<OutFile> {
         let acts: Vec<String> = row
             .actions
             .iter()
-            .map(|&(ch, p)| format!("{}: {}", num(p), super::prism_model::ident(e.action(ch as usize).unwrap_or(""))))
+            .map(|&(ch, p)| format!("{}: {}", num(p), super::ident::ident(e.action(ch as usize).unwrap_or(""))))
             .collect();
         let _ = writeln!(sched, "{} {} {{{}}}", row.state, e.name(row.state as usize), acts.join(", "));
     }
