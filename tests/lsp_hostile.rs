@@ -470,10 +470,24 @@ fn a_huge_document_is_followed_within_bounds_and_says_so() {
     }
     let format = json!({ "textDocument": { "uri": URI }, "options": { "tabSize": 2, "insertSpaces": true } });
     let id = s.send_request("textDocument/formatting", format.clone());
-    assert_eq!(s.response(id)["result"], Value::Null, "a document this large is not formatted");
+    // The last version's diagnostics may come before or after the answer.
+    let last = |v: &Value| is_diagnostics(v) && v["params"]["version"] == 201;
+    let mut early = None;
+    let answer = s.wait_for(
+        &format!("the response to {id}"),
+        |v| v["id"] == json!(id) && v.get("method").is_none(),
+        |v| {
+            if last(v) {
+                early = Some(v.clone());
+            }
+        },
+    );
+    assert_eq!(answer["result"], Value::Null, "a document this large is not formatted");
     assert!(t0.elapsed() < Duration::from_secs(20), "{:?}", t0.elapsed());
-    let d =
-        s.wait_for("diagnostics of the last version", |v| is_diagnostics(v) && v["params"]["version"] == 201, |_| {});
+    let d = match early {
+        Some(d) => d,
+        None => s.wait_for("diagnostics of the last version", last, |_| {}),
+    };
     assert_eq!(d["params"]["diagnostics"][0]["code"], "opq::limit", "{d}");
     // Growing past what the server follows drops the text, and says so.
     let ten_mb = "// more padding\n".repeat(10 << 16);
