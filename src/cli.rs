@@ -391,7 +391,9 @@ fn write_output(path: Option<&Path>, out: &crate::report::render::Output) -> i32
     match (path, out) {
         (None, Output::Text(t)) => emit(None, t),
         (None, Output::Bytes(_)) => {
-            eprintln!("error: a picture needs an output file: pass `-o FILE`");
+            let d = Diagnostic::error(Code::Render, "a picture is not written to stdout")
+                .help("pass `-o FILE` (e.g. `-o plan.png`) to write the picture to a file");
+            report(&[d], "", "");
             2
         }
         (Some(p), out) => {

@@ -240,6 +240,28 @@ pub fn message(text: &str) {
     let _ = err.flush();
 }
 
+/// Writes one line on stderr, ignoring a failing stderr (see [`message`]); what
+/// [`say!`](crate::say) expands to.
+pub fn say_line(args: std::fmt::Arguments<'_>) {
+    crate::progress::suspend(|| {
+        let mut err = io::stderr().lock();
+        let _ = writeln!(err, "{args}");
+        let _ = err.flush();
+    });
+}
+
+/// `eprintln!` that never panics: the one way opq prints a note, a trace line or the
+/// list of files an export wrote on stderr. A full or closed stderr (`2>/dev/full`)
+/// drops the line instead of ending opq with a panic. Results go to stdout through
+/// [`emit`], diagnostics through [`report`]; nothing in `src/` uses the `print` macros
+/// (a test greps for them).
+#[macro_export]
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::output::say_line(format_args!($($arg)*))
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -30,6 +30,16 @@ fn stage(what: &str) {
     b.set_message(crate::diag::escape_controls(what).into_owned());
 }
 
+/// Runs `write` (which writes to stderr) with the spinner hidden meanwhile, so a line
+/// printed during a stage does not mix with it.
+pub fn suspend(write: impl FnOnce()) {
+    let bar = BAR.lock().unwrap_or_else(|e| e.into_inner());
+    match bar.as_ref() {
+        Some(b) => b.suspend(write),
+        None => write(),
+    }
+}
+
 /// Clears the spinner before anything else is written to stderr.
 pub fn clear() {
     if let Some(b) = BAR.lock().unwrap_or_else(|e| e.into_inner()).take() {

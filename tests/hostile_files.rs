@@ -302,3 +302,121 @@ fn the_language_server_reads_imports_by_the_same_rules() {
     let c = codes(&lsp_diagnostics(&uri, &text("../other/m.tra"), &[&other]));
     assert!(!c.iter().any(|c| c == "opq::import-outside" || c == "opq::io"), "{c:?}");
 }
+
+/// Where a test sends opq's stderr.
+#[derive(Clone, Copy, Debug)]
+enum Stderr {
+    /// `/dev/full`: every write fails with ENOSPC.
+    Full,
+    /// A pipe whose reader is gone before opq starts: every write fails with EPIPE.
+    Closed,
+}
+
+/// Runs opq with `args` (and `env`), stderr sent to `to`, stdin `input`; its exit code,
+/// which must not be a panic's (101) or a signal.
+fn with_failing_stderr(args: &[OsString], env: &[(&str, &str)], input: &[u8], to: Stderr) -> i32 {
+    let stderr: Stdio = match to {
+        Stderr::Full => std::fs::File::options().write(true).open("/dev/full").unwrap().into(),
+        Stderr::Closed => {
+            let (reader, writer) = std::io::pipe().unwrap();
+            drop(reader);
+            writer.into()
+        }
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_opq"))
+        .args(args)
+        .envs(env.iter().copied())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let _ = stdin.write_all(input);
+    drop(stdin);
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > DEADLINE {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("opq {args:?} (stderr {to:?}) still running after {DEADLINE:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let code = status.code().unwrap_or_else(|| panic!("opq {args:?} (stderr {to:?}) ended by a signal: {status:?}"));
+    assert_ne!(code, 101, "opq {args:?} panicked with stderr {to:?}");
+    code
+}
+
+/// A full or closed stderr loses opq's notes and diagnostics, never its result: no
+/// command panics on it (`eprintln!` would), and the exit code stays the command's own.
+#[test]
+fn a_full_or_closed_stderr_is_no_panic() {
+    let d = Dir::new("stderr");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let running = root.join("examples/running_example.opq");
+    let plant = root.join("examples/power_plant.opq");
+    let bad = d.write("bad.opq", "scenario s\nstates a b\nstates a\ntask F c\n");
+    let out = d.path("out");
+    let out_arg = out.as_os_str().to_owned();
+    let export: Vec<OsString> =
+        ["export", "--to", "prism", running.to_str().unwrap()].iter().map(OsString::from).chain([out_arg]).collect();
+    let lsp_input: Vec<u8> = [
+        json!({"jsonrpc": "2.0", "id": 1, "method": "initialize", "params": {"capabilities": {}}}),
+        json!({"jsonrpc": "2.0", "method": "initialized", "params": {}}),
+        json!({"jsonrpc": "2.0", "id": 2, "method": "shutdown"}),
+        json!({"jsonrpc": "2.0", "method": "exit"}),
+    ]
+    .iter()
+    .flat_map(|m| {
+        let body = m.to_string();
+        format!("Content-Length: {}\r\n\r\n{body}", body.len()).into_bytes()
+    })
+    .collect();
+    let trace = [("OPQ_LP_TRACE", "1")];
+    for to in [Stderr::Full, Stderr::Closed] {
+        assert_eq!(with_failing_stderr(&export, &[], b"", to), 0, "export");
+        assert!(std::fs::read_dir(&out).unwrap().count() > 0, "export wrote nothing");
+        assert_eq!(with_failing_stderr(&args(&["compile"], &plant), &trace, b"", to), 0, "compile with a trace");
+        assert_eq!(with_failing_stderr(&args(&["check"], &bad), &[], b"", to), 1, "check of a bad file");
+        assert_eq!(with_failing_stderr(&[OsString::from("lsp")], &[], &lsp_input, to), 0, "lsp");
+        // A garbled message makes the server complain on stderr.
+        let garbled = b"Content-Length: x\r\n\r\n{}".as_slice();
+        with_failing_stderr(&[OsString::from("lsp")], &[], garbled, to);
+    }
+}
+
+/// The print macros panic when their stream fails: opq writes on stderr through
+/// `opq::say!` and `opq::output::report`, on stdout through `opq::output`, and no file of
+/// `src/` may use them again.
+#[test]
+fn no_print_macro_in_the_sources() {
+    fn walk(dir: &Path, found: &mut Vec<String>) {
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, found);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let text = std::fs::read_to_string(&p).unwrap();
+                for (i, line) in text.lines().enumerate() {
+                    let code = line.split("//").next().unwrap_or("");
+                    let uses = ["println!", "eprintln!", "print!", "eprint!"].iter().any(|m| {
+                        code.match_indices(m).any(|(at, _)| {
+                            // Not a longer name ending in the same letters (`say_println!`).
+                            !code[..at].ends_with(|c: char| c.is_alphanumeric() || c == '_')
+                        })
+                    });
+                    if uses {
+                        found.push(format!("{}:{}: {}", p.display(), i + 1, line.trim()));
+                    }
+                }
+            }
+        }
+    }
+    let mut found = Vec::new();
+    walk(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut found);
+    assert!(found.is_empty(), "print macros (use `opq::say!`):\n{}", found.join("\n"));
+}

@@ -36,7 +36,7 @@ pub fn run(file: &Path, to: Target, dir: &PathBuf, mut req: Request) -> i32 {
         }
     }
     // The list of files written goes to stderr: stdout carries results only.
-    eprintln!(
+    crate::say!(
         "{}: wrote {} to {}",
         name,
         files.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "),

@@ -68,7 +68,7 @@ impl InteriorLp {
         let factor = kkt_factor(&a, limits.max_entries()).map_err(LpError::Limit)?;
         let ldl = ldl_for(&factor);
         if super::trace() {
-            eprintln!(
+            crate::say!(
                 "lp (clarabel): its KKT factor has {} entries, about {:.1e} operations per factorization ({ldl})",
                 limit::group(factor.entries),
                 factor.work as f64
@@ -196,7 +196,7 @@ fn run(
                 ));
             }
             if trace {
-                eprintln!(
+                crate::say!(
                     "lp (clarabel, {ldl}), {}: iteration {} at {:.1} s: objective {:.10} (dual {:.10}), gap {:.1e}, residuals {:.1e} (primal) {:.1e} (dual)",
                     watch.what,
                     info.iterations,
@@ -214,7 +214,7 @@ fn run(
     solver.solve();
     let sol = &solver.solution;
     if trace {
-        eprintln!(
+        crate::say!(
             "lp (clarabel): {n} variables, {} rows, {} nonzeros: {:?} after {} iterations in {:.1} ms",
             b.len(),
             a.nzval.len(),

@@ -117,7 +117,7 @@ fn trace() -> bool {
 /// With `OPQ_LP_TRACE`, prints how long `what` took since `start` (to stderr).
 pub fn trace_time(what: &str, start: std::time::Instant) {
     if trace() {
-        eprintln!("time: {what}: {:.3} s", start.elapsed().as_secs_f64());
+        crate::say!("time: {what}: {:.3} s", start.elapsed().as_secs_f64());
     }
 }
 
@@ -229,7 +229,7 @@ impl<'a> Lp<'a> {
                             let s = f.solve(e)?;
                             trace_time("solve", start);
                             if trace() {
-                                eprintln!(
+                                crate::say!(
                                     "lp (policy iteration): {} nodes, {} choices: threshold {e}: multiplier {:.6}, {} policy evaluations",
                                     t.n_nodes(),
                                     t.n_choices(),

@@ -103,7 +103,7 @@ fn gather(
     let t0 = std::time::Instant::now();
     let x = chain::visits(&cut, &b)?;
     if super::trace() && k > chain::ITERATIVE {
-        eprintln!("recover: MEC of {k} states, one exit: {:.3} s", t0.elapsed().as_secs_f64());
+        crate::say!("recover: MEC of {k} states, one exit: {:.3} s", t0.elapsed().as_secs_f64());
     }
     for (a, &c) in policy.iter().enumerate() {
         if a != s && x[a] > 0.0 {
@@ -182,7 +182,7 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
         let t0 = std::time::Instant::now();
         let x = chain::visits_many(&cut, &rhs)?;
         if super::trace() && mem.len() > chain::ITERATIVE {
-            eprintln!(
+            crate::say!(
                 "recover: MEC of {} states, {} exits: circulation, {:.3} s",
                 mem.len(),
                 exits.len(),

@@ -199,7 +199,7 @@ fn solve_component(q: &[Vec<(usize, f64)>], transpose: bool, rhs: &mut [Vec<f64>
 
 fn refused(states: usize) {
     if std::env::var_os("OPQ_LP_TRACE").is_some() {
-        eprintln!("solve: the iterative answer on {states} states is not certified: sparse LU");
+        crate::say!("solve: the iterative answer on {states} states is not certified: sparse LU");
     }
 }
 

@@ -32,7 +32,7 @@ const STALL: usize = 100;
 /// Why an answer was refused, on stderr under `OPQ_LP_TRACE`.
 fn trace(why: impl FnOnce() -> String) {
     if std::env::var_os("OPQ_LP_TRACE").is_some() {
-        eprintln!("krylov: {}", why());
+        crate::say!("krylov: {}", why());
     }
 }
 
