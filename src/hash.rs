@@ -52,3 +52,59 @@ impl Hasher for FxHasher {
 }
 
 pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+/// A hash of a list of numbers by their values: two lists equal by `==` hash alike
+/// (`0.0` and `-0.0` included), so it picks the bucket in which [`FirstEqual`] compares.
+pub fn hash_f64s(xs: &[f64]) -> u64 {
+    let mut h = FxHasher::default();
+    h.write_usize(xs.len());
+    for &x in xs {
+        h.write_u64(if x == 0.0 { 0 } else { x.to_bits() });
+    }
+    h.finish()
+}
+
+/// Finds, for each item of a list in turn, the first earlier item equal to it, in time
+/// linear in the list: items are grouped by a hash of their content and compared only
+/// within their bucket (a quadratic search of all earlier items would take minutes on
+/// 10^5 thresholds).
+#[derive(Default)]
+pub struct FirstEqual {
+    buckets: FxMap<u64, Vec<usize>>,
+}
+
+impl FirstEqual {
+    /// The first recorded item with content hash `hash` for which `same` holds.
+    pub fn find(&self, hash: u64, same: impl Fn(usize) -> bool) -> Option<usize> {
+        self.buckets.get(&hash)?.iter().copied().find(|&j| same(j))
+    }
+
+    /// Records item `index`, of content hash `hash`.
+    pub fn insert(&mut self, hash: u64, index: usize) {
+        self.buckets.entry(hash).or_default().push(index);
+    }
+
+    /// [`FirstEqual::find`], recording `index` when there is no such item.
+    pub fn find_or_insert(&mut self, hash: u64, index: usize, same: impl Fn(usize) -> bool) -> Option<usize> {
+        let found = self.find(hash, same);
+        if found.is_none() {
+            self.insert(hash, index);
+        }
+        found
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn first_equal_finds_the_first_equal_item_only() {
+        let items: Vec<Vec<f64>> =
+            vec![vec![1.0, 0.0], vec![2.0], vec![1.0, -0.0], vec![2.0], vec![f64::NAN], vec![f64::NAN]];
+        let mut seen = FirstEqual::default();
+        let first: Vec<Option<usize>> =
+            items.iter().enumerate().map(|(i, x)| seen.find_or_insert(hash_f64s(x), i, |j| items[j] == *x)).collect();
+        assert_eq!(first, vec![None, None, Some(0), Some(1), None, None]);
+    }
+}

@@ -520,11 +520,14 @@ pub fn compile_with(
     // with the same occupancy (bit for bit) share one, and the distinct ones run on all
     // cores. Every threshold's own checks follow.
     let mut distinct: Vec<&lp::Occupancy> = Vec::new();
+    let mut seen = crate::hash::FirstEqual::default();
     let job_of: Vec<Option<usize>> = occupancies
         .iter()
         .map(|occ| {
             let occ = occ.as_ref().ok()?;
-            Some(distinct.iter().position(|d| d.m == occ.m).unwrap_or_else(|| {
+            let hash = crate::hash::hash_f64s(&occ.m);
+            Some(seen.find(hash, |j| distinct[j].m == occ.m).unwrap_or_else(|| {
+                seen.insert(hash, distinct.len());
                 distinct.push(occ);
                 distinct.len() - 1
             }))

@@ -119,3 +119,60 @@ fn simulate_and_evaluate_echo_thresholds_as_written() {
     assert!(out.contains("\n      0.60      0.600000"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every step per threshold is linear in their number (the policies thresholds share
+/// are found by a hash of their content, not by comparing each with all earlier ones):
+/// 100,000 thresholds in the file compile within a deadline the old quadratic search
+/// missed by minutes, with one summary row per threshold, as written.
+#[test]
+fn a_hundred_thousand_thresholds_compile_in_linear_time() {
+    use std::io::Read;
+    use std::time::{Duration, Instant};
+    const N: usize = 100_000;
+    let labels: Vec<String> = (1..=N).map(|i| format!("{:.7}", i as f64 / (N + 1) as f64)).collect();
+    let src = std::fs::read_to_string(RUNNING)
+        .unwrap()
+        .replace("thresholds 0.4 0.6 0.8", &format!("thresholds {}", labels.join(" ")));
+    let file = std::env::temp_dir().join(format!("opq-report-thresholds-{}.opq", std::process::id()));
+    std::fs::write(&file, src).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_opq"))
+        .args(["compile", "--format", "table"])
+        .arg(&file)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut pipe = child.stdout.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = pipe.read_to_string(&mut s);
+        s
+    });
+    let (start, deadline) = (Instant::now(), Duration::from_secs(45));
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if start.elapsed() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = std::fs::remove_file(&file);
+            panic!("{N} thresholds still compiling after {deadline:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let _ = std::fs::remove_file(&file);
+    let out = reader.join().unwrap();
+    assert_eq!(status.code(), Some(0));
+    let rows: Vec<&str> = out
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("threshold "))
+        .skip(1)
+        .take_while(|l| !l.is_empty())
+        .collect();
+    assert_eq!(rows.len(), N);
+    for (row, label) in rows.iter().zip(&labels) {
+        assert_eq!(row.split_whitespace().next(), Some(label.as_str()), "{row}");
+    }
+    assert_eq!(out.matches("\npolicy for threshold ").count(), N);
+}

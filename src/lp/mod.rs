@@ -221,6 +221,7 @@ impl<'a> Lp<'a> {
                 // thresholds below the objective's own task probability share its
                 // optimum) share the recovered, checked occupancy too.
                 let mut finished: Vec<(Vec<f64>, Occupancy)> = Vec::new();
+                let mut seen = crate::hash::FirstEqual::default();
                 eps.iter()
                     .map(|&e| {
                         let exact = f.as_mut().map_err(|e| e.clone()).and_then(|f| {
@@ -237,10 +238,12 @@ impl<'a> Lp<'a> {
                                     f.evaluations - before
                                 );
                             }
-                            let occ = match finished.iter().find(|(x, _)| *x == s.x) {
-                                Some((_, occ)) => occ.clone(),
+                            let hash = crate::hash::hash_f64s(&s.x);
+                            let occ = match seen.find(hash, |j| finished[j].0 == s.x) {
+                                Some(j) => finished[j].1.clone(),
                                 None => {
                                     let occ = self.finish(&s.x)?;
+                                    seen.insert(hash, finished.len());
                                     finished.push((s.x, occ.clone()));
                                     occ
                                 }

@@ -61,6 +61,22 @@ impl Policy {
         self.actions.extend(actions);
         self.start.push(self.actions.len() as u32);
     }
+    /// A hash of the policy's content: equal policies hash alike, for finding the
+    /// thresholds that share one (see [`crate::hash::FirstEqual`]).
+    pub fn content_hash(&self) -> u64 {
+        use std::hash::Hasher;
+        let mut h = crate::hash::FxHasher::default();
+        h.write_usize(self.state.len());
+        for &v in &self.state {
+            h.write_u32(v);
+        }
+        h.write_u64(crate::hash::hash_f64s(&self.occupancy));
+        for &(c, p) in &self.actions {
+            h.write_u32(c);
+            h.write_u64(if p == 0.0 { 0 } else { p.to_bits() });
+        }
+        h.finish()
+    }
     /// The distribution at each product state (empty where the policy is not defined).
     pub fn distributions(&self, n_states: usize) -> Vec<Vec<(u32, f64)>> {
         let mut d = vec![Vec::new(); n_states];

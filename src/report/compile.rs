@@ -34,13 +34,21 @@ pub struct View<'a> {
     /// A threshold whose policy an earlier one has copies its printed rows (off in a
     /// test, to compare with the rows printed afresh).
     share: bool,
+    /// Per threshold, the first one with the same policy, found once for all.
+    same_policy: OnceCell<Vec<Option<usize>>>,
 }
 
 impl<'a> View<'a> {
     /// `given`: the thresholds' text from the command line, if they came from there;
     /// otherwise the file's text at each threshold's span is echoed.
     pub fn new(c: &'a Compiled, source: &str, given: Option<&[String]>) -> Self {
-        View { c, labels: threshold_labels(c, source, given), names: OnceCell::new(), share: true }
+        View {
+            c,
+            labels: threshold_labels(c, source, given),
+            names: OnceCell::new(),
+            share: true,
+            same_policy: OnceCell::new(),
+        }
     }
 
     /// The names of the memory: the observer's knowledge per opaque-DFA state, the task
@@ -63,8 +71,17 @@ impl<'a> View<'a> {
     /// The first threshold before `i` with the same policy, whose printed rows `i` can
     /// copy (the thresholds a lift answers share one policy).
     fn same_policy_as(&self, i: usize) -> Option<usize> {
-        let rs = &self.c.results;
-        (0..i).find(|&j| self.share && rs[j].policy == rs[i].policy)
+        if !self.share {
+            return None;
+        }
+        let first = self.same_policy.get_or_init(|| {
+            let rs = &self.c.results;
+            let mut seen = crate::hash::FirstEqual::default();
+            (0..rs.len())
+                .map(|i| seen.find_or_insert(rs[i].policy.content_hash(), i, |j| rs[j].policy == rs[i].policy))
+                .collect()
+        });
+        first.get(i).copied().flatten()
     }
 }
 
