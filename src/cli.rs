@@ -213,6 +213,9 @@ enum Command {
         /// Runs per policy.
         #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..))]
         runs: u64,
+        /// The most runs in all (runs per policy times policies) opq makes before refusing.
+        #[arg(long, default_value_t = crate::sim::DEFAULT_MAX_RUNS)]
+        max_runs: u64,
         /// Seed of the random numbers (the same seed gives the same output everywhere).
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -664,8 +667,25 @@ fn run(cmd: Command) -> i32 {
                 )
             })
         }
-        Command::Simulate { file, policy, objective, threshold, runs, seed, format, variant, solver, max_states } => {
+        Command::Simulate {
+            file,
+            policy,
+            objective,
+            threshold,
+            runs,
+            max_runs,
+            seed,
+            format,
+            variant,
+            solver,
+            max_states,
+        } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
+            // Refused before anything is compiled; the count of policies is checked once known.
+            if let Err(d) = crate::sim::check_runs(runs, 1, max_runs) {
+                report(&[d], "", "");
+                return 1;
+            }
             match policy {
                 Some(policy) => crate::sim::cli::simulate_policy_file(
                     &file,
@@ -677,8 +697,11 @@ fn run(cmd: Command) -> i32 {
                     format == Some(ReportFormat::Json) || (format.is_none() && !std::io::stdout().is_terminal()),
                     variant,
                     limits,
+                    max_runs,
                 ),
-                None => simulate_command(&file, objective, threshold, runs, seed, format, variant, solver, limits),
+                None => {
+                    simulate_command(&file, objective, threshold, runs, max_runs, seed, format, variant, solver, limits)
+                }
             }
         }
         Command::Evaluate { file, policy, uniform, threshold, format, variant, max_states } => {
@@ -735,6 +758,7 @@ fn simulate_command(
     objective: Option<ObjectiveArg>,
     threshold: Option<Vec<GivenThreshold>>,
     runs: u64,
+    max_runs: u64,
     seed: u64,
     format: Option<ReportFormat>,
     variant: Option<String>,
@@ -766,8 +790,12 @@ fn simulate_command(
         }
     };
     report(&warnings, &name, &src);
+    if let Err(d) = crate::sim::check_runs(runs, compiled.results.len(), max_runs) {
+        report(&[d], &name, &src);
+        return 1;
+    }
     let labels = fmt::threshold_labels(&compiled, &src, given.as_deref());
-    let reports = match crate::sim::simulate_all(&compiled, runs, seed) {
+    let reports = match crate::sim::simulate_all_with(&compiled, runs, seed, progress()) {
         Ok(mut r) => {
             r.iter_mut().zip(labels).for_each(|(r, l)| r.label = Some(l));
             r

@@ -416,3 +416,30 @@ fn wrong_policy_files_get_diagnostics_not_panics() {
     // A policy file of no policy at all.
     rejects("empty.json", "{\"results\": []}", "no results");
 }
+
+/// The runs in all (per policy times policies) are bounded, `--max-runs` moves the
+/// bound, and a policy file's policies count as compiled ones do. Refused counts cost
+/// no run: each refusal returns at once.
+#[test]
+fn the_runs_in_all_are_bounded_and_the_bound_can_be_raised() {
+    let ex = running_example_path();
+    // Three thresholds of 3,000 runs: 9,000 in all.
+    let ok = opq(&["simulate", &ex, "--runs", "3000", "--max-runs", "9000", "--format", "json"]);
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    let refused = opq(&["simulate", &ex, "--runs", "3001", "--max-runs", "9000", "--format", "json"]);
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(refused.stdout.is_empty());
+    let err = stderr(&refused);
+    assert!(err.contains("opq::limit") && err.contains("--max-runs 9003"), "{err}");
+    // Above the default bound, refused before compiling; raised, the count is allowed.
+    let huge = opq(&["simulate", &ex, "--runs", "18446744073709551615", "--threshold", "0.5"]);
+    assert_eq!(huge.status.code(), Some(1));
+    assert!(stderr(&huge).contains("opq::limit"), "{}", stderr(&huge));
+    let (path, _) = compiled_policy_file("max-runs.json", "opacity");
+    let p = path.to_str().unwrap();
+    let ok = opq(&["simulate", &ex, "--policy", p, "--runs", "2000", "--max-runs", "6000", "--format", "json"]);
+    assert!(ok.status.success(), "{}", stderr(&ok));
+    let refused = opq(&["simulate", &ex, "--policy", p, "--runs", "2001", "--max-runs", "6000"]);
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(stderr(&refused).contains("2,001 runs for each of 3 policies"), "{}", stderr(&refused));
+}

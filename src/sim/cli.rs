@@ -19,6 +19,7 @@ pub fn simulate_policy_file(
     json: bool,
     variant: Option<String>,
     limits: crate::limit::Limits,
+    max_runs: u64,
 ) -> i32 {
     let src = match read(file) {
         Ok(s) => s,
@@ -72,15 +73,23 @@ pub fn simulate_policy_file(
         },
         None => f.policies,
     };
+    if let Err(d) = super::check_runs(runs, policies.len(), max_runs) {
+        report(&[d], &pname, &text);
+        return 1;
+    }
     let mut sim = match Simulator::new(Model::of_built(&built)) {
-        Ok(s) => s,
+        Ok(s) => s.with_progress(crate::progress::hook()),
         Err(m) => {
             report(&[Diagnostic::error(Code::Simulation, m)], &name, &src);
             return 1;
         }
     };
     let mut reports = Vec::new();
-    for p in &policies {
+    let n = policies.len();
+    for (i, p) in policies.iter().enumerate() {
+        if n > 1 {
+            sim.progress_label = format!("policy {} of {n}", i + 1);
+        }
         match super::simulate_loaded(&mut sim, &built.product, objective, p, runs, seed) {
             Ok(r) => reports.push(r),
             Err(m) => {

@@ -331,7 +331,42 @@ pub struct Simulator<'a> {
     /// Every atom occurrence of the task formula (compared by address first), with the
     /// MDP states where the atom holds (from `L`).
     atoms: Vec<(&'a str, Vec<bool>)>,
+    /// Told how many runs are done, now and then (see [`Simulator::with_progress`]).
+    progress: Option<fn(&str)>,
+    /// What the progress line says is being simulated.
+    pub progress_label: String,
 }
+
+/// The most runs `opq simulate` makes in all (runs per policy times policies) unless
+/// `--max-runs` allows more. A run costs from about a microsecond (the running example)
+/// to tens of them (the power plant) on 2 cores, so 10^8 runs take a minute to about
+/// half an hour; a count far past that is more likely a slip than a plan.
+pub const DEFAULT_MAX_RUNS: u64 = 100_000_000;
+
+/// Refuses `runs` runs for each of `policies` policies when they add up to more than
+/// `max_runs`.
+pub fn check_runs(runs: u64, policies: usize, max_runs: u64) -> Result<(), crate::diag::Diagnostic> {
+    let total = runs.saturating_mul(policies.max(1) as u64);
+    if total <= max_runs {
+        return Ok(());
+    }
+    let g = crate::limit::group;
+    let what = if policies > 1 {
+        format!("{} runs for each of {policies} policies ({} in all)", g(runs), g(total))
+    } else {
+        format!("{} runs", g(runs))
+    };
+    Err(crate::diag::Diagnostic::error(
+        crate::diag::Code::Limit,
+        format!("{what} are more than the {} runs opq simulates by default", g(max_runs)),
+    )
+    .help(format!(
+        "lower `--runs` (the error of a frequency shrinks as 1/sqrt(runs): 10^6 runs give about 3 decimals), or pass `--max-runs {total}` to run them all"
+    )))
+}
+
+/// Blocks between two progress messages (about 65,000 runs).
+const PROGRESS_BLOCKS: u64 = 64;
 
 impl<'a> Simulator<'a> {
     pub fn new(model: Model<'a>) -> Result<Self, String> {
@@ -397,7 +432,28 @@ impl<'a> Simulator<'a> {
             estimates,
             initial_estimate,
             atoms,
+            progress: None,
+            progress_label: String::new(),
         })
+    }
+
+    /// Tells `progress` how many runs are done, every few thousand runs (the hook of
+    /// [`crate::progress::hook`]: a spinner on a terminal).
+    pub fn with_progress(self, progress: Option<fn(&str)>) -> Self {
+        Simulator { progress, ..self }
+    }
+
+    /// Reports `done` of `runs` runs to the progress hook.
+    fn tick(&self, done: u64, runs: u64) {
+        if let Some(p) = self.progress {
+            let what = if self.progress_label.is_empty() { "" } else { " " };
+            p(&format!(
+                "simulating{what}{}: {} of {} runs",
+                self.progress_label,
+                crate::limit::group(done),
+                crate::limit::group(runs)
+            ));
+        }
     }
 
     /// Distinct observer estimates met so far by serial runs (parallel runs work on
@@ -467,6 +523,9 @@ impl<'a> Simulator<'a> {
             if res.is_err() {
                 break;
             }
+            if b % PROGRESS_BLOCKS == 0 {
+                self.tick(b * BLOCK + n, runs);
+            }
         }
         self.estimates = est;
         res.map(|()| out)
@@ -495,12 +554,13 @@ impl<'a> Simulator<'a> {
         let table = self.table(dist)?;
         let me = &*self;
         let next = std::sync::atomic::AtomicU64::new(0);
+        let done = std::sync::atomic::AtomicU64::new(0);
         // Each thread takes blocks in increasing order and stops at its first error; the
         // error of the lowest block is reported, as a serial run would.
         let results: Vec<(Outcome, Option<(u64, String)>)> = std::thread::scope(|scope| {
             let handles: Vec<_> = (0..threads)
                 .map(|_| {
-                    let (table, next) = (&table, &next);
+                    let (table, next, done) = (&table, &next, &done);
                     scope.spawn(move || {
                         let mut memo = vec![u32::MAX; table.memo_len];
                         let mut est = me.estimates.clone();
@@ -517,6 +577,10 @@ impl<'a> Simulator<'a> {
                                 return (out, Some((b, e)));
                             }
                             out.add(&block);
+                            let d = done.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
+                            if b % PROGRESS_BLOCKS == 0 {
+                                me.tick(d, runs);
+                            }
                         }
                     })
                 })
@@ -783,8 +847,26 @@ pub fn simulate(compiled: &Compiled, index: usize, runs: u64, seed: u64) -> Resu
 /// Simulates every threshold's policy, each from the same `seed` (so a threshold's row
 /// does not depend on which other thresholds are simulated).
 pub fn simulate_all(compiled: &Compiled, runs: u64, seed: u64) -> Result<Vec<Report>, String> {
-    let mut sim = Simulator::new(Model::of_compiled(compiled))?;
-    (0..compiled.results.len()).map(|i| simulate_with(&mut sim, compiled, i, runs, seed)).collect()
+    simulate_all_with(compiled, runs, seed, None)
+}
+
+/// [`simulate_all`], telling `progress` how far it is.
+pub fn simulate_all_with(
+    compiled: &Compiled,
+    runs: u64,
+    seed: u64,
+    progress: Option<fn(&str)>,
+) -> Result<Vec<Report>, String> {
+    let mut sim = Simulator::new(Model::of_compiled(compiled))?.with_progress(progress);
+    let n = compiled.results.len();
+    (0..n)
+        .map(|i| {
+            if n > 1 {
+                sim.progress_label = format!("policy {} of {n}", i + 1);
+            }
+            simulate_with(&mut sim, compiled, i, runs, seed)
+        })
+        .collect()
 }
 
 /// [`simulate`] reusing a simulator (and its estimate cache) across thresholds.
