@@ -8,6 +8,12 @@
 //! the scenario's folder (or below), or in a folder the user allows (`--import-dir`,
 //! the language server's `importDirs`); it must be a regular file; and it is bounded by
 //! the import size limit before it is read.
+//!
+//! A refusal must not tell the scenario's author anything about files outside those
+//! folders, not even whether one exists. So the path is first checked as written (an
+//! absolute path or `..` that climbs out is refused before any file system call on it),
+//! then resolved and checked again (links); a path that does not resolve is judged by
+//! the deepest part of it that does, or by where its dangling link points.
 
 use crate::check::Files;
 use crate::check::prism::ImportError;
@@ -35,13 +41,14 @@ pub fn read_imports_with(source: &str, scenario: &Path, settings: &Settings) -> 
         _ => Path::new("."),
     };
     let roots = allowed_roots(dir, &settings.import_dirs);
+    let written_roots = written_roots(dir, &settings.import_dirs);
     let limit = settings.limit(Kind::Import);
     let mut files = Files::default();
     for p in paths {
         if files.get(&p).is_some() {
             continue;
         }
-        let text = read_one(&dir.join(&p), &roots, limit).map_err(|r| ImportError {
+        let text = read_one(&dir.join(&p), &written_roots, &roots, limit).map_err(|r| ImportError {
             code: r.code(),
             reason: r.reason(Kind::Import),
             // The checker's own help for an unreadable file says where paths start.
@@ -70,12 +77,68 @@ fn allowed_roots(dir: &Path, extra: &[PathBuf]) -> Vec<PathBuf> {
     std::iter::once(dir).chain(extra.iter().map(PathBuf::as_path)).filter_map(|d| d.canonicalize().ok()).collect()
 }
 
-/// Reads one imported file: resolved, inside a root, a regular file, within `limit`.
-fn read_one(path: &Path, roots: &[PathBuf], limit: u64) -> Result<String, Refusal> {
-    let resolved = path.canonicalize().map_err(Refusal::Io)?;
-    if !roots.iter().any(|r| resolved.starts_with(r)) {
+/// The folders imports may come from as written (absolute, `.` and `..` removed by
+/// their text), for the check of a path as written.
+fn written_roots(dir: &Path, extra: &[PathBuf]) -> Vec<PathBuf> {
+    std::iter::once(dir).chain(extra.iter().map(PathBuf::as_path)).filter_map(lexical).collect()
+}
+
+/// `path` made absolute (against the working folder) with `.` and `..` removed by
+/// their text alone, without asking the file system (`..` at the root stays there).
+fn lexical(path: &Path) -> Option<PathBuf> {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in std::path::absolute(path).ok()?.components() {
+        match c {
+            Component::Prefix(_) | Component::RootDir | Component::Normal(_) => out.push(c),
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+        }
+    }
+    Some(out)
+}
+
+/// Resolves `path` (links and `..`) and checks that it lies in a root. A path that does
+/// not resolve is outside when the deepest prefix of it that resolves is, or when it is
+/// a dangling link pointing outside: a missing file outside gets the same refusal as
+/// an existing one. `hops` bounds a chain of dangling links.
+fn resolve_inside(path: &Path, roots: &[PathBuf], hops: u32) -> Result<PathBuf, Refusal> {
+    let inside = |p: &Path| roots.iter().any(|r| p.starts_with(r));
+    let err = match path.canonicalize() {
+        Ok(resolved) if inside(&resolved) => return Ok(resolved),
+        Ok(_) => return Err(Refusal::Outside),
+        Err(e) => e,
+    };
+    let parent = path.parent().unwrap_or(Path::new("."));
+    if let Ok(m) = std::fs::symlink_metadata(path)
+        && m.file_type().is_symlink()
+        && let (Ok(target), Ok(at)) = (std::fs::read_link(path), parent.canonicalize())
+    {
+        // A dangling link: judged by where it points, from its resolved folder.
+        if hops >= 40 {
+            return Err(if inside(&at) { Refusal::Io(err) } else { Refusal::Outside });
+        }
+        return resolve_inside(&at.join(target), roots, hops + 1);
+    }
+    for a in path.ancestors().skip(1) {
+        if let Ok(resolved) = a.canonicalize() {
+            return Err(if inside(&resolved) { Refusal::Io(err) } else { Refusal::Outside });
+        }
+    }
+    Err(Refusal::Outside)
+}
+
+/// Reads one imported file: inside a root as written and once resolved, a regular
+/// file, within `limit`. `written`: the roots as [`written_roots`] gives them.
+fn read_one(path: &Path, written: &[PathBuf], roots: &[PathBuf], limit: u64) -> Result<String, Refusal> {
+    // As written first: no file system call on a path that climbs out of the folders.
+    let as_written = lexical(path).ok_or(Refusal::Outside)?;
+    if !written.iter().chain(roots).any(|r| as_written.starts_with(r)) {
         return Err(Refusal::Outside);
     }
+    let resolved = resolve_inside(path, roots, 0)?;
     // The resolved path has no link left; the open refuses one that appears meanwhile.
     let bytes = crate::input::read_bytes(&resolved, limit, true)?;
     String::from_utf8(bytes).map_err(|e| {
@@ -90,6 +153,16 @@ fn read_one(path: &Path, roots: &[PathBuf], limit: u64) -> Result<String, Refusa
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paths_as_written_lose_dot_and_dotdot_by_their_text() {
+        let cwd = std::env::current_dir().unwrap();
+        assert_eq!(lexical(Path::new("/a/./b/../c")).unwrap(), Path::new("/a/c"));
+        assert_eq!(lexical(Path::new("/a/../../../etc")).unwrap(), Path::new("/etc"));
+        assert_eq!(lexical(Path::new("x/../y")).unwrap(), cwd.join("y"));
+        let roots = written_roots(Path::new("/s/scenario"), &[PathBuf::from("/s/other")]);
+        assert_eq!(roots, [PathBuf::from("/s/scenario"), PathBuf::from("/s/other")]);
+    }
 
     #[test]
     fn imports_stay_inside_the_allowed_folders() {

@@ -420,3 +420,42 @@ fn no_print_macro_in_the_sources() {
     walk(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), &mut found);
     assert!(found.is_empty(), "print macros (use `opq::say!`):\n{}", found.join("\n"));
 }
+
+/// A refusal tells nothing about files outside the folder: a missing one and an
+/// existing one get the same text, by `..`, by an absolute path, through a link to a
+/// file and through a link to a folder. A missing file inside is still "not found".
+#[test]
+fn an_outside_file_is_refused_alike_whether_it_exists_or_not() {
+    let d = Dir::new("exists");
+    d.write("other/yes.tra", TRA);
+    d.write("scenario/m.lab", LAB);
+    std::os::unix::fs::symlink("../other/yes.tra", d.path("scenario/link-yes.tra")).unwrap();
+    std::os::unix::fs::symlink("../other/not.tra", d.path("scenario/link-not.tra")).unwrap();
+    std::os::unix::fs::symlink("../other", d.path("scenario/out")).unwrap();
+    let other = d.path("other");
+    let abs = other.to_str().unwrap();
+    let check = |tra: &str| {
+        let s = d.importing("scenario/s.opq", tra, "m.lab");
+        refused(&[], &s, "opq::import-outside")
+    };
+    for (yes, not) in [
+        ("../other/yes.tra".to_string(), "../other/not.tra".to_string()),
+        (format!("{abs}/yes.tra"), format!("{abs}/not.tra")),
+        ("link-yes.tra".to_string(), "link-not.tra".to_string()),
+        ("out/yes.tra".to_string(), "out/not.tra".to_string()),
+        ("out/../other/yes.tra".to_string(), "out/../other/not.tra".to_string()),
+    ] {
+        let (a, b) = (check(&yes), check(&not));
+        assert!(!b.contains("No such file"), "{b}");
+        assert_eq!(a.replace("yes.tra", "not.tra"), b, "{yes} and {not} are refused differently");
+    }
+    // Inside the folder, a missing file is an error of its own.
+    let s = d.importing("scenario/s.opq", "sub/not.tra", "m.lab");
+    let err = refused(&[], &s, "opq::io");
+    assert!(err.contains("No such file") && !err.contains("opq::import-outside"), "{err}");
+    // Allowed with `--import-dir`, an outside path is read again, and a missing one is
+    // then "not found".
+    let s = d.importing("scenario/s.opq", "../other/not.tra", "m.lab");
+    let err = refused(&["--import-dir", abs], &s, "opq::io");
+    assert!(err.contains("No such file"), "{err}");
+}
