@@ -33,11 +33,11 @@ pub fn run(file: &Path, to: Target, dir: &PathBuf, mut req: Request) -> i32 {
         return 1;
     }
     // The list of files written goes to stderr: stdout carries results only.
-    crate::output::message(&format!(
-        "{}: wrote {} to {}\n",
+    crate::say!(
+        "{}: wrote {} to {}",
         crate::diag::escape_controls(&name),
         names.join(", "),
         crate::diag::escape_controls(&dir.display().to_string())
-    ));
+    );
     0
 }

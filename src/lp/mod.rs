@@ -117,7 +117,7 @@ fn trace() -> bool {
 /// With `OPQ_LP_TRACE`, prints how long `what` took since `start` (to stderr).
 pub fn trace_time(what: &str, start: std::time::Instant) {
     if trace() {
-        eprintln!("time: {what}: {:.3} s", start.elapsed().as_secs_f64());
+        crate::say!("time: {what}: {:.3} s", start.elapsed().as_secs_f64());
     }
 }
 
@@ -221,6 +221,7 @@ impl<'a> Lp<'a> {
                 // thresholds below the objective's own task probability share its
                 // optimum) share the recovered, checked occupancy too.
                 let mut finished: Vec<(Vec<f64>, Occupancy)> = Vec::new();
+                let mut seen = crate::hash::FirstEqual::default();
                 eps.iter()
                     .map(|&e| {
                         let exact = f.as_mut().map_err(|e| e.clone()).and_then(|f| {
@@ -229,7 +230,7 @@ impl<'a> Lp<'a> {
                             let s = f.solve(e)?;
                             trace_time("solve", start);
                             if trace() {
-                                eprintln!(
+                                crate::say!(
                                     "lp (policy iteration): {} nodes, {} choices: threshold {e}: multiplier {:.6}, {} policy evaluations",
                                     t.n_nodes(),
                                     t.n_choices(),
@@ -237,10 +238,12 @@ impl<'a> Lp<'a> {
                                     f.evaluations - before
                                 );
                             }
-                            let occ = match finished.iter().find(|(x, _)| *x == s.x) {
-                                Some((_, occ)) => occ.clone(),
+                            let hash = crate::hash::hash_f64s(&s.x);
+                            let occ = match seen.find(hash, |j| finished[j].0 == s.x) {
+                                Some(j) => finished[j].1.clone(),
                                 None => {
                                     let occ = self.finish(&s.x)?;
+                                    seen.insert(hash, finished.len());
                                     finished.push((s.x, occ.clone()));
                                     occ
                                 }
