@@ -384,13 +384,15 @@ const MAX_SNIPPET_LINE: usize = 2000;
 pub const EXCERPT_CHARS: usize = 60;
 
 /// `s` as a diagnostic may quote it: at most [`EXCERPT_CHARS`] characters (then `…`),
-/// control characters escaped. Whatever a file holds, a message shows only this much.
+/// control characters escaped, tabs too (a message is one line; only a source snippet,
+/// which the renderer lays out, may keep its tabs). Whatever a file holds, a message
+/// shows only this much.
 pub fn excerpt(s: &str) -> String {
     let mut cut = s.char_indices().nth(EXCERPT_CHARS).map_or(s, |(i, _)| &s[..i]).to_string();
     if cut.len() < s.len() {
         cut.push('…');
     }
-    escape_controls(&cut).into_owned()
+    escape_controls(&cut).replace('\t', "\\t")
 }
 
 /// Names longer than this (in characters) get no suggestion: nobody mistypes them.
@@ -481,6 +483,7 @@ mod tests {
     #[test]
     fn excerpts_are_short_and_escaped() {
         assert_eq!(excerpt("ab\u{1b}c"), "ab\\u{1b}c");
+        assert_eq!(excerpt("a\tb"), "a\\tb", "a tab in a message would reach the terminal");
         let e = excerpt(&"\0".repeat(1000));
         assert!(e.ends_with('…') && e.len() < 60 * 6 + 4, "{e}");
         assert!(!e.chars().any(|c| c.is_control()));
