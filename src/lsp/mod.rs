@@ -605,7 +605,7 @@ fn diagnostics_within(
 
 /// What the server does with a document, without the protocol: analyse `texts` as
 /// successive versions, then ask hover, definition, completion and the outline at each
-/// `(line, UTF-16 character)` of the last one. For the fuzz harness (`examples/fuzz.rs`).
+/// `(line, UTF-16 character)` of the last one. For the fuzz harness (`fuzz/fuzz.rs`).
 #[doc(hidden)]
 // A `Uri` holds a `Cell` (for decoding in place), which its hash and equality do not read.
 #[allow(clippy::mutable_key_type)]

@@ -1,4 +1,4 @@
-//! A fuzz harness for opq's whole front end, on the stable toolchain (issue 10, item 7).
+//! A fuzz harness for opq's whole front end, on the stable toolchain.
 //!
 //! ```sh
 //! OPQ_FUZZ_SECS=600 cargo run --release --example fuzz          # ten minutes
@@ -429,7 +429,7 @@ fn imports(input: &[u8], salt: u64) {
 fn policy_file(src: &str) {
     thread_local! {
         static COMPILED: Option<opq::pipeline::Compiled> = {
-            let s = include_str!("running_example.opq");
+            let s = include_str!("../examples/running_example.opq");
             pipeline::compile(s, &Options::default()).ok().map(|c| c.0)
         };
     }
