@@ -6,7 +6,7 @@
 use crate::diag::{Code, Diagnostic, Span};
 
 /// The default of `--max-states`: chosen so that what is accepted finishes on a 2-core,
-/// 24 GiB machine (see the README's figures).
+/// 24 GiB machine (see docs/performance.md).
 pub const DEFAULT_MAX_STATES: usize = 2_000_000;
 
 /// Entries (transitions, subset members) allowed per state in the largest tables.

@@ -1,4 +1,4 @@
-//! `opq fmt`: one canonical layout for `.opq` files (README, "Formatting scenarios").
+//! `opq fmt`: one canonical layout for `.opq` files (docs/editor.md, "Formatting").
 //!
 //! The formatter works on tokens, not on the AST: it only changes the whitespace between
 //! tokens, so a declaration it has no rule for (syntax added later) is reprinted with its

@@ -710,7 +710,7 @@ fn syntax_error(source: &str, e: pest::error::Error<Rule>) -> Diagnostic {
     } else if wants("a declaration") {
         d = d.help("each declaration starts with a keyword: states, actions, initial, transitions, label, observe, task, secret, objective, thresholds, observer (or grid, walls, alarms, slip, start, region, sensor, drone, variant)");
     } else {
-        d = d.help("see the language tour in the README for the form of each declaration");
+        d = d.help("see docs/language.md for the form of each declaration");
     }
     refine_formula_error(source, pos, &wanted, d)
 }
@@ -841,7 +841,7 @@ fn article(word: &str, capital: bool) -> &'static str {
 }
 
 fn form_of(keyword: &str) -> &'static str {
-    FORMS.iter().find(|(k, _)| *k == keyword).map_or("as the README shows", |(_, f)| f)
+    FORMS.iter().find(|(k, _)| *k == keyword).map_or("as docs/language.md shows", |(_, f)| f)
 }
 
 #[cfg(test)]
