@@ -1,4 +1,4 @@
-//! Big but reasonable grids, and hostile ones (issue 10): time and peak memory of each
+//! Big but reasonable grids, and hostile ones: time and peak memory of each
 //! stage, and whether the size limits refuse up front or while building.
 //! `cargo bench --bench limits [-- FILTER]` (release mode; the large cases take minutes on
 //! a shared 2-core machine). Peak memory is the process's VmHWM, reset before each stage

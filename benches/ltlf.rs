@@ -1,4 +1,4 @@
-//! LTLf → minimal DFA speed (issue 3), in release: `cargo bench --bench ltlf`.
+//! LTLf → minimal DFA speed, in release: `cargo bench --bench ltlf`.
 //!
 //! (a) 1,000 random formulas of depth at most 5 over the atoms `a b c`, using every
 //!     operator; target: under 1 s in total.

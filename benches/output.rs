@@ -1,4 +1,4 @@
-//! What the output stage of `opq compile` costs (issue 11): `cargo bench --bench output
+//! What the output stage of `opq compile` costs: `cargo bench --bench output
 //! -- FILE [MAX_STATES] [OUT_DIR]`.
 //!
 //! Compiles FILE once, then times, for each format the command prints (the compact table,

@@ -65,7 +65,7 @@ fn main() {
                         println!("    eps {:<5} value {:.6} task {:.6}", r.threshold, r.value, r.task_probability);
                     }
                     if label == "power_plant" {
-                        // Issue 4's target: the whole sweep, best and median of 5 more runs.
+                        // The target: the whole sweep, best and median of 5 more runs.
                         let mut walls: Vec<f64> = (0..5)
                             .map(|_| {
                                 let t = Instant::now();

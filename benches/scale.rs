@@ -1,13 +1,13 @@
-//! How opq scales (issue 11): `cargo bench --bench scale`.
+//! How opq scales: `cargo bench --bench scale`.
 //!
 //! Two families of square gridworlds, written as a user would write them, with one drone
 //! and with two, from 6×6 up:
-//! - `issue`: issue 11's case. At n = 6 with two drones it is exactly the issue's scenario
-//!   (`/work/bench/six_two.opq`: walls 21 17 23, alarms 1 13, slip 0.6, start 30, C = 9,
+//! - `issue`: the two-drone benchmark grid. At n = 6 with two drones it is
+//!   (walls 21 17 23, alarms 1 13, slip 0.6, start 30, C = 9,
 //!   A = 34, B = 19 25, binary sensors on 34 33 28 and 7 8 3, precise on 19, drones on
 //!   34 28 22 16 and 7 8 9 10 camera north, `F C`, secret `F A & F B`, thresholds 0.4 0.6
-//!   0.8); larger n keep every feature at the same corner or edge, as
-//!   `/work/bench/eight_two.opq` does for n = 8, the drone routes 4 cells long. One drone
+//!   0.8); larger n keep every feature at the same corner or edge, the drone routes 4
+//!   cells long. One drone
 //!   means d1 only. Its values are trivial (PH = 1 at every threshold: the robot can stay
 //!   ambiguous for free), so it measures sizes, not a hard LP.
 //! - `plant`: the paper's power plant (`examples/power_plant.opq`, thresholds 0.4 0.6 0.8),
@@ -56,7 +56,7 @@ fn list(cells: &[usize]) -> String {
     cells.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(" ")
 }
 
-/// Issue 11's scenario on an `n × n` grid (`n ≥ 6`) with `drones` drones (1 or 2).
+/// The `issue` family's scenario on an `n × n` grid (`n ≥ 6`) with `drones` drones (1 or 2).
 fn issue(n: usize, drones: usize) -> String {
     let cell = |r: usize, c: usize| r * n + c;
     let h = n / 2;

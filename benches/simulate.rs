@@ -1,4 +1,4 @@
-//! Simulation speed (issue 5: 100,000 runs of the power plant in under 2 s, release):
+//! Simulation speed (100,000 runs of the power plant in under 2 s, release):
 //! `cargo bench --bench simulate [-- RUNS]`.
 //!
 //! Times `opq simulate`'s work for each LP policy of the shipped gridworld and the
@@ -63,7 +63,7 @@ fn main() {
                     slowest = slowest.max(secs);
                 }
                 if file == "power_plant.opq" && runs == 100_000 {
-                    // Issue 5's target: 100,000 runs of a power-plant policy.
+                    // The target: 100,000 runs of a power-plant policy.
                     let verdict = if slowest < 2.0 { "met" } else { "MISSED" };
                     println!("  slowest policy: {slowest:.3} s for {runs} runs  [target < 2 s: {verdict}]");
                 }

@@ -1,4 +1,4 @@
-//! Size limits (issue 10): every stage that can blow up is bounded before, or while, it
+//! Size limits: every stage that can blow up is bounded before, or while, it
 //! is built, and refused with an `opq::limit` diagnostic that states the size, the limit,
 //! the declarations that drive it and how to raise it. Large tables are reserved
 //! fallibly, so that running out of memory is the same diagnostic, never an abort.

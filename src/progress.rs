@@ -1,4 +1,4 @@
-//! Progress of a long compile on stderr (issue 10): one spinner that shows the stage the
+//! Progress of a long compile on stderr: one spinner that shows the stage the
 //! pipeline is in and its size, driven by the pipeline's progress hook. Only on a
 //! terminal and not under `--quiet`; never on stdout. The core prints nothing itself.
 

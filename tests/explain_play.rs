@@ -1,4 +1,4 @@
-//! Issue 12, item 4: `opq explain-play`'s witnesses, checked by judges that do not use the
+//! `opq explain-play`'s witnesses, checked by judges that do not use the
 //! opaque-observation DFA. For several seeds on the running example, a small grid under
 //! every observer and a chain with a silent class:
 //! - the sampled play is a play of the MDP and its word is the simulation's word;

@@ -1,4 +1,4 @@
-//! Issue 14: the exports read back by independent readers written here (PRISM explicit,
+//! The exports read back by independent readers written here (PRISM explicit,
 //! MPS), solved independently (value iteration, clarabel), and the import of PRISM
 //! explicit files giving the same values as the scenario they were exported from.
 

@@ -1,4 +1,4 @@
-//! Hostile sizes (issue 10, items 1 and 2): formulas nested far too deep and models far
+//! Hostile sizes: formulas nested far too deep and models far
 //! too large get a coded diagnostic (`opq::nesting`, `opq::limit`) and exit 1, never a
 //! signal; formulas up to the stated depth work. The big inputs are generated here rather
 //! than committed.

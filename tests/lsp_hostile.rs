@@ -1,4 +1,4 @@
-//! `opq lsp` against hostile input (issue 10, item 6): the built binary, spoken to over
+//! `opq lsp` against hostile input: the built binary, spoken to over
 //! raw bytes. Every wait has a deadline, so a server that hangs fails the test.
 
 #[path = "support/lsp_frames.rs"]

@@ -1,4 +1,4 @@
-//! The LTLf stage against its semantics (semantics.md §2, issue 3): the DFA agrees with
+//! The LTLf stage against its semantics (semantics.md §2): the DFA agrees with
 //! the direct evaluator on random formulas and traces, it is minimal and complete by an
 //! independent check, the classics have the tables worked out by hand, formulas
 //! round-trip through `Display`, the parser never panics and explains bad input in words,

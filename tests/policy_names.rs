@@ -1,4 +1,4 @@
-//! Policy files written by hand (issue 12, item 3): product states named by MDP state,
+//! Policy files written by hand: product states named by MDP state,
 //! task state (`done` / `not yet`) and the observer's knowledge, instead of numbers.
 //! `opq evaluate --policy` and `opq simulate --policy` read either form; a bad name gets
 //! a coded `opq::policy` diagnostic at its line and column, with a help line.

@@ -1,4 +1,4 @@
-//! The exact solver where it used to give up (issue 10 item 4, issue 11): long task
+//! The exact solver where it used to give up: long task
 //! chains, and grids with two drones, against clarabel. The large instances are in
 //! `cargo bench --bench scale`.
 

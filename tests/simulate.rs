@@ -1,4 +1,4 @@
-//! Issue 5, "trust the numbers": every value opq reports is checked by a second route.
+//! Every value opq reports is checked by a second route.
 //! Seeded simulations on the original MDP, judged by the observer's estimate and the
 //! direct LTLf semantics, agree with the LP (the paper's Tables I and II, the power
 //! plant's sweep); `opq evaluate` recomputes the compiled policies exactly; the

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# opq side by side with PRISM (issue 11): the same product MDP, the same query.
+# opq side by side with PRISM: the same product MDP, the same query.
 #
 # For each case and threshold ε it exports the product with `opq export --to prism`
 # (product.tra .lab .sta and the exact query in product.props), times

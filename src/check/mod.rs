@@ -65,7 +65,7 @@ pub fn check_variant_with(
 /// What the command line supplies, so that the file need not declare it: `opq compile`
 /// (and `opq check`) take `--objective` and `--threshold`. What is neither supplied nor
 /// declared is an error of the check, reported with the other semantic errors before
-/// anything is built (issue 10: cheap errors first).
+/// anything is built (cheap errors first).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Supplied {
     pub objective: bool,

@@ -7,7 +7,7 @@
 //! rename, semantic tokens, inlay hints, quick fixes) on the current text. Only protocol
 //! goes to stdout.
 //!
-//! Hostile input is normal input (issue 10):
+//! Hostile input is normal input:
 //! - the framing reader ([`read_messages`]) is ours: a `Content-Length` past
 //!   [`MAX_MESSAGE`] ends the server cleanly (exit 1, with a message) instead of
 //!   allocating; invalid JSON gets a `-32700` reply and the server keeps serving; after a

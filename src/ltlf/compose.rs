@@ -1,5 +1,5 @@
 //! The LTLf construction bottom up: the minimal DFA of every subformula, from the DFAs of
-//! its operands, each minimized before it is used (issue 10).
+//! its operands, each minimized before it is used.
 //!
 //! Progression alone (the builder in `mod.rs`) identifies obligations only up to
 //! propositional equivalence, so `X` chains under `F`, `G`, `U`, `R` leave it with many

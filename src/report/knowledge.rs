@@ -210,7 +210,7 @@ pub fn observer_knowledge(mdp: &Mdp, secret: &LtlfDfa, opaque: &OpaqueDfa) -> Ve
     out
 }
 
-/// Names of the policy's memory a person can read and write (issue 12, item 3): the task
+/// Names of the policy's memory a person can read and write: the task
 /// DFA state as `done` / `not yet`, and an opaque-DFA state by what the observer knows
 /// there (the secret's outcomes it still thinks possible, the MDP states it thinks the
 /// robot may be in, whether the play has stopped) and, where two states share that

@@ -1,6 +1,6 @@
 //! `opq explain-play`: one sampled play of a compiled policy, shown as the robot saw it
 //! (states and actions) and as the observer saw it (the observation word, §3 and §3b),
-//! with the reason for its verdict (issue 12, item 4):
+//! with the reason for its verdict:
 //! - an opaque play gets a witness: a play of the MDP with the same observation word and
 //!   the other secret outcome ([`equivalent_play`], a breadth-first search over
 //!   `(position in the word, MDP state, secret DFA state)` that follows the word and takes

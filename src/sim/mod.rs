@@ -1,5 +1,5 @@
 //! Monte-Carlo simulation of policies on the original MDP, judged independently of the
-//! opaque-observation DFA and of the product MDP (issue 5, "trust the numbers").
+//! opaque-observation DFA and of the product MDP.
 //!
 //! A run starts at `⊤`, samples `s0` from `mu0` and then repeatedly samples an action from
 //! the policy and a successor from `P(· | s, a)`, until the policy stops. The policy is a

@@ -1,7 +1,7 @@
 //! Symbolic LDLᵀ: how many entries the factor of a symmetric matrix will have under a
 //! given ordering, counted before any number is computed. An interior-point solve
 //! factors its KKT matrix every iteration; a factor that cannot fit the machine must be
-//! refused before the solver allocates it (issue 11), not discovered as an abort.
+//! refused before the solver allocates it, not discovered as an abort.
 
 use crate::limit::{self, Exceeded};
 

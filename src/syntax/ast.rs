@@ -162,7 +162,7 @@ pub enum DeclKind {
     Secret(Formula),
     Objective(Objective),
     Thresholds(Vec<Prob>),
-    /// `model FORMAT "PATH" KIND "PATH" ...`: the MDP read from files (issue 14).
+    /// `model FORMAT "PATH" KIND "PATH" ...`: the MDP read from files.
     Model {
         format: Ident,
         path: PathLit,
