@@ -64,6 +64,22 @@ fn mkfifo(p: &Path) {
     assert!(Command::new("mkfifo").arg(p).status().unwrap().success());
 }
 
+/// Waits for `child` to end, killing it (and failing the test) past [`DEADLINE`].
+fn wait_within(child: &mut std::process::Child, what: &str) -> std::process::ExitStatus {
+    let start = Instant::now();
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if start.elapsed() > DEADLINE {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what} still running after {DEADLINE:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// Runs opq with `args` (and the secret in its environment); the exit code and stderr.
 fn opq(args: &[OsString]) -> (i32, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_opq"))
@@ -80,18 +96,7 @@ fn opq(args: &[OsString]) -> (i32, String) {
         let _ = pipe.read_to_end(&mut s);
         String::from_utf8_lossy(&s).into_owned()
     });
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if start.elapsed() > DEADLINE {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("opq {args:?} still running after {DEADLINE:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    let status = wait_within(&mut child, &format!("opq {args:?}"));
     let err = reader.join().unwrap();
     let code = status.code().unwrap_or_else(|| panic!("opq {args:?} ended by a signal: {status:?}\n{err}"));
     assert!(!err.contains(SECRET), "the secret leaked:\n{err}");
@@ -392,18 +397,7 @@ fn with_failing_stderr(args: &[OsString], env: &[(&str, &str)], input: &[u8], to
     let mut stdin = child.stdin.take().unwrap();
     let _ = stdin.write_all(input);
     drop(stdin);
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if start.elapsed() > DEADLINE {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("opq {args:?} (stderr {to:?}) still running after {DEADLINE:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    };
+    let status = wait_within(&mut child, &format!("opq {args:?} (stderr {to:?})"));
     let code = status.code().unwrap_or_else(|| panic!("opq {args:?} (stderr {to:?}) ended by a signal: {status:?}"));
     assert_ne!(code, 101, "opq {args:?} panicked with stderr {to:?}");
     code
