@@ -417,3 +417,23 @@ fn the_readme_is_a_front_page() {
     let ci = read(Path::new(".ci/run"));
     assert!(text.contains("\ncargo test\n") && ci.contains("\ncargo test\n"), "README and .ci/run run `cargo test`");
 }
+
+/// The guide's semantics page is the contract the project follows
+/// (`../shared/design/semantics.md` beside the repository, where it is kept): from its
+/// first section on, word for word; only the opening paragraph, which cites the paper
+/// instead of a file outside the repository, differs.
+#[test]
+fn the_semantics_page_is_the_contract() {
+    let contract = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/design/semantics.md");
+    let Ok(contract) = std::fs::read_to_string(&contract) else {
+        eprintln!("note: {} is not beside this checkout; the semantics page was not compared", contract.display());
+        return;
+    };
+    let page = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/semantics.md")).unwrap();
+    let sections = |s: &str| s.find("\n## ").map(|i| s[i..].to_string()).unwrap_or_default();
+    assert!(!sections(&contract).is_empty(), "the contract has no sections");
+    assert!(
+        sections(&page) == sections(&contract),
+        "docs/semantics.md differs from the contract from its first section on: copy the contract's sections over"
+    );
+}
