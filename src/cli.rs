@@ -8,7 +8,7 @@ use crate::output;
 use crate::pipeline::{self, Options};
 use crate::report::compile::{self as fmt, GivenThreshold, TableOptions, View};
 use crate::syntax::ast::Objective;
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -195,6 +195,23 @@ enum Command {
     },
     /// Explain a diagnostic code (or list them all).
     Explain { code: Option<String> },
+    /// Shell completions for opq (e.g. `opq completions bash -o ~/.local/share/bash-completion/completions/opq`).
+    Completions {
+        /// The shell to complete for.
+        #[arg(value_enum)]
+        shell: clap_complete::Shell,
+        /// Write the script to this file instead of stdout.
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
+    },
+    /// The manual page of opq, or of one of its commands, in roff (`opq man compile | man -l -`).
+    Man {
+        /// The command whose page to write (`opq-compile(1)`); without it, opq's own page.
+        command: Option<String>,
+        /// Write the page to this file instead of stdout (e.g. `opq.1`).
+        #[arg(short = 'o', long = "output")]
+        output: Option<PathBuf>,
+    },
     /// Compile, then run each policy on the MDP and compare the frequencies with the LP.
     Simulate {
         file: PathBuf,
@@ -705,6 +722,42 @@ fn run(cmd: Command) -> i32 {
         Command::Evaluate { file, policy, uniform, threshold, format, variant, max_states } => {
             let limits = crate::limit::Limits { max_states: max_states as usize };
             evaluate_command(&file, policy.as_deref(), uniform, threshold, format, variant, limits)
+        }
+        Command::Completions { shell, output } => {
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut Cli::command(), "opq", &mut script);
+            output::emit(output::Target::of(output.as_deref()), &script)
+        }
+        Command::Man { command, output } => {
+            let cli = Cli::command();
+            let cmd = match command {
+                None => cli,
+                Some(name) => match cli.find_subcommand(&name) {
+                    Some(sub) => sub
+                        .clone()
+                        .name(format!("opq-{name}"))
+                        .bin_name(format!("opq {name}"))
+                        .version(env!("CARGO_PKG_VERSION")),
+                    None => {
+                        // A usage error, as clap reports one: exit 2.
+                        let names: Vec<&str> = cli.get_subcommands().map(|c| c.get_name()).collect();
+                        output::message(&format!(
+                            "error: opq has no command `{}`; the commands are {}\n",
+                            diag::excerpt(&name),
+                            names.join(", ")
+                        ));
+                        return 2;
+                    }
+                },
+            };
+            let mut page = Vec::new();
+            if let Err(e) = clap_mangen::Man::new(cmd).render(&mut page) {
+                let d = Diagnostic::error(Code::Io, format!("cannot make the manual page: {e}"))
+                    .help("this is a bug; please report it");
+                report(&[d], "opq man", "");
+                return 1;
+            }
+            output::emit(output::Target::of(output.as_deref()), &page)
         }
         Command::Explain { code } => match code {
             None => {
