@@ -509,6 +509,9 @@ fn run(cmd: Command) -> i32 {
                 vec![variant]
             };
             let mut compiled = Vec::new();
+            let imports = crate::import::read_imports(&src, &file);
+            // A warning about the file itself comes from every variant: it is shown once.
+            let mut shown: Vec<Diagnostic> = Vec::new();
             for v in variants {
                 let opts = Options {
                     objective,
@@ -518,12 +521,15 @@ fn run(cmd: Command) -> i32 {
                     limits: crate::limit::Limits { max_states: max_states as usize },
                     progress: progress(),
                 };
-                match pipeline::compile_with(&src, &opts, &crate::import::read_imports(&src, &file)) {
-                    Ok((c, warnings)) => {
+                match pipeline::compile_with(&src, &opts, &imports) {
+                    Ok((c, mut warnings)) => {
+                        warnings.retain(|w| !shown.contains(w));
                         report(&warnings, &name, &src);
+                        shown.extend(warnings);
                         compiled.push(c);
                     }
-                    Err(diags) => {
+                    Err(mut diags) => {
+                        diags.retain(|d| !shown.contains(d));
                         report(&diags, &name, &src);
                         return 1;
                     }

@@ -176,3 +176,24 @@ fn a_hundred_thousand_thresholds_compile_in_linear_time() {
     }
     assert_eq!(out.matches("\npolicy for threshold ").count(), N);
 }
+
+/// `--all-variants` compiles the file once per variant; a warning about the file itself
+/// (here: no observer, an unused region) is shown once, and a variant's own warning is
+/// still shown.
+#[test]
+fn all_variants_shows_each_warning_once() {
+    let dir = std::env::temp_dir().join(format!("opq-report-variants-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("g.opq");
+    std::fs::write(
+        &file,
+        "scenario g\ngrid 3 x 2\nstart 0\nregion A = 5\nregion Q = 4\ntask F A\nsecret F A\nobjective opacity\nthresholds 0.5\nvariant v { start 1 }\nvariant w { region Zone = 3 }\n",
+    )
+    .unwrap();
+    let (_, err, code) = opq(&["compile", file.to_str().unwrap(), "--all-variants", "--format", "table"]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(err.matches("opq::no-observer").count(), 1, "{err}");
+    assert_eq!(err.matches("region `Q` is not used").count(), 1, "{err}");
+    assert_eq!(err.matches("region `Zone` is not used").count(), 1, "the variant's own warning: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
