@@ -283,3 +283,25 @@ fn the_json_output_is_checked_by_the_simulations_judge() {
     assert!(kinds.0 > 0 && kinds.1 > 0, "{kinds:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The header counts the robot's moves after the start; the table lists the start's
+/// move 0 too.
+#[test]
+fn the_header_counts_the_moves_it_lists() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_opq"))
+        .args(["explain-play", concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq")])
+        .args(["--threshold", "0.6", "--seed", "5", "--format", "table"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let header = text.lines().find(|l| l.starts_with("The play as the robot saw it (")).expect(&text);
+    let n: usize = header.split('(').nth(1).and_then(|w| w.split_whitespace().next()?.parse().ok()).expect(header);
+    let rows = text
+        .lines()
+        .skip_while(|l| !l.starts_with("The play as"))
+        .skip(2)
+        .take_while(|l| l.trim_start().starts_with(|c: char| c.is_ascii_digit()))
+        .count();
+    assert_eq!(rows, n + 1, "{header}\n{text}");
+    assert!(header.contains("after the start"), "{header}");
+}

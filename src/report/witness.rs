@@ -459,7 +459,12 @@ fn text(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
         r.value, r.task_probability
     );
     let n = sampled.play.moves.len() + 1;
-    let _ = writeln!(out, "\nThe play as the robot saw it ({n} move{}, stop included):", if n == 1 { "" } else { "s" });
+    // Move 0 is the start marker's, listed but not counted (it is no decision of the robot).
+    let _ = writeln!(
+        out,
+        "\nThe play as the robot saw it ({n} move{} after the start, stop included):",
+        if n == 1 { "" } else { "s" }
+    );
     play_table(&mut out, compiled, &sampled.play);
     let _ = writeln!(
         out,
