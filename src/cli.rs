@@ -172,6 +172,8 @@ enum Command {
         #[arg(short = 'o', long = "output")]
         output: Option<PathBuf>,
     },
+    /// Choose the candidate sensors and drones that leave the robot the least to hide (or help it be seen best) within the budget.
+    Design(crate::design_cli::DesignArgs),
     /// Parse and check a scenario without solving it.
     Check {
         file: PathBuf,
@@ -667,6 +669,7 @@ fn run(cmd: Command) -> i32 {
                 )
             })
         }
+        Command::Design(args) => crate::design_cli::run(args),
         Command::Frontier { file, objective, variant, output } => picture_command(&file, output.as_deref(), |src| {
             crate::report::frontier::command(src, objective.map(Into::into), variant.as_deref(), output.as_deref())
         }),

@@ -133,6 +133,8 @@ codes! {
         "An imported model file is malformed. `model prism \"m.tra\" labels \"m.lab\"` reads PRISM's explicit files: the message gives the file, line and column and what was expected there (the manual's appendix \"Explicit Model Files\" defines the formats). Also: an unknown format or file kind, no or several states labelled `init` without an `initial` file, two choices of a state with the same action.";
     Export => "opq::export",
         "An export cannot be written as asked. A drawing (`--to dot`) is refused past its size cap (`--max-dot-states`), and the LP and the induced chain are written for exactly one threshold (`--threshold EPS`).";
+    Design => "opq::design",
+        "The defender's design problem (`opq design`) is wrong or trivial. A scenario marks sensors and drones it may deploy with `candidate`, each with a whole-number `cost` (1 when left out), and gives a `budget`: every set of candidates whose costs sum to at most the budget is a design. Errors: candidates but no budget (write `budget 3` or pass `--budget 3`), a budget that no candidate fits, a design named on the command line that names no candidate or is over the budget, candidates in an explicit scenario. Warnings: a candidate that costs more than the whole budget, a candidate that can never change what the observer sees, a budget without candidates. `opq compile` ignores candidates (it deploys the fixed sensors and drones only) and says so.";
     Render => "opq::render",
         "A picture could not be made. The output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
 }

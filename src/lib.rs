@@ -11,6 +11,8 @@
 pub mod automata;
 pub mod check;
 pub mod cli;
+pub mod design;
+pub mod design_cli;
 pub mod diag;
 pub mod export;
 pub mod formatter;

@@ -260,7 +260,7 @@ pub fn build_with(
     let Some(checked) = checked else {
         return Err(warnings);
     };
-    build_checked(source, checked, warnings, limits, None, t0)
+    build_checked(source, checked, warnings, limits, None, None, t0)
 }
 
 /// The declarations of `source` (top level) whose keyword is one of `keywords`, with a
@@ -318,6 +318,7 @@ fn build_checked(
     warnings: Vec<Diagnostic>,
     limits: Limits,
     progress: Option<fn(&str)>,
+    shared: Option<&Shared>,
     t0: Instant,
 ) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
     // Drones multiply the grid: bound the states before lowering.
@@ -332,11 +333,21 @@ fn build_checked(
 
     let t = Instant::now();
     note(progress, || "compiling the task and secret to DFAs".into());
-    let task = ltlf::compile_within(&checked.task, limits);
-    let secret = ltlf::compile_within(&checked.secret, limits);
-    let (task, secret) = match (task, secret) {
-        (Ok(a), Ok(b)) => (a, b),
-        (a, b) => return Err(a.err().into_iter().chain(b.err()).collect()),
+    let (task, secret) = match shared.and_then(|s| s.dfas.get()) {
+        Some((a, b)) => (a.clone(), b.clone()),
+        None => {
+            let task = ltlf::compile_within(&checked.task, limits);
+            let secret = ltlf::compile_within(&checked.secret, limits);
+            match (task, secret) {
+                (Ok(a), Ok(b)) => {
+                    if let Some(s) = shared {
+                        let _ = s.dfas.set((a.clone(), b.clone()));
+                    }
+                    (a, b)
+                }
+                (a, b) => return Err(a.err().into_iter().chain(b.err()).collect()),
+            }
+        }
     };
     timings.automata = ms(t);
 
@@ -458,6 +469,62 @@ pub fn compile_with(
         Some(c) if given.is_empty() => c,
         _ => return Err(given.into_iter().chain(warnings).collect()),
     };
+    let mut warnings = warnings;
+    if let Some(design) = &checked.design {
+        warnings.push(undeployed_candidates(design));
+    }
+    compile_checked(source, checked, warnings, opts, &Shared::default(), t0)
+}
+
+/// The warning of `opq compile` on a file with candidates: it deploys none of them.
+fn undeployed_candidates(design: &check::design::DesignSpec) -> Diagnostic {
+    let names: Vec<&str> = design.candidates.iter().map(|c| c.name.as_str()).collect();
+    let mut d = Diagnostic::warning(
+        Code::Design,
+        format!(
+            "the {} candidate{} ({}) {} not deployed: this result is for the fixed sensors and drones only",
+            names.len(),
+            if names.len() == 1 { "" } else { "s" },
+            names.join(", "),
+            if names.len() == 1 { "is" } else { "are" }
+        ),
+    )
+    .help("`opq design FILE` chooses the best candidates within the budget; write a candidate without `candidate` to deploy it here");
+    if let Some(c) = design.candidates.first() {
+        d = d.at(c.span, "a candidate");
+    }
+    d
+}
+
+/// Work that several compilations of one scenario with different observers share (the
+/// designs of `opq design`): the task and secret DFAs, and the largest task probability
+/// of each set of drones (it does not depend on the static sensors). Every entry is what
+/// a compilation on its own would compute, bit for bit.
+#[derive(Default)]
+pub struct Shared {
+    dfas: std::sync::OnceLock<(LtlfDfa, LtlfDfa)>,
+    /// (drone names, largest task probability, the solver's fallback reason).
+    max_task: std::sync::Mutex<Vec<(Vec<String>, f64, Option<String>)>>,
+}
+
+fn drone_names(checked: &Checked) -> Vec<String> {
+    match &checked.model {
+        check::ModelSpec::Grid(g) => g.drones.iter().map(|d| d.name.clone()).collect(),
+        check::ModelSpec::Explicit(_) => Vec::new(),
+    }
+}
+
+/// Everything of [`compile_with`] after the checker: the checked scenario to verified
+/// policies. `shared` carries what an earlier compilation of the same scenario with
+/// another observer already computed (empty for a single compilation).
+pub fn compile_checked(
+    source: &str,
+    checked: Checked,
+    warnings: Vec<Diagnostic>,
+    opts: &Options,
+    shared: &Shared,
+    t0: Instant,
+) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
     // The cheap errors (no objective, no threshold, a threshold out of range) come
     // before any building: the checker reported the missing ones with the others.
     let objective = match opts.objective.or(checked.objective) {
@@ -487,24 +554,35 @@ pub fn compile_with(
         ]);
     }
     let mut errors = Vec::new();
-    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, t0)?;
+    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, Some(shared), t0)?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
     let t = Instant::now();
     // The largest task probability does not depend on the observer: solve it on the much
-    // smaller product with the task DFA alone.
-    let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
-        .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
-    let best = Lp::new(&task_only, opts.solver, opts.limits)
-        .with_progress(opts.progress)
-        .max_task()
-        .map_err(|e| lp_error(source, "computing the largest task probability", e, opts.limits))?;
-    let max_task = best.task_probability.min(1.0);
-    if let Some(why) = &best.fallback {
+    // smaller product with the task DFA alone (once per set of drones).
+    let drones = drone_names(&checked);
+    let known = shared.max_task.lock().ok().and_then(|m| m.iter().find(|e| e.0 == drones).map(|e| (e.1, e.2.clone())));
+    let (max_task, fallback) = match known {
+        Some(k) => k,
+        None => {
+            let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
+                .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
+            let best = Lp::new(&task_only, opts.solver, opts.limits)
+                .with_progress(opts.progress)
+                .max_task()
+                .map_err(|e| lp_error(source, "computing the largest task probability", e, opts.limits))?;
+            lp::trace_time(&format!("largest task probability ({} states)", task_only.n_states()), t);
+            let found = (best.task_probability.min(1.0), best.fallback);
+            if let Ok(mut m) = shared.max_task.lock() {
+                m.push((drones, found.0, found.1.clone()));
+            }
+            found
+        }
+    };
+    if let Some(why) = &fallback {
         warnings.push(fallback_warning("computing the largest task probability", why));
     }
     let max_task_ms = ms(t);
-    lp::trace_time(&format!("largest task probability ({} states)", task_only.n_states()), t);
     // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
     // its policy is lifted back and evaluated on the full product.
     note(opts.progress, || {

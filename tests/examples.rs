@@ -115,6 +115,36 @@ fn rows_of(file: &Path, variant: Option<&str>, c: &Compiled) -> Vec<Row> {
         .collect()
 }
 
+/// The answer of `opq design` for every shipped scenario with candidates: a row per
+/// threshold, its variant column `design:` and the cheapest best design (`b1+p1`), its
+/// value and task probability. (That a design's numbers are `compile`'s with the
+/// candidates written in is tests/design.rs's concern.)
+fn design_rows() -> Vec<Row> {
+    let mut rows = Vec::new();
+    for file in scenarios() {
+        let src = std::fs::read_to_string(Path::new(ROOT).join(&file)).unwrap();
+        let has_candidates = front_end(&src, None).0.is_some_and(|c| c.design.is_some());
+        if !has_candidates {
+            continue;
+        }
+        let files = opq::import::read_imports(&src, &Path::new(ROOT).join(&file));
+        let (a, _) = opq::design::design(&src, &files, &opq::design::DesignOptions::default())
+            .unwrap_or_else(|d| panic!("{}: opq design failed: {d:#?}", file.display()));
+        for t in &a.thresholds {
+            let best = &t.best[0];
+            rows.push(Row {
+                file: file.display().to_string(),
+                variant: format!("design:{}", best.candidates.join("+")),
+                objective: a.objective.into(),
+                threshold: t.threshold,
+                value: best.value,
+                task: best.task_probability,
+            });
+        }
+    }
+    rows
+}
+
 /// Every scenario and variant: `(file, variant, source)`.
 fn cases() -> Vec<(PathBuf, Option<String>, String)> {
     let mut out = Vec::new();
@@ -156,6 +186,7 @@ fn every_shipped_scenario_and_variant_gives_its_stored_values_and_agrees_with_si
         }
         got.extend(rows_of(&file, variant.as_deref(), &c));
     }
+    got.extend(design_rows());
     // Each holds its value with probability 0.95 (the degenerate ones, of a value 0 or
     // 1, always), so about 3 of the 96 miss; 10 misses are four standard deviations
     // more, as a simulation of the wrong chain or a biased judge would give.

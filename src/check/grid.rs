@@ -73,6 +73,7 @@ fn decl_key(k: &DeclKind) -> Option<(u8, &str)> {
     match k {
         DeclKind::Region { name, .. } => Some((0, &name.name)),
         DeclKind::Sensor { name, .. } | DeclKind::Drone { name, .. } => Some((1, &name.name)),
+        DeclKind::Candidate { decl, .. } => decl_key(&decl.kind),
         _ => None,
     }
 }
@@ -89,6 +90,7 @@ fn singleton_key(k: &DeclKind) -> Option<u8> {
         DeclKind::Objective(_) => 7,
         DeclKind::Thresholds(_) => 8,
         DeclKind::Observer(_) => 9,
+        DeclKind::Budget(_) => 10,
         _ => return None,
     })
 }

@@ -2,6 +2,7 @@
 //! scenario whose names are resolved to dense ids and whose numbers are in range.
 //! All semantic errors of a file are collected, not just the first.
 
+pub mod design;
 mod explicit;
 pub mod grid;
 pub mod prism;
@@ -40,6 +41,9 @@ pub struct Checked {
     /// The kind of observer (semantics.md §3b) and where it was declared.
     pub observer: Observer,
     pub observer_span: Option<Span>,
+    /// The candidates and the budget (semantics.md §7), when the gridworld declares
+    /// candidates; `model` then holds the fixed sensors and drones only.
+    pub design: Option<design::DesignSpec>,
 }
 
 /// Checks a parsed scenario. Returns the checked scenario when there is no error, and
@@ -317,6 +321,8 @@ fn is_grid_decl(k: &DeclKind) -> bool {
             | DeclKind::Sensor { .. }
             | DeclKind::Drone { .. }
             | DeclKind::Variant { .. }
+            | DeclKind::Candidate { .. }
+            | DeclKind::Budget(_)
     )
 }
 
@@ -350,6 +356,7 @@ fn check_inner(
         }
         scenario.decls.clone()
     };
+    let (decls, candidates) = design::unwrap(decls, cx);
     // A scenario is explicit or a grid; declarations of the other kind are errors.
     for d in &decls {
         let wrong = if grid { is_explicit_decl(&d.kind) } else { is_grid_decl(&d.kind) };
@@ -399,7 +406,7 @@ fn check_inner(
         );
     }
     let import: Vec<&Decl> = decls.iter().filter(|d| matches!(d.kind, DeclKind::Model { .. })).collect();
-    let model = if grid {
+    let mut model = if grid {
         grid::check(&decls, cx).map(ModelSpec::Grid)
     } else if let Some(&m) = import.first() {
         // The imported files replace the written-out model.
@@ -506,6 +513,7 @@ fn check_inner(
     if let Some(ModelSpec::Grid(g)) = &model {
         grid::redundant_observers(&decls, g, cx);
     }
+    let design = design::split(candidates, &mut model, cx);
     let variants = grid::variant_names(scenario);
     Some(Checked {
         name: scenario.name.name.clone(),
@@ -520,6 +528,7 @@ fn check_inner(
         variants,
         observer,
         observer_span: observer_decl.map(|d| d.span),
+        design,
     })
 }
 

@@ -297,6 +297,15 @@ pub fn layout(source: &str) -> String {
                 kind = LineKind::Row;
                 let arrow = r.arrow - start;
                 vec![cur[0].text.to_string(), join(&cur[1..arrow]), join(&cur[arrow..])]
+            } else if cur.len() >= 5
+                && cur[0].is("candidate")
+                && cur[1].is("sensor")
+                && cur[2].kind == Kind::Ident
+                && (cur[3].is("binary") || cur[3].is("precise"))
+                && cur[4].is("covers")
+            {
+                kind = LineKind::Sensor;
+                vec![join(&cur[..3]), cur[3].text.to_string(), join(&cur[4..])]
             } else if cur.len() >= 4
                 && cur[0].is("sensor")
                 && cur[1].kind == Kind::Ident
@@ -345,6 +354,7 @@ pub fn layout(source: &str) -> String {
                 && declaration_keyword(t.text)
                 && inner_multi
                 && p.kind != Kind::BlockComment
+                && !p.is("candidate")
             {
                 true
             } else {

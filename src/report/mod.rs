@@ -6,6 +6,7 @@
 //! The pipeline computes; this module only reads its results and prints them.
 
 pub mod compile;
+pub mod design;
 pub mod frontier;
 pub mod knowledge;
 pub mod render;

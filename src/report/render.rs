@@ -244,6 +244,9 @@ pub fn centre(g: &GridSpec, c: u32) -> (f64, f64) {
     (ORIGIN.0 + (col as f64 + 0.5) * CELL, ORIGIN.1 + (r as f64 + 0.5) * CELL)
 }
 
+/// The subtitle of a picture without a plan.
+pub const NO_PLAN: &str = "the scenario (no plan: pass --threshold)";
+
 pub fn grid_svg(name: &str, variant: Option<&str>, g: &GridSpec, plan: Option<&Plan>) -> String {
     let (gw, gh) = (g.width as f64 * CELL, g.height as f64 * CELL);
     let legend_w = 250.0;
@@ -256,7 +259,7 @@ pub fn grid_svg(name: &str, variant: Option<&str>, g: &GridSpec, plan: Option<&P
         None => name.to_string(),
     };
     s.text(ORIGIN.0, 30.0, 18.0, "start", r#"font-weight="bold""#, &scenario);
-    let sub = plan.map(|p| p.title.clone()).unwrap_or_else(|| "the scenario (no plan: pass --threshold)".into());
+    let sub = plan.map(|p| p.title.clone()).unwrap_or_else(|| NO_PLAN.into());
     s.text(ORIGIN.0, 54.0, 13.0, "start", r##"fill="#333""##, &sub);
     s.raw(&format!(
         r##"<defs><pattern id="alarm-hatch" width="8" height="8" patternUnits="userSpaceOnUse" patternTransform="rotate(45)"><rect x="0" y="0" width="3" height="8" fill="{ALARM_COLOUR}" fill-opacity="0.45"/></pattern></defs>"##

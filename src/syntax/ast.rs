@@ -162,12 +162,28 @@ pub enum DeclKind {
     Secret(Formula),
     Objective(Objective),
     Thresholds(Vec<Prob>),
+    /// `candidate sensor ... cost N` or `candidate drone ... cost N` (semantics.md §7): a
+    /// sensor or drone the defender may deploy. `decl` is the sensor or drone as written
+    /// after `candidate`; `cost` is `None` when left out (it then costs 1).
+    Candidate {
+        decl: Box<Decl>,
+        cost: Option<Count>,
+    },
+    /// `budget N`: what the defender may spend on candidates.
+    Budget(Count),
     /// `model FORMAT "PATH" KIND "PATH" ...`: the MDP read from files.
     Model {
         format: Ident,
         path: PathLit,
         files: Vec<(Ident, PathLit)>,
     },
+}
+
+/// A whole number as written (a cost, a budget).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Count {
+    pub value: u64,
+    pub span: Span,
 }
 
 /// A quoted file name; the span covers the quotes.

@@ -255,6 +255,8 @@ impl Index {
                     }
                 }
             }
+            // The grammar allows only a sensor or a drone after `candidate`: one level.
+            DeclKind::Candidate { decl, .. } => self.decl(decl, variant),
             DeclKind::Task(f) => {
                 self.def(&keyword("task"), DefKind::Task, sp, variant);
                 self.formula(f);
@@ -270,6 +272,7 @@ impl Index {
             | DeclKind::Objective(_)
             | DeclKind::Observer(_)
             | DeclKind::Thresholds(_)
+            | DeclKind::Budget(_)
             | DeclKind::Model { .. } => {}
         }
     }

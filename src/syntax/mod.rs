@@ -171,6 +171,17 @@ fn integer(p: Pair<Rule>) -> Result<u64, Diagnostic> {
     })
 }
 
+/// A cost or a budget: a whole number of the user's unit of money.
+fn count(p: Pair<Rule>) -> Result<Count, Diagnostic> {
+    let at = span(&p);
+    let value = p.as_str().parse::<u64>().map_err(|_| {
+        Diagnostic::error(Code::Design, "this cost or budget is too large")
+            .at(at, "number out of range")
+            .help(format!("costs and budgets are whole numbers of at most {}", u64::MAX))
+    })?;
+    Ok(Count { value, span: at })
+}
+
 fn weighted_states(p: Pair<Rule>) -> Result<Vec<Weighted<Ident>>, Diagnostic> {
     p.into_inner()
         .map(|w| {
@@ -328,6 +339,22 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
                 .collect::<Result<_, Diagnostic>>()?;
             DeclKind::Variant { name, items }
         }
+        Rule::candidate_decl => {
+            let inner = decl(next("sensor or drone")?)?;
+            let cost = match it.next() {
+                Some(c) => {
+                    let at = span(&c);
+                    let n = need(c.into_inner().nth(1), "cost", at)?;
+                    Some(count(n)?)
+                }
+                None => None,
+            };
+            DeclKind::Candidate { decl: Box::new(inner), cost }
+        }
+        Rule::budget_decl => {
+            let n = next("budget")?;
+            DeclKind::Budget(count(n)?)
+        }
         Rule::task_decl => DeclKind::Task(formula(next("formula")?)?),
         Rule::secret_decl => DeclKind::Secret(formula(next("formula")?)?),
         Rule::objective_decl => {
@@ -380,9 +407,9 @@ fn describe(rule: Rule) -> Option<&'static str> {
         kw_scenario => "`scenario NAME` (every file starts with it)",
         kw_states | kw_actions | kw_initial | kw_transitions | kw_label | kw_observe | kw_start_state
         | kw_stop_action | kw_task | kw_secret | kw_objective | kw_thresholds | kw_threshold | kw_grid | kw_walls
-        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_observer | kw_model => {
-            "a declaration"
-        }
+        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_observer | kw_model | kw_candidate
+        | kw_budget => "a declaration",
+        kw_cost => "`cost`",
         kw_clock | kw_changes | kw_events | observer_kind => "`clock`, `changes` or `events`",
         kw_silent => "`silent`",
         path | path_text => "a file name in double quotes",
@@ -444,6 +471,9 @@ pub const KEYWORDS: &[&str] = &[
     "without",
     "observer",
     "silent",
+    "candidate",
+    "cost",
+    "budget",
     "none",
     "model",
     "true",
@@ -518,6 +548,8 @@ const FORMS: &[(&str, &str)] = &[
     ("sensor", "`sensor NAME binary covers CELLS` (or `precise`)"),
     ("drone", "`drone NAME route C1 C2 ... move P`, optionally followed by `camera north east ...`"),
     ("variant", "`variant NAME { without NAME ... DECLARATIONS }`"),
+    ("candidate", "`candidate sensor NAME binary covers CELLS cost N` or `candidate drone NAME route ... cost N`"),
+    ("budget", "`budget N`"),
 ];
 
 /// How the declaration that `keyword` begins is written, if it begins one (`opq fmt`

@@ -18,6 +18,7 @@ const DECLARATION = [
   'start_state', 'stop_action', 'task', 'secret', 'objective', 'thresholds', 'threshold',
   'grid', 'walls', 'alarms', 'slip', 'start', 'region', 'sensor', 'covers', 'drone',
   'route', 'move', 'camera', 'variant', 'without', 'observer', 'model',
+  'candidate', 'cost', 'budget',
 ];
 // `silent` marks an observation class; `observer` takes one of OBSERVERS, which are not
 // reserved (they are keywords only right after `observer`).
