@@ -63,7 +63,13 @@ pub struct DesignOptions {
 
 impl Default for DesignOptions {
     fn default() -> Self {
-        DesignOptions { compile: Options::default(), budget: None, top: 3, prune: true, max_designs: DEFAULT_MAX_DESIGNS }
+        DesignOptions {
+            compile: Options::default(),
+            budget: None,
+            top: 1,
+            prune: true,
+            max_designs: DEFAULT_MAX_DESIGNS,
+        }
     }
 }
 
@@ -177,15 +183,20 @@ fn named(spec: &DesignSpec, names: &[String], budget: u64) -> Result<u64, Diagno
                     Some(s) => format!("did you mean `{s}`?"),
                     None => format!("the candidates are {}", all.join(", ")),
                 };
-                return Err(Diagnostic::error(Code::Design, format!("`{n}` is not a candidate of this scenario")).help(help));
+                return Err(
+                    Diagnostic::error(Code::Design, format!("`{n}` is not a candidate of this scenario")).help(help)
+                );
             }
         }
     }
     let costs: Vec<u64> = spec.candidates.iter().map(|c| c.cost).collect();
     let cost = cost_of(&costs, mask);
     if cost > budget {
-        return Err(Diagnostic::error(Code::Design, format!("the design {} costs {cost}, over the budget of {budget}", names.join(" + ")))
-            .help("drop a candidate, or raise the budget with `--budget`"));
+        return Err(Diagnostic::error(
+            Code::Design,
+            format!("the design {} costs {cost}, over the budget of {budget}", names.join(" + ")),
+        )
+        .help("drop a candidate, or raise the budget with `--budget`"));
     }
     Ok(mask)
 }
@@ -259,7 +270,8 @@ impl Solver<'_> {
         let mut c = self.checked.clone();
         c.design = None;
         c.model = ModelSpec::Grid(self.spec.deploy(self.grid, &chosen(mask, self.spec.candidates.len())));
-        let (compiled, warnings) = pipeline::compile_checked(self.source, c, Vec::new(), self.opts, &self.shared, Instant::now())?;
+        let (compiled, warnings) =
+            pipeline::compile_checked(self.source, c, Vec::new(), self.opts, &self.shared, Instant::now())?;
         // A design's own warnings (a trivial observer, say) are about that observer, not
         // the file; only a solver's fallback is passed on.
         let kept = warnings.into_iter().filter(|d| d.code == Code::SolverFallback).collect();
@@ -333,7 +345,10 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
     let costs: Vec<u64> = spec.candidates.iter().map(|c| c.cost).collect();
     let Some(all_designs) = affordable(&costs, budget) else {
         return Err(refuse(
-            format!("the {n} candidates have more than {} affordable designs within budget {budget}", crate::limit::group(MAX_ENUMERATED as u64)),
+            format!(
+                "the {n} candidates have more than {} affordable designs within budget {budget}",
+                crate::limit::group(MAX_ENUMERATED as u64)
+            ),
             opts.max_designs as u64,
         ));
     };
@@ -350,7 +365,10 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
                 if use_bounds { ", and their bounds" } else { "" }
             )
         } else {
-            format!("`opq design --no-prune` would solve all {} affordable designs of {n} candidates within budget {budget}", crate::limit::group(planned as u64))
+            format!(
+                "`opq design --no-prune` would solve all {} affordable designs of {n} candidates within budget {budget}",
+                crate::limit::group(planned as u64)
+            )
         };
         return Err(refuse(what, opts.max_designs as u64));
     }
@@ -421,7 +439,8 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
                     candidates_to_rank.push(*m);
                     continue;
                 }
-                let prunable = !kth.is_empty() && lb.len() == kth.len() && lb.iter().zip(&kth).all(|(l, k)| *l > k + TIE);
+                let prunable =
+                    !kth.is_empty() && lb.len() == kth.len() && lb.iter().zip(&kth).all(|(l, k)| *l > k + TIE);
                 if prunable {
                     counts.pruned_by_bound += 1;
                 } else {
@@ -441,12 +460,17 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
     let best: Vec<f64> = (0..n_thresholds)
         .map(|t| candidates_to_rank.iter().map(|m| score(obj, search.solved[m][t].0)).fold(f64::INFINITY, f64::min))
         .collect();
-    let ties_at = |m: u64, t: usize, solved: &HashMap<u64, Values>| solved.get(&m).is_some_and(|v| score(obj, v[t].0) <= best[t] + TIE);
+    let ties_at = |m: u64, t: usize, solved: &HashMap<u64, Values>| {
+        solved.get(&m).is_some_and(|v| score(obj, v[t].0) <= best[t] + TIE)
+    };
     // Ties: from each tying design, the designs with one candidate fewer, while they tie.
     let mut ties_complete = true;
     if opts.prune {
-        let mut frontier: Vec<u64> =
-            candidates_to_rank.iter().copied().filter(|&m| (0..n_thresholds).any(|t| ties_at(m, t, &search.solved))).collect();
+        let mut frontier: Vec<u64> = candidates_to_rank
+            .iter()
+            .copied()
+            .filter(|&m| (0..n_thresholds).any(|t| ties_at(m, t, &search.solved)))
+            .collect();
         let mut seen: std::collections::HashSet<u64> = frontier.iter().copied().collect();
         while !frontier.is_empty() {
             let mut next: Vec<u64> = Vec::new();
@@ -488,7 +512,8 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
         let mut ranking: Vec<Ranked> = candidates_to_rank.iter().map(|&m| ranked(m, t)).collect();
         ranking.sort_by(|a, b| score(obj, a.value).total_cmp(&score(obj, b.value)).then(key(a).cmp(&key(b))));
         ranking.truncate(opts.top.max(1));
-        let mut ties: Vec<Ranked> = all_designs.iter().copied().filter(|&m| ties_at(m, t, &solved)).map(|m| ranked(m, t)).collect();
+        let mut ties: Vec<Ranked> =
+            all_designs.iter().copied().filter(|&m| ties_at(m, t, &solved)).map(|m| ranked(m, t)).collect();
         ties.sort_by_key(key);
         answers.push(ThresholdAnswer {
             threshold: thresholds.get(t).copied().unwrap_or(f64::NAN),
@@ -516,7 +541,11 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
         },
         objective: obj.as_str(),
         budget,
-        candidates: spec.candidates.iter().map(|c| CandidateInfo { name: c.name.clone(), kind: c.kind, cost: c.cost }).collect(),
+        candidates: spec
+            .candidates
+            .iter()
+            .map(|c| CandidateInfo { name: c.name.clone(), kind: c.kind, cost: c.cost })
+            .collect(),
         thresholds: answers,
         counts,
         millis: t0.elapsed().as_secs_f64() * 1e3,

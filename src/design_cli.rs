@@ -35,8 +35,9 @@ pub struct DesignArgs {
     /// Override the file's budget.
     #[arg(long)]
     pub budget: Option<u64>,
-    /// How many of the best maximal designs to rank at each threshold.
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    /// How many of the best maximal designs to rank at each threshold (runners-up past the
+    /// first; fewer prune more).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub top: u64,
     /// Output format (default: `table`, or from the `-o` extension: `.json`, `.csv`).
     #[arg(long, value_enum)]
@@ -105,7 +106,11 @@ pub fn run(args: DesignArgs) -> i32 {
             Ok(bytes) => match crate::report::write_file(path, &bytes) {
                 Ok(()) => 0,
                 Err(e) => {
-                    crate::cli::report(&[Diagnostic::error(Code::Io, format!("cannot write {}: {e}", path.display()))], "", "");
+                    crate::cli::report(
+                        &[Diagnostic::error(Code::Io, format!("cannot write {}: {e}", path.display()))],
+                        "",
+                        "",
+                    );
                     1
                 }
             },
@@ -162,8 +167,18 @@ pub fn table(a: &Answer) -> String {
     );
     for t in &a.thresholds {
         let _ = writeln!(s);
-        let _ = writeln!(s, "threshold {}: the {goal} {v} any design leaves is {:.6}", crate::check::fmt_num(t.threshold), t.value);
-        let _ = writeln!(s, "  best designs ({}{}):", t.best.len(), if t.ties_complete { "" } else { ", search for ties incomplete" });
+        let _ = writeln!(
+            s,
+            "threshold {}: the {goal} {v} any design leaves is {:.6}",
+            crate::check::fmt_num(t.threshold),
+            t.value
+        );
+        let _ = writeln!(
+            s,
+            "  best designs ({}{}):",
+            t.best.len(),
+            if t.ties_complete { "" } else { ", search for ties incomplete" }
+        );
         for r in &t.best {
             let _ = writeln!(
                 s,
@@ -175,8 +190,10 @@ pub fn table(a: &Answer) -> String {
                 if r.maximal { "" } else { "  (not maximal)" }
             );
         }
-        let _ = writeln!(s, "  ranking of maximal designs:");
-        for (i, r) in t.ranking.iter().enumerate() {
+        if t.ranking.len() > 1 {
+            let _ = writeln!(s, "  the best maximal designs (--top {}):", t.ranking.len());
+        }
+        for (i, r) in t.ranking.iter().enumerate().filter(|_| t.ranking.len() > 1) {
             let _ = writeln!(
                 s,
                 "    {}. {:<25} cost {:<4} {v} {:.6}  task {:.6}",

@@ -503,9 +503,11 @@ fn undeployed_candidates(design: &check::design::DesignSpec) -> Diagnostic {
 #[derive(Default)]
 pub struct Shared {
     dfas: std::sync::OnceLock<(LtlfDfa, LtlfDfa)>,
-    /// (drone names, largest task probability, the solver's fallback reason).
-    max_task: std::sync::Mutex<Vec<(Vec<String>, f64, Option<String>)>>,
+    max_task: std::sync::Mutex<Vec<MaxTask>>,
 }
+
+/// The drones' names, the largest task probability with them, the solver's fallback reason.
+type MaxTask = (Vec<String>, f64, Option<String>);
 
 fn drone_names(checked: &Checked) -> Vec<String> {
     match &checked.model {

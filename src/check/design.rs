@@ -52,8 +52,10 @@ impl DesignSpec {
     pub fn deploy(&self, base: &GridSpec, chosen: &[bool]) -> GridSpec {
         let keep = |c: &Option<usize>| c.is_none_or(|i| chosen.get(i).copied().unwrap_or(false));
         let mut g = base.clone();
-        g.sensors = self.sensors.iter().zip(&self.sensor_candidate).filter(|(_, c)| keep(c)).map(|(s, _)| s.clone()).collect();
-        g.drones = self.drones.iter().zip(&self.drone_candidate).filter(|(_, c)| keep(c)).map(|(d, _)| d.clone()).collect();
+        g.sensors =
+            self.sensors.iter().zip(&self.sensor_candidate).filter(|(_, c)| keep(c)).map(|(s, _)| s.clone()).collect();
+        g.drones =
+            self.drones.iter().zip(&self.drone_candidate).filter(|(_, c)| keep(c)).map(|(d, _)| d.clone()).collect();
         g
     }
 
@@ -153,7 +155,12 @@ pub(super) fn split(declared: Declared, model: &mut Option<ModelSpec>, cx: &mut 
 /// A budget no candidate fits (an error: no design but the empty one) and candidates
 /// dearer than the whole budget (a warning: never deployed). `budget_span` is `None` for a
 /// budget given on the command line.
-pub fn budget_diagnostics(candidates: &[Candidate], budget: u64, budget_span: Option<Span>, cx_push: &mut impl Extend<Diagnostic>) {
+pub fn budget_diagnostics(
+    candidates: &[Candidate],
+    budget: u64,
+    budget_span: Option<Span>,
+    cx_push: &mut impl Extend<Diagnostic>,
+) {
     let over: Vec<&Candidate> = candidates.iter().filter(|c| c.cost > budget).collect();
     if over.len() == candidates.len() {
         let cheapest = candidates.iter().map(|c| c.cost).min().unwrap_or(0);
@@ -174,7 +181,10 @@ pub fn budget_diagnostics(candidates: &[Candidate], budget: u64, budget_span: Op
     for c in over {
         let mut d = Diagnostic::warning(
             Code::Design,
-            format!("candidate `{}` costs {}, more than the whole budget of {budget}: no design can deploy it", c.name, c.cost),
+            format!(
+                "candidate `{}` costs {}, more than the whole budget of {budget}: no design can deploy it",
+                c.name, c.cost
+            ),
         )
         .at(c.span, "never affordable")
         .help(format!("lower its cost, raise the budget to at least {}, or remove the candidate", c.cost));
@@ -218,9 +228,10 @@ fn useless_candidates(spec: &DesignSpec, fixed: &GridSpec, cx: &mut Cx) {
     open.iter().for_each(|&c| size[class[c] as usize] += 1);
     for (i, cand) in spec.candidates.iter().enumerate() {
         let Some(s) = spec.sensor(i) else { continue };
-        let already = cx.diags.iter().any(|d| {
-            d.code == Code::UnusedSensor && d.primary.as_ref().is_some_and(|p| p.0 == cand.name_span)
-        });
+        let already = cx
+            .diags
+            .iter()
+            .any(|d| d.code == Code::UnusedSensor && d.primary.as_ref().is_some_and(|p| p.0 == cand.name_span));
         if already {
             continue;
         }

@@ -26,7 +26,14 @@ pub fn svg(answer: &Answer, mask: u64, threshold: f64) -> String {
             None => String::new(),
         }
     );
-    let svg = render::grid_svg(&answer.scenario, None, &g, None);
+    let mut svg = render::grid_svg(&answer.scenario, None, &g, None);
+    // The legend tells the chosen candidates from the fixed sensors and drones.
+    for name in &chosen {
+        for what in ["sensor", "drone"] {
+            let fixed = format!(">{what} {name} ");
+            svg = svg.replace(&fixed, &format!(">candidate {what} {name} "));
+        }
+    }
     // The subtitle of a picture without a plan names the design instead.
     svg.replacen(render::NO_PLAN, &crate::report::svg::esc(&title), 1)
 }
