@@ -6,15 +6,17 @@ use opq::design::{DesignOptions, design};
 use opq::pipeline::Files;
 use std::time::Instant;
 
-/// A 6 x 6 grid with `n` one-cell binary candidates along the secret's approaches.
-fn many(n: usize, budget: u64) -> String {
+/// A 4 x 3 grid with eight cheap candidates (cost 1 each), two of them on the secret's
+/// cells: the "all but one" bounds prune most maximal designs.
+fn many(budget: u64) -> String {
     let mut s = String::from(
-        "scenario many\ngrid 6 x 6\nwalls 14 15\nslip 0.8\nstart 0\nregion goal = 35\nregion sec = 21 22\n\
-         sensor f binary covers 0 1 6\ntask F goal\nsecret F sec\nobjective opacity\nthresholds 0.5 0.9\n",
+        "scenario many\ngrid 4 x 3\nwalls 5\nslip 0.8\nstart 0\nregion goal = 11\nregion sec = 6 7\n\
+         task F goal\nsecret F sec\nobjective opacity\nthresholds 0.3 0.9\n",
     );
-    let cells = [20, 27, 28, 16, 23, 9, 33, 29, 26, 11, 8, 3];
-    for (i, c) in cells.iter().take(n).enumerate() {
-        s += &format!("candidate sensor c{i} binary covers {c} cost {}\n", 1 + i % 2);
+    let covers = ["binary covers 6", "binary covers 7", "binary covers 1 2", "precise covers 9 10"];
+    let more = ["binary covers 3", "binary covers 8", "binary covers 4", "binary covers 10"];
+    for (i, c) in covers.iter().chain(&more).enumerate() {
+        s += &format!("candidate sensor c{i} {c}\n");
     }
     s += &format!("budget {budget}\n");
     s
@@ -49,6 +51,7 @@ fn main() {
         .expect("examples/power_plant_design.opq");
     run("power_plant_design", &example, 1);
     run("power_plant_design --top 3", &example, 3);
-    run("many: 8 candidates, budget 4", &many(8, 4), 1);
-    run("many: 12 candidates, budget 5", &many(12, 5), 1);
+    run("many: 8 candidates, budget 2", &many(2), 1);
+    run("many: 8 candidates, budget 3", &many(3), 1);
+    run("many: budget 3, --top 3", &many(3), 3);
 }
