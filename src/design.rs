@@ -248,7 +248,16 @@ impl Search<'_> {
                     self.fallbacks.extend(w);
                     self.solved.insert(m, v);
                 }
-                Err(e) if !bound => return Err(e),
+                Err(mut e) if !bound => {
+                    // Which design failed: a size limit, say, may hold for some designs only.
+                    let names = names_of(self.solver.spec, m);
+                    let shown = if names.is_empty() { "of no candidate".to_string() } else { names.join(" + ") };
+                    e.push(
+                        Diagnostic::error(Code::Design, format!("`opq design` stopped at the design {shown}: it does not compile"))
+                            .help("the diagnostics before this one are that design's; `opq compile` of the scenario with its candidates written in shows the same"),
+                    );
+                    return Err(e);
+                }
                 Err(_) => {}
             }
         }

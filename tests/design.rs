@@ -325,6 +325,20 @@ fn too_many_designs_are_refused_before_solving() {
 }
 
 #[test]
+fn a_design_that_does_not_compile_is_named() {
+    // The drone multiplies the states past the limit; the designs without it compile.
+    let src =
+        format!("{BASE}candidate sensor a binary covers 1\ncandidate drone d route 1 2 3 move 0.5 cost 2\nbudget 2\n");
+    let mut opts = DesignOptions::default();
+    opts.compile.limits = opq::limit::Limits { max_states: 30 };
+    let err = design(&src, &Files::default(), &opts).expect_err("refused");
+    assert!(err.iter().any(|d| d.code == Code::Limit), "{err:?}");
+    let last = err.last().unwrap();
+    assert_eq!(last.code, Code::Design);
+    assert!(last.message.contains("stopped at the design a:"), "{}", last.message);
+}
+
+#[test]
 fn compile_deploys_no_candidate_and_says_so() {
     let fixed = format!("{BASE}sensor f binary covers 1 2\n");
     let with = format!("{fixed}candidate sensor a precise covers 6 7\nbudget 1\n");
