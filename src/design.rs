@@ -564,6 +564,52 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
     Ok((answer, warnings))
 }
 
+/// The most budgets [`by_budget`] sweeps.
+pub const MAX_BUDGETS: usize = 64;
+
+/// The best design at every budget from the cheapest candidate's cost to the cost of all
+/// candidates (at most [`MAX_BUDGETS`] budgets, evenly spread past that): the value
+/// of the best design against the budget. `opts.budget` is ignored.
+pub fn by_budget(
+    source: &str,
+    files: &Files,
+    opts: &DesignOptions,
+) -> Result<(Vec<Answer>, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (checked, diags) =
+        pipeline::front_end_for(source, opts.compile.variant.as_deref(), files, opts.compile.supplied());
+    let Some(spec) = checked.and_then(|c| c.design) else {
+        // The single search says what is missing, with its own diagnostics.
+        let mut o = opts.clone();
+        o.budget = Some(u64::MAX);
+        return design(source, files, &o).and(Err(diags));
+    };
+    let costs: Vec<u64> = spec.candidates.iter().map(|c| c.cost).collect();
+    let lo = costs.iter().copied().min().unwrap_or(0);
+    let hi = costs.iter().fold(0u64, |a, &c| a.saturating_add(c));
+    let span = hi - lo;
+    let budgets: Vec<u64> = if span < MAX_BUDGETS as u64 {
+        (lo..=hi).collect()
+    } else {
+        let mut b: Vec<u64> = (0..MAX_BUDGETS as u64)
+            .map(|i| lo + (span as u128 * i as u128 / (MAX_BUDGETS as u128 - 1)) as u64)
+            .collect();
+        b.dedup();
+        b
+    };
+    let mut answers = Vec::new();
+    let mut warnings = Vec::new();
+    for b in budgets {
+        let (a, w) = design(source, files, &DesignOptions { budget: Some(b), ..opts.clone() })?;
+        for d in w {
+            if !warnings.contains(&d) {
+                warnings.push(d);
+            }
+        }
+        answers.push(a);
+    }
+    Ok((answers, warnings))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

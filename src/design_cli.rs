@@ -49,6 +49,10 @@ pub struct DesignArgs {
     /// Design for this variant of the scenario.
     #[arg(long)]
     pub variant: Option<String>,
+    /// The best design at every budget, from the cheapest candidate to all of them
+    /// (`-o plot.svg` plots its value against the budget).
+    #[arg(long, conflicts_with = "budget")]
+    pub by_budget: bool,
     /// Solve every affordable design (no pruning): slower, the same answer.
     #[arg(long)]
     pub no_prune: bool,
@@ -92,6 +96,41 @@ pub fn run(args: DesignArgs) -> i32 {
         prune: !args.no_prune,
         max_designs: args.max_designs as usize,
     };
+    if args.by_budget {
+        return match design::by_budget(&src, &imports, &opts) {
+            Ok((answers, warnings)) => {
+                crate::cli::report(&warnings, &name, &src);
+                let text = if picture {
+                    let svg = crate::report::design::budget_svg(&answers);
+                    if ext.as_deref() == Some("png") {
+                        match crate::report::render::png(&svg) {
+                            Ok(b) => return write_bytes(args.output.as_deref(), &b),
+                            Err(m) => {
+                                crate::cli::report(&[Diagnostic::error(Code::Render, m)], "", "");
+                                return 1;
+                            }
+                        }
+                    }
+                    svg
+                } else {
+                    match format {
+                        DesignFormat::Json => {
+                            let mut s = serde_json::to_string_pretty(&answers).unwrap_or_default();
+                            s.push('\n');
+                            s
+                        }
+                        DesignFormat::Csv => budget_csv(&answers),
+                        DesignFormat::Table => budget_table(&answers),
+                    }
+                };
+                output::emit(output::Target::of(args.output.as_deref()), text.as_bytes())
+            }
+            Err(diags) => {
+                crate::cli::report(&diags, &name, &src);
+                1
+            }
+        };
+    }
     let (answer, warnings) = match design::design(&src, &imports, &opts) {
         Ok(a) => a,
         Err(diags) => {
@@ -126,6 +165,54 @@ pub fn run(args: DesignArgs) -> i32 {
         DesignFormat::Csv => csv(&answer),
     };
     output::emit(output::Target::of(args.output.as_deref()), text.as_bytes())
+}
+
+fn write_bytes(path: Option<&Path>, bytes: &[u8]) -> i32 {
+    let Some(path) = path else { return 2 };
+    match crate::report::write_file(path, bytes) {
+        Ok(()) => 0,
+        Err(e) => {
+            crate::cli::report(&[Diagnostic::error(Code::Io, format!("cannot write {}: {e}", path.display()))], "", "");
+            1
+        }
+    }
+}
+
+/// The budget sweep as a table: per budget, the cheapest best design and its value at
+/// each threshold.
+fn budget_table(answers: &[Answer]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let Some(first) = answers.first() else { return s };
+    let v = value_name(first);
+    let _ = writeln!(s, "design {}: objective {}, the best design by budget", first.scenario, first.objective);
+    let _ = write!(s, "{:>8}", "budget");
+    for t in &first.thresholds {
+        let _ = write!(s, "  {:>10}", format!("{v} at {}", crate::check::fmt_num(t.threshold)));
+    }
+    let _ = writeln!(s, "  best design (first threshold)");
+    for a in answers {
+        let _ = write!(s, "{:>8}", a.budget);
+        for t in &a.thresholds {
+            let _ = write!(s, "  {:>10.6}", t.value);
+        }
+        let best = a.thresholds.first().and_then(|t| t.best.first()).map(design_name).unwrap_or_default();
+        let _ = writeln!(s, "  {best}");
+    }
+    s
+}
+
+/// One row per budget and threshold: `budget,threshold,value,design,cost`.
+fn budget_csv(answers: &[Answer]) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("budget,threshold,value,design,cost\n");
+    for a in answers {
+        for t in &a.thresholds {
+            let (d, c) = t.best.first().map_or((String::new(), 0), |r| (r.candidates.join(" "), r.cost));
+            let _ = writeln!(s, "{},{},{},{d},{c}", a.budget, crate::check::fmt_num(t.threshold), t.value);
+        }
+    }
+    s
 }
 
 /// The picture of the best design (the cheapest of the tying ones) at the first threshold.

@@ -251,6 +251,24 @@ fn bounds_prune_without_changing_the_answer() {
     for (x, y) in pruned.thresholds.iter().zip(&full.thresholds) {
         assert_eq!((&x.best, &x.ranking), (&y.best, &y.ranking));
     }
+    // The sweep over budgets: each budget's best is the brute force's, and it never gets
+    // worse as the budget grows.
+    let (sweep, _) = opq::design::by_budget(&src, &Files::default(), &DesignOptions::default()).unwrap();
+    assert_eq!(sweep.iter().map(|a| a.budget).collect::<Vec<_>>(), (1..=8).collect::<Vec<u64>>());
+    for pair in sweep.windows(2) {
+        for (a, b) in pair[0].thresholds.iter().zip(&pair[1].thresholds) {
+            assert!(b.value <= a.value + TIE, "budget {}: {} after {}", pair[1].budget, b.value, a.value);
+        }
+    }
+    for a in &sweep {
+        for (t, at) in a.thresholds.iter().enumerate() {
+            let best = (0..all.len())
+                .filter(|&m| p.cost(m as u64) <= a.budget)
+                .map(|m| all[m][t].0)
+                .fold(f64::INFINITY, f64::min);
+            assert!((at.value - best).abs() <= TIE, "budget {}: {} vs brute force {best}", a.budget, at.value);
+        }
+    }
 }
 
 fn front(src: &str) -> Vec<Diagnostic> {

@@ -3,6 +3,7 @@
 
 use crate::design::Answer;
 use crate::report::render;
+use crate::report::svg::{Svg, esc, num};
 
 /// The SVG of design `mask` of `answer`, titled with its value at `threshold`.
 pub fn svg(answer: &Answer, mask: u64, threshold: f64) -> String {
@@ -36,4 +37,80 @@ pub fn svg(answer: &Answer, mask: u64, threshold: f64) -> String {
     }
     // The subtitle of a picture without a plan names the design instead.
     svg.replacen(render::NO_PLAN, &crate::report::svg::esc(&title), 1)
+}
+
+/// The value of the best design against the budget, one line per threshold (`opq design
+/// --by-budget -o plot.svg`).
+pub fn budget_svg(answers: &[Answer]) -> String {
+    let (w, h) = (640.0, 440.0);
+    let (left, right, top, bottom) = (70.0, 150.0, 48.0, 56.0);
+    let (pw, ph) = (w - left - right, h - top - bottom);
+    let lo = answers.first().map_or(0, |a| a.budget) as f64;
+    let hi = answers.last().map_or(1, |a| a.budget) as f64;
+    let x = |b: u64| left + if hi > lo { (b as f64 - lo) / (hi - lo) } else { 0.5 } * pw;
+    let y = |v: f64| top + (1.0 - v.clamp(0.0, 1.0)) * ph;
+    let v = answers.first().map_or("PH", |a| if a.objective == "opacity" { "PH" } else { "PT" });
+    let name = answers.first().map_or("", |a| a.scenario.as_str());
+    let mut g = Svg::new(w, h);
+    g.text(
+        left + pw / 2.0,
+        26.0,
+        15.0,
+        "middle",
+        r#"font-weight="bold""#,
+        &format!("{name}: the best design's {v} by budget"),
+    );
+    g.open_group("axes", r##"stroke="#444" stroke-width="1""##);
+    for i in 0..=10 {
+        let gy = y(i as f64 / 10.0);
+        g.line(left, gy, left + pw, gy, r##"stroke="#e3e3e3""##);
+    }
+    g.rect(left, top, pw, ph, r#"fill="none""#);
+    g.close_group();
+    g.open_group("ticks", r##"fill="#333""##);
+    for i in 0..=5 {
+        let t = i as f64 / 5.0;
+        g.text(left - 8.0, y(t) + 4.0, 11.0, "end", "", &format!("{t:.1}"));
+    }
+    for a in answers {
+        g.text(x(a.budget), top + ph + 18.0, 11.0, "middle", "", &a.budget.to_string());
+    }
+    g.text(left + pw / 2.0, h - 14.0, 13.0, "middle", "", "budget");
+    g.raw(&format!(
+        r#"<text x="18" y="{}" font-size="13" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
+        num(top + ph / 2.0),
+        num(top + ph / 2.0),
+        esc(&format!("{v} of the best design"))
+    ));
+    g.close_group();
+    const COLOURS: [&str; 6] = ["#1f5fa8", "#c0392b", "#2e8b57", "#8e44ad", "#d35400", "#555555"];
+    let n = answers.first().map_or(0, |a| a.thresholds.len());
+    for t in 0..n {
+        let col = COLOURS[t % COLOURS.len()];
+        // A step line: the best value holds from one budget up to the next.
+        let mut pts = Vec::new();
+        for (i, a) in answers.iter().enumerate() {
+            let val = a.thresholds[t].value;
+            if i > 0 {
+                pts.push((x(a.budget), pts.last().map_or(y(val), |p: &(f64, f64)| p.1)));
+            }
+            pts.push((x(a.budget), y(val)));
+        }
+        g.polyline(&pts, &format!(r#"fill="none" stroke="{col}" stroke-width="2""#));
+        g.open_group(&format!("threshold-{t}"), &format!(r#"fill="{col}""#));
+        for a in answers {
+            g.circle(x(a.budget), y(a.thresholds[t].value), 3.5, "");
+        }
+        let eps = answers.first().map_or(0.0, |a| a.thresholds[t].threshold);
+        g.text(
+            left + pw + 12.0,
+            top + 16.0 + 18.0 * t as f64,
+            12.0,
+            "start",
+            "",
+            &format!("ε = {}", crate::check::fmt_num(eps)),
+        );
+        g.close_group();
+    }
+    g.finish()
 }
