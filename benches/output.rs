@@ -12,7 +12,7 @@
 
 use opq::limit::Limits;
 use opq::pipeline::{Options, compile_with};
-use opq::report::compile::{self as fmt, TableOptions, View};
+use opq::report::compile::{self as fmt, JsonOptions, TableOptions, View};
 use std::time::Instant;
 
 fn main() {
@@ -30,11 +30,13 @@ fn main() {
     let (c, _) = compile_with(&src, &opts, &files).unwrap_or_else(|_| panic!("{file} does not compile"));
     println!("compile: {:.3} s, product {} states", t.elapsed().as_secs_f64(), c.stats.product_states);
     type Format = fn(&View) -> String;
-    let formats: [(&str, Format); 4] = [
+    let formats: [(&str, Format); 6] = [
         ("table", |v| fmt::table(v, TableOptions::default())),
         ("full", |v| fmt::table(v, TableOptions { full: true, ..TableOptions::default() })),
-        ("json", |v| fmt::json(v, false)),
-        ("csv", fmt::csv),
+        ("json", |v| fmt::json(v, JsonOptions { timings: false, policies: true })),
+        ("json-values", |v| fmt::json(v, JsonOptions { timings: false, policies: false })),
+        ("csv", |v| fmt::csv(v, true)),
+        ("csv-values", |v| fmt::csv(v, false)),
     ];
     let only = std::env::var("OPQ_OUTPUT_FORMATS").ok();
     let wanted = |name: &str| only.as_deref().is_none_or(|o| o.split(',').any(|f| f.trim() == name));
@@ -42,7 +44,8 @@ fn main() {
         let t = Instant::now();
         let view = View::new(&c, &src, None);
         let mut counter = Counter(0);
-        fmt::write_json(&view, false, std::io::BufWriter::new(&mut counter)).expect("counting cannot fail");
+        fmt::write_json(&view, JsonOptions { timings: false, policies: true }, std::io::BufWriter::new(&mut counter))
+            .expect("counting cannot fail");
         println!("json-size: view and format {:.3} s, {} bytes", t.elapsed().as_secs_f64(), counter.0);
     }
     for (name, format) in formats.into_iter().filter(|(name, _)| wanted(name)) {

@@ -373,10 +373,12 @@ fn run(input: &[u8], small: bool, salt: u64) {
             judge(src, &w);
             let view = View::new(&c, src, None);
             for full in [false, true] {
-                let _ = fmt::table(&view, TableOptions { timings: false, full });
+                let _ = fmt::table(&view, TableOptions { full, ..TableOptions::default() });
             }
-            let _ = fmt::json(&view, false);
-            let _ = fmt::csv(&view);
+            for policies in [false, true] {
+                let _ = fmt::json(&view, fmt::JsonOptions { timings: false, policies });
+                let _ = fmt::csv(&view, policies);
+            }
             if salt.is_multiple_of(3) {
                 // Simulation and exact evaluation of the policies, and of the uniform one.
                 let _ = opq::sim::simulate_all(&c, 40, salt);

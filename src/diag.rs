@@ -435,6 +435,68 @@ fn edit_distance(a: &[char], b: &str) -> usize {
     prev[b.len()]
 }
 
+// ------------------------------------------------------------------ JSON for programs
+
+/// A diagnostic as one line of JSON (no newline), for programs (`opq check --format
+/// json`, and any command's diagnostics under `--format json`), in the manner of rustc's
+/// `--error-format=json`: one object per diagnostic, one per line.
+///
+/// `{"code", "severity" ("error" | "warning"), "message", "file", "spans": [{"start",
+/// "end" (byte offsets, end exclusive), "line", "column", "end_line", "end_column"
+/// (1-based; columns count characters), "label", "primary"}], "help" (string or null)}`.
+/// The primary span comes first; a diagnostic with no place in the file has no spans.
+/// A span past the end of `source` is clamped to it. Strings are JSON-escaped, so
+/// control characters cannot reach a terminal through it.
+pub fn json(d: &Diagnostic, file: &str, source: &str) -> String {
+    let spans: Vec<serde_json::Value> = d
+        .primary
+        .iter()
+        .map(|p| (p, true))
+        .chain(d.secondary.iter().map(|s| (s, false)))
+        .map(|((span, label), primary)| {
+            let start = floor_char_boundary(source, span.start);
+            let end = floor_char_boundary(source, span.end.max(start));
+            let (line, column) = line_column(source, start);
+            let (end_line, end_column) = line_column(source, end);
+            serde_json::json!({
+                "start": start,
+                "end": end,
+                "line": line,
+                "column": column,
+                "end_line": end_line,
+                "end_column": end_column,
+                "label": label,
+                "primary": primary,
+            })
+        })
+        .collect();
+    let v = serde_json::json!({
+        "code": d.code.as_str(),
+        "severity": match d.severity { Severity::Error => "error", Severity::Warning => "warning" },
+        "message": d.message,
+        "file": file,
+        "spans": spans,
+        "help": d.help,
+    });
+    v.to_string()
+}
+
+/// The largest char boundary of `s` at or before `i` (clamped to `s.len()`).
+fn floor_char_boundary(s: &str, i: usize) -> usize {
+    let mut i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// The 1-based line and column (in characters) of byte offset `at`, a char boundary.
+fn line_column(source: &str, at: usize) -> (usize, usize) {
+    let before = &source[..at];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (before.bytes().filter(|&b| b == b'\n').count() + 1, before[line_start..].chars().count() + 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -512,5 +574,33 @@ mod tests {
             assert!(first.chars().next().is_some_and(char::is_uppercase), "{c}: {first}");
             assert!(!first.contains('\n'), "{c}");
         }
+    }
+
+    #[test]
+    fn json_gives_offsets_lines_and_columns() {
+        let src = "a\nbé cd\n";
+        // `cd` is bytes 6..8: line 2, columns 4..6 (é is one character, two bytes).
+        let d = Diagnostic::error(Code::Syntax, "bad")
+            .at(Span::new(6, 8), "here")
+            .also(Span::new(0, 1), "first")
+            .help("fix it");
+        let v: serde_json::Value = serde_json::from_str(&json(&d, "f.opq", src)).unwrap();
+        assert_eq!(v["code"], "opq::syntax");
+        assert_eq!(v["severity"], "error");
+        assert_eq!(v["file"], "f.opq");
+        assert_eq!(v["help"], "fix it");
+        let s = &v["spans"][0];
+        assert_eq!((s["start"].as_u64(), s["end"].as_u64()), (Some(6), Some(8)));
+        assert_eq!((s["line"].as_u64(), s["column"].as_u64()), (Some(2), Some(4)));
+        assert_eq!((s["end_line"].as_u64(), s["end_column"].as_u64()), (Some(2), Some(6)));
+        assert_eq!(s["primary"], true);
+        assert_eq!(v["spans"][1]["primary"], false);
+        assert_eq!(v["spans"][1]["line"], 1);
+        // A span inside a character or past the end is moved to a boundary, never a panic.
+        let d = Diagnostic::warning(Code::Syntax, "w").at(Span::new(4, 100), "x");
+        let v: serde_json::Value = serde_json::from_str(&json(&d, "f", src)).unwrap();
+        assert_eq!(v["spans"][0]["start"], 3);
+        assert_eq!(v["spans"][0]["end"].as_u64(), Some(src.len() as u64));
+        assert_eq!(v["help"], serde_json::Value::Null);
     }
 }

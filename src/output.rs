@@ -382,8 +382,16 @@ pub fn quiet() -> bool {
     QUIET.load(std::sync::atomic::Ordering::Relaxed)
 }
 
+/// `--format json`: diagnostics go to stderr as JSON, one object per line.
+static JSON_DIAGNOSTICS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Diagnostics on stderr as JSON Lines ([`diag::json`]) instead of rendered reports.
+pub fn set_json_diagnostics(json: bool) {
+    JSON_DIAGNOSTICS.store(json, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// Renders diagnostics of the file `name` (with its `source`) on stderr (errors only under
-/// `--quiet`).
+/// `--quiet`), as miette reports or, after [`set_json_diagnostics`], one JSON object a line.
 pub fn report(diags: &[Diagnostic], name: &str, source: &str) {
     let kept: Vec<Diagnostic>;
     let diags = if QUIET.load(std::sync::atomic::Ordering::Relaxed) {
@@ -393,6 +401,15 @@ pub fn report(diags: &[Diagnostic], name: &str, source: &str) {
         diags
     };
     if diags.is_empty() {
+        return;
+    }
+    if JSON_DIAGNOSTICS.load(std::sync::atomic::Ordering::Relaxed) {
+        let mut lines = String::new();
+        for d in diags {
+            lines.push_str(&diag::json(d, name, source));
+            lines.push('\n');
+        }
+        message(&lines);
         return;
     }
     message(&diag::render(diags, name, source, stderr_style()));

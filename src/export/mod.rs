@@ -7,7 +7,6 @@
 //! Like the pipeline, this module does no IO: [`export`] turns a source into named file
 //! contents; the command line writes them with [`write_files`]. One file per format.
 
-pub mod cli;
 pub mod dot;
 pub mod drn;
 pub mod explicit;
@@ -177,7 +176,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
         Target::Dot => dot::all(&built, req.max_dot_states.max(1))?,
         Target::Mps | Target::Lp => {
             let objective = objective(&built, req)?;
-            let eps = one_threshold(&built, req)?;
+            let eps = one_threshold(&built, req, &mut warnings)?;
             let bq = pipeline::bisimulation(source, &built.product, req.limits)?;
             let lp = mps::QuotientLp::new(&built, &bq, objective, eps);
             if target == Target::Mps {
@@ -188,7 +187,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
         }
         Target::PrismDtmc => {
             let objective = objective(&built, req)?;
-            let eps = one_threshold(&built, req)?;
+            let eps = one_threshold(&built, req, &mut warnings)?;
             drop(built);
             let opts = Options {
                 objective: Some(objective),
@@ -236,10 +235,27 @@ fn thresholds(built: &Built, req: &Request) -> Result<Vec<f64>, Vec<Diagnostic>>
     Ok(ts)
 }
 
-/// The LP and the induced chain are written for one threshold.
-fn one_threshold(built: &Built, req: &Request) -> Result<f64, Vec<Diagnostic>> {
+/// The LP and the induced chain are written for one threshold: the one given, or the
+/// file's first, which a warning then names.
+fn one_threshold(built: &Built, req: &Request, warnings: &mut Vec<Diagnostic>) -> Result<f64, Vec<Diagnostic>> {
     match thresholds(built, req)?.as_slice() {
         [one] => Ok(*one),
+        [first, rest @ ..] if req.thresholds.is_none() => {
+            let mut d = Diagnostic::warning(
+                Code::Export,
+                format!(
+                    "this export is for one threshold: it uses the file's first, {}, of {}",
+                    crate::check::fmt_num(*first),
+                    rest.len() + 1
+                ),
+            )
+            .help("pick another with `--threshold EPS`");
+            if let Some(sp) = built.checked.threshold_spans.first() {
+                d = d.at(*sp, "this threshold");
+            }
+            warnings.push(d);
+            Ok(*first)
+        }
         many => Err(vec![
             Diagnostic::error(Code::Export, format!("this export is for one threshold, and {} are given", many.len()))
                 .help("pick one with `--threshold EPS`"),

@@ -10,7 +10,6 @@
 //! with a diagnostic and the file is left alone. Everything here is a loop over the
 //! tokens or the lines: nothing recurses over user-sized input.
 
-pub mod cli;
 pub mod diff;
 
 use crate::diag::{Code, Diagnostic, Span};

@@ -4,7 +4,8 @@
 //! occupancy and action mass summed over the policy's memory (`*` marks a state where
 //! the choice depends on the memory); `--policy full` lists every product state, and
 //! says what each memory state means (the task done or not yet; what the observer knows,
-//! see [`super::knowledge`]). JSON keeps every product state and adds those meanings.
+//! see [`super::knowledge`]). JSON keeps every product state and names the memory once,
+//! in a table of the opaque-DFA states the rows refer to (docs/json.md).
 //! Rows are sorted by (MDP state, task state, opaque state); numbers are printed by
 //! fixed rules (6 digits in tables, full precision in JSON and CSV), thresholds as the
 //! user wrote them, so equal inputs give byte-identical output.
@@ -27,6 +28,8 @@ pub struct View<'a> {
     pub c: &'a Compiled,
     /// Each threshold as the user wrote it.
     pub labels: Vec<String>,
+    /// The variant compiled (`None`: the base scenario), for the JSON.
+    pub variant: Option<String>,
     /// The names of the memory, built on first use: they redo the opacity stage's subset
     /// construction and read every product state, and only `--policy full` and JSON
     /// print them.
@@ -45,6 +48,7 @@ impl<'a> View<'a> {
         View {
             c,
             labels: threshold_labels(c, source, given),
+            variant: None,
             names: OnceCell::new(),
             share: true,
             same_policy: OnceCell::new(),
@@ -192,6 +196,8 @@ pub struct TableOptions {
     pub timings: bool,
     /// Every product state (today's full table) instead of one line per MDP state.
     pub full: bool,
+    /// The summary, sizes, values and task probabilities, without the policies.
+    pub values_only: bool,
 }
 
 /// Whether the task DFA state is accepting: the task holds if the play stops now.
@@ -231,6 +237,9 @@ pub fn table(view: &View, opts: TableOptions) -> String {
     let _ = writeln!(s, "{:>10}  {:>16}  {:>16}", "threshold", vn, "task probability");
     for (i, r) in c.results.iter().enumerate() {
         let _ = writeln!(s, "{:>10}  {:>16.6}  {:>16.6}", view.label(i), r.value, r.task_probability);
+    }
+    if opts.values_only {
+        return s;
     }
     let names = Names::new(c);
     // Where each threshold's policy lines are in `s`, for a later threshold with the
@@ -446,25 +455,29 @@ impl Serialize for Actions<'_> {
 struct Row<'a> {
     mdp_state: &'a str,
     task_state: u32,
+    /// What the observer knows here: the entry of the top-level `observer` table with
+    /// this `opaque_state`.
     opaque_state: u32,
     occupancy: f64,
     actions: Actions<'a>,
     /// The task DFA state is accepting.
     task_done: bool,
-    /// What the observer knows of the secret at `opaque_state`.
-    observer_secret: &'a str,
-    /// The names of the memory a person can edit (`opq evaluate --policy` reads them).
+    /// The task state by name (`opq evaluate --policy` reads it).
     task: &'a str,
-    observer: &'a ObserverName,
 }
 
-/// An opaque-DFA state named by what the observer knows (see [`MemoryNames`]).
+/// One opaque-DFA state the policies reach, named by what the observer knows (see
+/// [`MemoryNames`]): the rows refer to it by `opaque_state`. A policy file's row may
+/// name its memory with these fields instead of the number (docs/simulation.md).
 #[derive(Serialize)]
-struct ObserverName {
+struct ObserverJson {
+    opaque_state: u32,
+    /// What the observer knows of the secret (`still open`, `surely satisfied`, …).
     secret: String,
-    /// The lists are written on one line each (they can be long, and there is one per row).
+    /// No continuation leaves the observer unsure.
+    opacity_lost: bool,
+    /// MDP states the observer considers possible, every one, on one line.
     robot_in: Box<RawValue>,
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
     stopped: bool,
     /// A shortest observation word to the state, where another has the same description.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -477,7 +490,7 @@ fn inline(names: &[String]) -> Box<RawValue> {
     RawValue::from_string(text).expect("serde_json writes valid JSON")
 }
 
-fn observer_name(view: &View, q: u32) -> ObserverName {
+fn observer_json(view: &View, q: u32) -> ObserverJson {
     let c = view.c;
     let names = view.names();
     let k = &names.knowledge[q as usize];
@@ -485,27 +498,20 @@ fn observer_name(view: &View, q: u32) -> ObserverName {
         let w = names.word(&c.opaque, q).unwrap_or_default();
         inline(&w.iter().map(|&l| letter_name(&c.mdp, &c.opaque, l)).collect::<Vec<_>>())
     });
-    ObserverName {
+    ObserverJson {
+        opaque_state: q,
         secret: k.secret.describe_outcomes(),
+        opacity_lost: k.secret.lost,
         robot_in: inline(&k.state_names(&c.mdp, &c.start_name)),
         stopped: k.stopped,
         seen,
     }
 }
 
-/// What the rows at one opaque-DFA state print of it, made once per state.
-struct Observed {
-    /// [`super::knowledge::SecretKnowledge::describe`].
-    secret: String,
-    name: ObserverName,
-}
-
 /// One policy's rows, serialized as they are read (a lifted policy has millions).
 struct PolicyJson<'a> {
     view: &'a View<'a>,
     names: &'a Names<'a>,
-    /// Indexed by opaque-DFA state; set for every state a policy reaches.
-    observed: &'a [Option<Observed>],
     policy: &'a Policy,
 }
 
@@ -516,9 +522,6 @@ impl Serialize for PolicyJson<'_> {
         let mut seq = s.serialize_seq(Some(self.policy.len()))?;
         for row in self.policy.rows() {
             let v = c.product.states[row.state as usize];
-            let o = self.observed[v.opaque as usize].as_ref().ok_or_else(|| {
-                <S::Error as serde::ser::Error>::custom("a reached opaque-DFA state has no name (a bug)")
-            })?;
             seq.serialize_element(&Row {
                 mdp_state: self.names.state(row.state),
                 task_state: v.task,
@@ -526,9 +529,7 @@ impl Serialize for PolicyJson<'_> {
                 occupancy: row.occupancy,
                 actions: Actions { names: self.names, actions: row.actions },
                 task_done: task_done(c, v.task),
-                observer_secret: &o.secret,
                 task: memory.task_name(v.task),
-                observer: &o.name,
             })?;
         }
         seq.end()
@@ -542,56 +543,69 @@ struct ResultJson<'a> {
     threshold_text: String,
     value: f64,
     task_probability: f64,
-    policy: PolicyJson<'a>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    policy: Option<PolicyJson<'a>>,
 }
 
-/// One opaque-DFA state's meaning, for the states the policies reach.
 #[derive(Serialize)]
-struct ObserverJson<'a> {
-    opaque_state: u32,
-    secret: &'a str,
-    /// MDP states the observer considers possible, every one.
-    robot_in: Vec<String>,
-    stopped: bool,
+struct Sizes<'a> {
+    #[serde(flatten)]
+    stats: &'a crate::pipeline::Stats,
+    /// States of the product's bisimulation quotient, on which the LP is solved.
+    quotient_states: usize,
 }
 
 #[derive(Serialize)]
 struct Json<'a> {
     scenario: &'a str,
+    variant: Option<&'a str>,
     objective: &'a str,
-    stats: &'a crate::pipeline::Stats,
+    sizes: Sizes<'a>,
     timings_ms: crate::pipeline::Timings,
+    max_task_probability: f64,
     results: Vec<ResultJson<'a>>,
-    observer: Vec<ObserverJson<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    observer: Option<Vec<ObserverJson>>,
 }
 
-/// The JSON object of `--format json`. With `timings: false` every timing is 0, for
-/// byte-identical output across runs.
-pub fn json(view: &View, timings: bool) -> String {
+/// What `opq compile --format json` writes.
+#[derive(Clone, Copy, Debug)]
+pub struct JsonOptions {
+    /// The stage timings; with `false` every timing is 0, for byte-identical output
+    /// across runs (`--no-timings`).
+    pub timings: bool,
+    /// The policies and the observer table; without them the summary, sizes, values and
+    /// task probabilities only (`--policy none`).
+    pub policies: bool,
+}
+
+impl Default for JsonOptions {
+    fn default() -> Self {
+        JsonOptions { timings: true, policies: true }
+    }
+}
+
+/// The JSON object of `--format json` (docs/json.md).
+pub fn json(view: &View, opts: JsonOptions) -> String {
     let mut out: Vec<u8> = Vec::new();
-    write_json(view, timings, &mut out).expect("writing to memory cannot fail");
+    write_json(view, opts, &mut out).expect("writing to memory cannot fail");
     String::from_utf8(out).expect("serde_json writes UTF-8")
 }
 
 /// [`json`], written to `out` as it is made, in many small writes (buffer a file): a
 /// lifted policy's rows can add up to more text than is worth holding.
-pub fn write_json<W: std::io::Write>(view: &View, timings: bool, mut out: W) -> std::io::Result<()> {
+pub fn write_json<W: std::io::Write>(view: &View, opts: JsonOptions, mut out: W) -> std::io::Result<()> {
     let c = view.c;
     let names = Names::new(c);
-    let mut used = vec![false; c.opaque.dfa.n_states()];
-    for r in &c.results {
-        for row in r.policy.rows() {
-            used[c.product.states[row.state as usize].opaque as usize] = true;
+    let observer = opts.policies.then(|| {
+        let mut used = vec![false; c.opaque.dfa.n_states()];
+        for r in &c.results {
+            for row in r.policy.rows() {
+                used[c.product.states[row.state as usize].opaque as usize] = true;
+            }
         }
-    }
-    let observed: Vec<Option<Observed>> = (0..used.len() as u32)
-        .map(|q| {
-            used[q as usize].then(|| Observed {
-                secret: view.names().knowledge[q as usize].secret.describe(),
-                name: observer_name(view, q),
-            })
-        })
-        .collect();
+        (0..used.len() as u32).filter(|&q| used[q as usize]).map(|q| observer_json(view, q)).collect()
+    });
     let results = c
         .results
         .iter()
@@ -601,26 +615,12 @@ pub fn write_json<W: std::io::Write>(view: &View, timings: bool, mut out: W) -> 
             threshold_text: view.label(i),
             value: r.value,
             task_probability: r.task_probability,
-            policy: PolicyJson { view, names: &names, observed: &observed, policy: &r.policy },
-        })
-        .collect();
-    let observer = observed
-        .iter()
-        .enumerate()
-        .filter_map(|(q, o)| {
-            let o = o.as_ref()?;
-            let k = &view.names().knowledge[q];
-            Some(ObserverJson {
-                opaque_state: q as u32,
-                secret: &o.secret,
-                robot_in: k.state_names(&c.mdp, &c.start_name),
-                stopped: k.stopped,
-            })
+            policy: opts.policies.then_some(PolicyJson { view, names: &names, policy: &r.policy }),
         })
         .collect();
     let round = |x: f64| (x * 1e3).round() / 1e3;
     let t = &c.timings;
-    let timings_ms = if timings {
+    let timings_ms = if opts.timings {
         crate::pipeline::Timings {
             parse: round(t.parse),
             automata: round(t.automata),
@@ -632,8 +632,16 @@ pub fn write_json<W: std::io::Write>(view: &View, timings: bool, mut out: W) -> 
     } else {
         crate::pipeline::Timings::default()
     };
-    let j =
-        Json { scenario: &c.scenario, objective: c.objective.as_str(), stats: &c.stats, timings_ms, results, observer };
+    let j = Json {
+        scenario: &c.scenario,
+        variant: view.variant.as_deref(),
+        objective: c.objective.as_str(),
+        sizes: Sizes { stats: &c.stats, quotient_states: c.quotient_states },
+        timings_ms,
+        max_task_probability: c.max_task_probability,
+        results,
+        observer,
+    };
     serde_json::to_writer_pretty(&mut out, &j)?;
     out.write_all(b"\n")
 }
@@ -642,9 +650,17 @@ fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n', ' ']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
 }
 
-/// Long format: one line per (threshold, state, action).
-pub fn csv(view: &View) -> String {
+/// Long format: one line per (threshold, state, action); with `policies` false, one line
+/// per threshold with its value and task probability only.
+pub fn csv(view: &View, policies: bool) -> String {
     let c = view.c;
+    if !policies {
+        let mut s = String::from("threshold,value,task_probability\n");
+        for (i, r) in c.results.iter().enumerate() {
+            let _ = writeln!(s, "{},{},{}", csv_field(&view.label(i)), r.value, r.task_probability);
+        }
+        return s;
+    }
     let names = Names::new(c);
     let mut s = String::from(
         "threshold,value,task_probability,mdp_state,task_state,opaque_state,occupancy,action,probability\n",
@@ -725,7 +741,10 @@ mod tests {
             let opts = TableOptions { full, ..TableOptions::default() };
             assert_eq!(table(&shared, opts), table(&fresh, opts));
         }
-        assert_eq!(csv(&shared), csv(&fresh));
-        assert_eq!(json(&shared, false), json(&fresh, false));
+        for policies in [false, true] {
+            assert_eq!(csv(&shared, policies), csv(&fresh, policies));
+            let opts = JsonOptions { timings: false, policies };
+            assert_eq!(json(&shared, opts), json(&fresh, opts));
+        }
     }
 }

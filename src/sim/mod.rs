@@ -32,7 +32,6 @@
 //! action and a successor lead to is memoized after its first lookup, so a move costs a
 //! few table reads (about 20 million moves per second and core on the power plant).
 
-pub mod cli;
 pub mod load;
 pub mod output;
 

@@ -1,4 +1,5 @@
-//! Output of `opq simulate` and `opq evaluate`: a table for people, JSON for programs.
+//! Output of `opq simulate` and `opq evaluate`: a table for people, JSON and CSV for
+//! programs (with the keys of docs/json.md).
 //! Numbers are printed by fixed rules (and the simulation is seeded), so equal inputs
 //! give byte-identical output.
 
@@ -15,21 +16,36 @@ fn value_name(o: Objective) -> &'static str {
     }
 }
 
+/// What every JSON and CSV result of these commands starts with (docs/json.md).
+#[derive(Clone, Copy, Debug)]
+pub struct Header<'a> {
+    pub scenario: &'a str,
+    /// The variant compiled, `None` for the base scenario.
+    pub variant: Option<&'a str>,
+    /// What `value` is: PH for opacity, PT for transparency.
+    pub objective: Objective,
+}
+
 #[derive(Serialize)]
 struct SimResultJson {
-    threshold: f64,
-    lp_value: f64,
+    /// `null` for a policy of a policy file without a threshold.
+    threshold: Option<f64>,
+    /// The reference: the LP's value of the policy, or a policy file's exact evaluation.
+    value: f64,
+    task_probability: f64,
     simulated_value: f64,
     value_ci95: [f64; 2],
-    lp_task_probability: f64,
     simulated_task_probability: f64,
-    task_ci95: [f64; 2],
+    task_probability_ci95: [f64; 2],
 }
 
 #[derive(Serialize)]
 struct SimJson<'a> {
     scenario: &'a str,
+    variant: Option<&'a str>,
     objective: &'a str,
+    /// Where `value` and `task_probability` come from: `LP` or `exact`.
+    reference: &'a str,
     runs: u64,
     seed: u64,
     results: Vec<SimResultJson>,
@@ -41,26 +57,70 @@ pub fn threshold_text(t: f64) -> String {
 }
 
 /// The JSON of `opq simulate --format json`.
-pub fn simulate_json(scenario: &str, objective: Objective, runs: u64, seed: u64, reports: &[Report]) -> String {
+pub fn simulate_json(h: &Header, runs: u64, seed: u64, reports: &[Report]) -> String {
     let results = reports
         .iter()
         .map(|r| {
             let (vl, vh) = r.value.ci95();
             let (tl, th) = r.task.ci95();
             SimResultJson {
-                threshold: r.threshold,
-                lp_value: r.lp_value,
+                threshold: (!r.threshold.is_nan()).then_some(r.threshold),
+                value: r.lp_value,
+                task_probability: r.lp_task_probability,
                 simulated_value: r.value.value(),
                 value_ci95: [vl, vh],
-                lp_task_probability: r.lp_task_probability,
                 simulated_task_probability: r.task.value(),
-                task_ci95: [tl, th],
+                task_probability_ci95: [tl, th],
             }
         })
         .collect();
-    let j = SimJson { scenario, objective: objective.as_str(), runs, seed, results };
+    let reference = reports.first().map_or("LP", |r| r.reference);
+    let j = SimJson {
+        scenario: h.scenario,
+        variant: h.variant,
+        objective: h.objective.as_str(),
+        reference,
+        runs,
+        seed,
+        results,
+    };
     let mut s = serde_json::to_string_pretty(&j).expect("serializing plain data cannot fail");
     s.push('\n');
+    s
+}
+
+/// A CSV field: quoted when it holds a comma, a quote or a line break.
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) { format!("\"{}\"", s.replace('"', "\"\"")) } else { s.to_string() }
+}
+
+fn csv_opt(x: Option<f64>) -> String {
+    x.map(|x| x.to_string()).unwrap_or_default()
+}
+
+/// The CSV of `opq simulate --format csv`: one line per policy, the keys of the JSON as
+/// columns (an empty field where the JSON has `null`).
+pub fn simulate_csv(h: &Header, runs: u64, seed: u64, reports: &[Report]) -> String {
+    let mut s = String::from(
+        "scenario,variant,objective,reference,runs,seed,threshold,value,task_probability,simulated_value,value_ci95_low,value_ci95_high,simulated_task_probability,task_probability_ci95_low,task_probability_ci95_high\n",
+    );
+    for r in reports {
+        let (vl, vh) = r.value.ci95();
+        let (tl, th) = r.task.ci95();
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{runs},{seed},{},{},{},{},{vl},{vh},{},{tl},{th}",
+            csv_field(h.scenario),
+            csv_field(h.variant.unwrap_or("")),
+            h.objective.as_str(),
+            r.reference,
+            csv_opt((!r.threshold.is_nan()).then_some(r.threshold)),
+            r.lp_value,
+            r.lp_task_probability,
+            r.value.value(),
+            r.task.value(),
+        );
+    }
     s
 }
 
@@ -135,9 +195,9 @@ pub struct Evaluated {
 #[derive(Serialize)]
 struct EvalResultJson {
     threshold: Option<f64>,
-    opacity: f64,
-    transparency: f64,
+    value: f64,
     task_probability: f64,
+    /// What the policy file says the policy has, if it says.
     recorded_value: Option<f64>,
     recorded_task_probability: Option<f64>,
 }
@@ -145,27 +205,60 @@ struct EvalResultJson {
 #[derive(Serialize)]
 struct EvalJson<'a> {
     scenario: &'a str,
+    variant: Option<&'a str>,
+    objective: &'a str,
     policy: &'a str,
     results: Vec<EvalResultJson>,
 }
 
+/// The objective's value of an evaluation.
+fn value_of(objective: Objective, e: &Evaluation) -> f64 {
+    match objective {
+        Objective::Opacity => e.opacity,
+        Objective::Transparency => e.transparency,
+    }
+}
+
 /// The JSON of `opq evaluate --format json`. `policy` is the policy file's path, or
 /// `uniform`.
-pub fn evaluate_json(scenario: &str, policy: &str, rows: &[Evaluated]) -> String {
+pub fn evaluate_json(h: &Header, policy: &str, rows: &[Evaluated]) -> String {
     let results = rows
         .iter()
         .map(|r| EvalResultJson {
             threshold: r.threshold,
-            opacity: r.evaluation.opacity,
-            transparency: r.evaluation.transparency,
+            value: value_of(h.objective, &r.evaluation),
             task_probability: r.evaluation.task_probability,
             recorded_value: r.recorded_value,
             recorded_task_probability: r.recorded_task_probability,
         })
         .collect();
-    let mut s = serde_json::to_string_pretty(&EvalJson { scenario, policy, results })
-        .expect("serializing plain data cannot fail");
+    let j = EvalJson { scenario: h.scenario, variant: h.variant, objective: h.objective.as_str(), policy, results };
+    let mut s = serde_json::to_string_pretty(&j).expect("serializing plain data cannot fail");
     s.push('\n');
+    s
+}
+
+/// The CSV of `opq evaluate --format csv`: one line per policy, the keys of the JSON as
+/// columns.
+pub fn evaluate_csv(h: &Header, policy: &str, rows: &[Evaluated]) -> String {
+    let mut s = String::from(
+        "scenario,variant,objective,policy,threshold,value,task_probability,recorded_value,recorded_task_probability\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{}",
+            csv_field(h.scenario),
+            csv_field(h.variant.unwrap_or("")),
+            h.objective.as_str(),
+            csv_field(policy),
+            csv_opt(r.threshold),
+            value_of(h.objective, &r.evaluation),
+            r.evaluation.task_probability,
+            csv_opt(r.recorded_value),
+            csv_opt(r.recorded_task_probability),
+        );
+    }
     s
 }
 

@@ -1,12 +1,24 @@
-//! The body of `opq fmt [FILE...] [--check]` (the command line only dispatches here).
+//! `opq fmt [FILE...] [--check]`: scenarios rewritten in the canonical layout
+//! ([`crate::formatter`]).
 
 use crate::diag::{Code, Diagnostic};
+use crate::formatter;
 use crate::output;
 use std::io::Read;
 use std::path::PathBuf;
 
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scenario files to format in place; without any, stdin is formatted to stdout.
+    #[arg(value_name = "FILE")]
+    files: Vec<PathBuf>,
+    /// Change nothing; print a diff and exit 1 when a file is not formatted.
+    #[arg(long)]
+    check: bool,
+}
+
 fn report(d: &Diagnostic, name: &str, source: &str) {
-    output::report(std::slice::from_ref(d), name, source);
+    super::scenario::report(std::slice::from_ref(d), name, source);
 }
 
 /// Writes to stdout through the one output path (a write error is a diagnostic, a closed
@@ -18,7 +30,8 @@ fn out(text: &str) -> bool {
 /// Formats the files in place (stdin to stdout when there are none). With `check`,
 /// changes nothing and prints a diff of each file that is not formatted. Exit code 0
 /// when all is well, 1 when a file is not formatted (`check`) or cannot be formatted.
-pub fn run(files: &[PathBuf], check: bool) -> i32 {
+pub fn run(a: Args) -> i32 {
+    let (files, check) = (&a.files, a.check);
     let mut status = 0;
     let inputs: Vec<Option<&PathBuf>> = if files.is_empty() { vec![None] } else { files.iter().map(Some).collect() };
     for path in inputs {
@@ -55,7 +68,7 @@ pub fn run(files: &[PathBuf], check: bool) -> i32 {
                 continue;
             }
         };
-        let formatted = match super::format(&source) {
+        let formatted = match formatter::format(&source) {
             Ok(f) => f,
             Err(d) => {
                 report(&d, &name, &source);
@@ -65,7 +78,7 @@ pub fn run(files: &[PathBuf], check: bool) -> i32 {
         };
         if check {
             if formatted != source {
-                if !out(&super::diff::unified(&name, &source, &formatted)) {
+                if !out(&formatter::diff::unified(&name, &source, &formatted)) {
                     return 1;
                 }
                 status = 1;

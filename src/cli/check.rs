@@ -1,0 +1,70 @@
+//! `opq check FILE...`: parse and check scenarios without solving them; the diagnostics
+//! as text on stderr, or (`--format json`) as the result, one JSON object per line.
+
+use super::args::{CheckFormat, OutputArgs, PickArgs, ThresholdArgs};
+use super::scenario::Scenario;
+use crate::pipeline;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scenario files (`.opq`) to check.
+    #[arg(value_name = "FILE", required = true)]
+    files: Vec<PathBuf>,
+    #[command(flatten)]
+    pick: PickArgs,
+    #[command(flatten)]
+    thresholds: ThresholdArgs,
+    #[command(flatten)]
+    out: OutputArgs<CheckFormat>,
+}
+
+pub fn run(a: Args) -> i32 {
+    let format = match a.out.resolve() {
+        Ok(f) => f,
+        Err(code) => return code,
+    };
+    // In JSON the diagnostics of the files are the result: they go to stdout (or `-o`);
+    // a file that cannot be read is reported on stderr, as JSON too.
+    let mut status = 0;
+    let mut lines = String::new();
+    for file in &a.files {
+        let sc = match Scenario::read(file) {
+            Ok(s) => s,
+            Err(code) => {
+                status = status.max(code);
+                continue;
+            }
+        };
+        // What `compile` needs and the file lacks is an error unless given here, as
+        // `compile` would be given it.
+        let supplied =
+            pipeline::Supplied { objective: a.pick.objective.is_some(), thresholds: a.thresholds.threshold.is_some() };
+        let given = pipeline::given_threshold_errors(&a.thresholds.values().unwrap_or_default());
+        let (checked, mut diags) = pipeline::front_end_for(&sc.source, a.pick.variant.as_deref(), &sc.files, supplied);
+        let ok = checked.is_some() && given.is_empty();
+        diags.splice(0..0, given);
+        match format {
+            CheckFormat::Text => sc.report(&diags),
+            CheckFormat::Json => {
+                let quiet = crate::output::quiet();
+                for d in diags.iter().filter(|d| d.is_error() || !quiet) {
+                    lines.push_str(&crate::diag::json(d, &sc.name, &sc.source));
+                    lines.push('\n');
+                }
+            }
+        }
+        if ok {
+            if format == CheckFormat::Text {
+                crate::output::message(&format!("{}: no errors\n", crate::diag::escape_controls(&sc.name)));
+            }
+        } else {
+            status = 1;
+        }
+    }
+    if format == CheckFormat::Json {
+        let code = crate::output::emit(a.out.target(), lines.as_bytes());
+        status = status.max(code);
+    }
+    status
+}

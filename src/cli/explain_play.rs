@@ -1,0 +1,55 @@
+//! `opq explain-play`: one sampled play of a policy and why the observer can (not) tell
+//! its secret.
+
+use super::args::{OutputArgs, ReportFormat, ScenarioArgs, ThresholdArgs};
+use super::scenario::Scenario;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    #[command(flatten)]
+    thresholds: ThresholdArgs,
+    /// Seed of the random numbers (the play is the first run of `opq simulate --seed S`).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[command(flatten)]
+    out: OutputArgs<ReportFormat>,
+}
+
+pub fn run(a: Args) -> i32 {
+    let format = match a.out.resolve() {
+        Ok(f) => f,
+        Err(code) => return code,
+    };
+    let threshold = match a.thresholds.at_most_one("explain-play") {
+        Ok(Some(t)) => t.clone(),
+        Ok(None) => {
+            return super::usage(
+                "`opq explain-play` needs the task threshold to compile for",
+                "pass `--threshold EPS`, e.g. `--threshold 0.6`",
+            );
+        }
+        Err(code) => return code,
+    };
+    let sc = match Scenario::read(&a.scenario.file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let pick = &a.scenario.pick;
+    let json = format == ReportFormat::Json;
+    match crate::report::witness::command(
+        &sc.source,
+        &threshold,
+        a.seed,
+        pick.objective(),
+        pick.variant.as_deref(),
+        json,
+    ) {
+        Ok((out, warnings)) => {
+            sc.report(&warnings);
+            super::frontier::write(&a.out, out)
+        }
+        Err(diags) => sc.fail(&diags),
+    }
+}

@@ -1,0 +1,71 @@
+//! `opq export FILE --to FORMAT --out-dir DIR`: the files other tools read, written
+//! into a folder, all of them or none ([`crate::export::write_files`]).
+
+use super::args::{LimitArgs, ScenarioArgs, ThresholdArgs};
+use super::scenario::Scenario;
+use crate::diag::{Code, Diagnostic, escape_controls};
+use crate::export::{Request, Target};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// The format: PRISM explicit files, a PRISM module, Storm DRN, the induced DTMC, DOT, MPS or CPLEX LP.
+    #[arg(long, value_enum)]
+    to: Target,
+    /// The folder to write the files into (created if missing; files of the same names in it are replaced).
+    #[arg(long, short = 'o', visible_alias = "output", value_name = "DIR")]
+    out_dir: PathBuf,
+    #[command(flatten)]
+    thresholds: ThresholdArgs,
+    /// The largest graph `--to dot` draws, in states.
+    #[arg(long, value_name = "N", default_value_t = crate::export::MAX_DOT_STATES)]
+    max_dot_states: usize,
+    #[command(flatten)]
+    limits: LimitArgs,
+}
+
+pub fn run(a: Args) -> i32 {
+    let dir = &a.out_dir;
+    let shown = || escape_controls(&dir.display().to_string()).into_owned();
+    // A file (or anything else but a folder) of that name is a mistake of the command
+    // line, found before anything is compiled.
+    if let Ok(m) = std::fs::metadata(dir)
+        && !m.is_dir()
+    {
+        return super::usage(
+            &format!("{} exists and is not a folder; `opq export` writes a folder of files", shown()),
+            "name a folder with `--out-dir DIR` (it is created if missing)",
+        );
+    }
+    let sc = match Scenario::read(&a.scenario.file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let req = Request {
+        objective: a.scenario.pick.objective(),
+        thresholds: a.thresholds.values(),
+        variant: a.scenario.pick.variant.clone(),
+        files: sc.files.clone(),
+        max_dot_states: a.max_dot_states,
+        limits: a.limits.limits(),
+    };
+    let (files, warnings) = match crate::export::export(&sc.source, a.to, &req) {
+        Ok(x) => x,
+        Err(diags) => return sc.fail(&diags),
+    };
+    sc.report(&warnings);
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        let d = Diagnostic::error(Code::Io, format!("cannot create {}: {e}", shown()))
+            .help("check the path and its permissions");
+        return sc.fail(&[d]);
+    }
+    let names: Vec<&str> = files.iter().map(|f| f.name.as_str()).collect();
+    if let Err(d) = crate::export::write_files(dir, &files) {
+        return sc.fail(&[d]);
+    }
+    // The list of files written goes to stderr: stdout carries results only.
+    crate::say!("{}: wrote {} to {}", escape_controls(&sc.name), names.join(", "), shown());
+    0
+}

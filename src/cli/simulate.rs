@@ -1,0 +1,145 @@
+//! `opq simulate`: each policy run on the MDP, its frequencies compared with the LP's
+//! values, or (`--policy FILE`) with the exact evaluation of a policy file's policies.
+
+use super::args::{LimitArgs, OutputArgs, ResultFormat, ScenarioArgs, SolverArgs, ThresholdArgs};
+use super::scenario::{Scenario, read_policy};
+use crate::diag::{Code, Diagnostic};
+use crate::pipeline::{self, Options};
+use crate::sim::load;
+use crate::sim::{Model, Report, Simulator, output};
+use crate::syntax::ast::Objective;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Simulate the policies of this file (as `opq evaluate --policy` reads it) instead of compiling; `--threshold` picks among them, the exact evaluation is the reference.
+    #[arg(long, value_name = "FILE")]
+    policy: Option<PathBuf>,
+    #[command(flatten)]
+    thresholds: ThresholdArgs,
+    /// Runs per policy.
+    #[arg(long, value_name = "N", default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..))]
+    runs: u64,
+    /// The most runs in all (runs per policy times policies) opq makes before refusing.
+    #[arg(long, value_name = "N", default_value_t = crate::sim::DEFAULT_MAX_RUNS)]
+    max_runs: u64,
+    /// Seed of the random numbers (the same seed gives the same output everywhere).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[command(flatten)]
+    out: OutputArgs<ResultFormat>,
+    #[command(flatten)]
+    solver: SolverArgs,
+    #[command(flatten)]
+    limits: LimitArgs,
+}
+
+pub fn run(a: Args) -> i32 {
+    let format = match a.out.resolve() {
+        Ok(f) => f,
+        Err(code) => return code,
+    };
+    // Refused before anything is compiled; the count of policies is checked once known.
+    if let Err(d) = crate::sim::check_runs(a.runs, 1, a.max_runs) {
+        super::scenario::report(&[d], "", "");
+        return 1;
+    }
+    let sc = match Scenario::read(&a.scenario.file) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let (objective, reports) = match &a.policy {
+        Some(policy) => match of_policy_file(&a, &sc, policy) {
+            Ok(x) => x,
+            Err(code) => return code,
+        },
+        None => match compiled(&a, &sc) {
+            Ok(x) => x,
+            Err(code) => return code,
+        },
+    };
+    let h = output::Header { scenario: &reports.1, variant: a.scenario.pick.variant.as_deref(), objective };
+    let (runs, seed, reports) = (a.runs, a.seed, &reports.0);
+    let text = match format {
+        ResultFormat::Table => output::simulate_table(h.scenario, objective, runs, seed, reports),
+        ResultFormat::Json => output::simulate_json(&h, runs, seed, reports),
+        ResultFormat::Csv => output::simulate_csv(&h, runs, seed, reports),
+    };
+    let code = crate::output::emit(a.out.target(), text.as_bytes());
+    let problems: Vec<Diagnostic> = reports.iter().flat_map(|r| r.disagreements()).collect();
+    sc.report(&problems);
+    if problems.is_empty() { code } else { 1 }
+}
+
+/// The reports and the scenario's name.
+type Reports = (Vec<Report>, String);
+
+/// Compiles, then simulates every threshold's policy.
+fn compiled(a: &Args, sc: &Scenario) -> Result<(Objective, Reports), i32> {
+    let opts = Options {
+        objective: a.scenario.pick.objective(),
+        thresholds: a.thresholds.values(),
+        variant: a.scenario.pick.variant.clone(),
+        solver: a.solver.solver.into(),
+        limits: a.limits.limits(),
+        progress: super::progress(),
+    };
+    let (compiled, warnings) = pipeline::compile_with(&sc.source, &opts, &sc.files).map_err(|d| sc.fail(&d))?;
+    sc.report(&warnings);
+    crate::sim::check_runs(a.runs, compiled.results.len(), a.max_runs).map_err(|d| sc.fail(&[d]))?;
+    let labels = crate::report::compile::threshold_labels(&compiled, &sc.source, a.thresholds.texts().as_deref());
+    let mut reports = crate::sim::simulate_all_with(&compiled, a.runs, a.seed, super::progress())
+        .map_err(|m| sc.fail(&[Diagnostic::error(Code::Simulation, m)]))?;
+    reports.iter_mut().zip(labels).for_each(|(r, l)| r.label = Some(l));
+    Ok((compiled.objective, (reports, compiled.scenario)))
+}
+
+/// Simulates the policies of a policy file beside their exact evaluation.
+fn of_policy_file(a: &Args, sc: &Scenario, policy: &std::path::Path) -> Result<(Objective, Reports), i32> {
+    let pick = &a.scenario.pick;
+    let (built, warnings) = pipeline::build_with(&sc.source, pick.variant.as_deref(), &sc.files, a.limits.limits())
+        .map_err(|d| sc.fail(&d))?;
+    sc.report(&warnings);
+    let pt = read_policy(policy)?;
+    let fail = |d: &[Diagnostic]| {
+        pt.report(d);
+        1
+    };
+    let (f, w) = load::load(&pt.text, &Model::of_built(&built)).map_err(|d| fail(&d))?;
+    pt.report(&w);
+    // The objective: the command line's, else the scenario's, else the policy file's.
+    let from_file = match f.objective.as_deref() {
+        Some("opacity") => Some(Objective::Opacity),
+        Some("transparency") => Some(Objective::Transparency),
+        _ => None,
+    };
+    let Some(objective) = pick.objective().or(built.checked.objective).or(from_file) else {
+        let d = Diagnostic::error(
+            Code::Policy,
+            "no objective: the scenario, the policy file and the command line give none",
+        )
+        .help("pass `--objective opacity` (or `transparency`)");
+        return Err(sc.fail(&[d]));
+    };
+    let policies = match a.thresholds.values() {
+        Some(ts) => load::select(f.policies, &ts).map_err(|d| fail(&[d]))?,
+        None => f.policies,
+    };
+    crate::sim::check_runs(a.runs, policies.len(), a.max_runs).map_err(|d| fail(&[d]))?;
+    let mut sim = Simulator::new(Model::of_built(&built))
+        .map_err(|m| sc.fail(&[Diagnostic::error(Code::Simulation, m)]))?
+        .with_progress(crate::progress::hook());
+    let mut reports = Vec::new();
+    let n = policies.len();
+    for (i, p) in policies.iter().enumerate() {
+        if n > 1 {
+            sim.progress_label = format!("policy {} of {n}", i + 1);
+        }
+        let r = crate::sim::simulate_loaded(&mut sim, &built.product, objective, p, a.runs, a.seed)
+            .map_err(|m| fail(&[p.error(&m)]))?;
+        reports.push(r);
+    }
+    Ok((objective, (reports, built.checked.name.clone())))
+}
