@@ -485,7 +485,7 @@ fn policy_file(src: &str) {
     }
     COMPILED.with(|c| {
         let Some(c) = c else { return };
-        match opq::sim::load::load(src, &opq::sim::Model::of_compiled(c)) {
+        match opq::policy::load::load(src, &opq::sim::Model::of_compiled(c)) {
             Ok((f, w)) => {
                 judge(src, &w);
                 for p in f.policies.iter().take(3) {

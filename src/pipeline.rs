@@ -445,34 +445,101 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     compile_with(source, opts, &Files::default())
 }
 
-/// [`compile`] with the files the scenario imports.
+/// [`compile`] with the files the scenario imports. The stages, in the paper's order:
+/// the request checked ([`request`]), the model, automata and product built
+/// ([`build_checked`]), the largest task probability ([`largest_task_probability`]), the
+/// bisimulation quotient ([`bisimulation`]), the occupancy LP at every threshold
+/// ([`solve`]), and each policy lifted to the product and verified there
+/// ([`lift_and_verify`]).
 pub fn compile_with(
     source: &str,
     opts: &Options,
     files: &Files,
 ) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
+    let (Request { checked, objective, thresholds }, warnings) = request(source, opts, files)?;
+    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, t0)?;
+    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
+
+    let t = Instant::now();
+    let max_task = largest_task_probability(source, &mdp, &task, opts, &mut warnings)?;
+    let max_task_ms = ms(t);
+
+    // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
+    // its policy is lifted back and evaluated on the full product.
+    note(opts.progress, || {
+        format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
+    });
+    let t_q = Instant::now();
+    let quotient = bisimulation(source, &product, opts.limits)?;
+    timings.product += ms(t_q);
+    lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
+
+    let t = Instant::now();
+    let solved = solve(source, &quotient, &thresholds, objective, max_task, opts, &mut warnings)?;
+    let results =
+        lift_and_verify(source, &product, &quotient, &thresholds, &solved.occupancies, objective, max_task, opts)?;
+    timings.lp = max_task_ms + ms(t);
+    timings.total = timings.parse + timings.automata + timings.opaque + timings.product + timings.lp;
+
+    let stats = Stats {
+        mdp_states: mdp.n_states(),
+        task_dfa_states: task.dfa.n_states(),
+        secret_dfa_states: secret.dfa.n_states(),
+        opaque_dfa_states: opaque.dfa.n_states(),
+        product_states: product.n_states(),
+        lp_variables: solved.lp_variables,
+        lp_constraints: solved.lp_constraints,
+        solver: opts.solver.name(),
+    };
+    Ok((
+        Compiled {
+            scenario: match &opts.variant {
+                Some(v) => format!("{}/{v}", checked.name),
+                None => checked.name.clone(),
+            },
+            objective,
+            stats,
+            timings,
+            max_task_probability: max_task,
+            results,
+            mdp,
+            task,
+            secret,
+            opaque,
+            product,
+            start_name: checked.start_name.clone(),
+            stop_name: checked.stop_name.clone(),
+            quotient_states: quotient.mdp.n_states(),
+            checked,
+        },
+        warnings,
+    ))
+}
+
+/// A checked scenario with what the compile asks of it: the objective and the
+/// thresholds, each with the span it was written at (none when given on the command line).
+struct Request {
+    checked: Checked,
+    objective: Objective,
+    thresholds: Vec<(f64, Option<Span>)>,
+}
+
+/// The front end, and the cheap errors (no objective, no threshold, a threshold out of
+/// range) before anything is built: the checker reported the missing ones with the others.
+fn request(source: &str, opts: &Options, files: &Files) -> Result<(Request, Vec<Diagnostic>), Vec<Diagnostic>> {
     let given = given_threshold_errors(opts.thresholds.as_deref().unwrap_or(&[]));
     let (checked, warnings) = front_end_for(source, opts.variant.as_deref(), files, opts.supplied());
     let checked = match checked {
         Some(c) if given.is_empty() => c,
         _ => return Err(given.into_iter().chain(warnings).collect()),
     };
-    // The cheap errors (no objective, no threshold, a threshold out of range) come
-    // before any building: the checker reported the missing ones with the others.
-    let objective = match opts.objective.or(checked.objective) {
-        Some(o) => o,
-        None => {
-            return Err(vec![
-                Diagnostic::error(
-                    Code::Objective,
-                    "no objective: the file gives none and neither does the command line",
-                )
+    let Some(objective) = opts.objective.or(checked.objective) else {
+        return Err(vec![
+            Diagnostic::error(Code::Objective, "no objective: the file gives none and neither does the command line")
                 .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
-            ]);
-        }
+        ]);
     };
-    // Thresholds with the spans they were written at (none when given on the command line).
     let thresholds: Vec<(f64, Option<Span>)> = match &opts.thresholds {
         Some(ts) => ts.iter().map(|&t| (t, None)).collect(),
         None => checked.thresholds.iter().zip(&checked.threshold_spans).map(|(&t, &s)| (t, Some(s))).collect(),
@@ -486,34 +553,50 @@ pub fn compile_with(
             .help("add `thresholds 0.5` to the file, or pass `--threshold 0.5`"),
         ]);
     }
-    let mut errors = Vec::new();
-    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, t0)?;
-    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
+    Ok((Request { checked, objective, thresholds }, warnings))
+}
 
+/// The largest task probability any policy reaches. It does not depend on the observer:
+/// it is solved on the much smaller product with the task DFA alone.
+fn largest_task_probability(
+    source: &str,
+    mdp: &Mdp,
+    task: &LtlfDfa,
+    opts: &Options,
+    warnings: &mut Vec<Diagnostic>,
+) -> Result<f64, Vec<Diagnostic>> {
     let t = Instant::now();
-    // The largest task probability does not depend on the observer: solve it on the much
-    // smaller product with the task DFA alone.
-    let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
+    let task_only = product::build_within(mdp, task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
     let best = Lp::new(&task_only, opts.solver, opts.limits)
         .with_progress(opts.progress)
         .max_task()
         .map_err(|e| lp_error(source, "computing the largest task probability", e, opts.limits))?;
-    let max_task = best.task_probability.min(1.0);
     if let Some(why) = &best.fallback {
         warnings.push(fallback_warning("computing the largest task probability", why));
     }
-    let max_task_ms = ms(t);
     lp::trace_time(&format!("largest task probability ({} states)", task_only.n_states()), t);
-    // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
-    // its policy is lifted back and evaluated on the full product.
-    note(opts.progress, || {
-        format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
-    });
-    let t_q = Instant::now();
-    let quotient = bisimulation(source, &product, opts.limits)?;
-    timings.product += ms(t_q);
-    lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
+    Ok(best.task_probability.min(1.0))
+}
+
+/// The occupancy LP's solutions, one per threshold, and its size.
+struct Solved {
+    occupancies: Vec<Result<lp::Occupancy, LpError>>,
+    lp_variables: usize,
+    lp_constraints: usize,
+}
+
+/// The occupancy LP on the quotient at every threshold (semantics.md §4), after its size
+/// is bounded and every threshold is found feasible.
+fn solve(
+    source: &str,
+    quotient: &product::bisim::Quotient,
+    thresholds: &[(f64, Option<Span>)],
+    objective: Objective,
+    max_task: f64,
+    opts: &Options,
+    warnings: &mut Vec<Diagnostic>,
+) -> Result<Solved, Vec<Diagnostic>> {
     // The LP has a variable per choice of the quotient: bound it before assembling.
     let choices = quotient.mdp.n_choices();
     let max_choices = opts.limits.max_states.saturating_mul(4);
@@ -523,7 +606,6 @@ pub fn compile_with(
         return Err(refuse(source, e, PRODUCT_DRIVERS, opts.limits));
     }
     note(opts.progress, || format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)));
-    let t = Instant::now();
     let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits).with_progress(opts.progress);
     let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
@@ -541,22 +623,17 @@ pub fn compile_with(
         }
         d
     };
-    for &(t, sp) in &thresholds {
-        if t > max_task + 1e-9 {
-            errors.push(infeasible(t, sp));
-        }
-    }
+    let errors: Vec<Diagnostic> =
+        thresholds.iter().filter(|&&(t, _)| t > max_task + 1e-9).map(|&(t, sp)| infeasible(t, sp)).collect();
     if !errors.is_empty() {
         return Err(errors);
     }
-
     let goal = match objective {
         Objective::Opacity => Goal::MaxOpacity,
         Objective::Transparency => Goal::MinOpacity,
     };
-    // The LP for every threshold, then each policy lifted and checked on its own Markov
-    // chain, on all cores. A threshold equal to the maximum up to rounding (the check
-    // above allows 1e-9) is solved at the maximum.
+    // A threshold equal to the maximum up to rounding (the check above allows 1e-9) is
+    // solved at the maximum.
     let capped: Vec<f64> = thresholds.iter().map(|&(eps, _)| eps.min(max_task)).collect();
     let occupancies = lp.sweep(goal, &capped);
     for (&(eps, _), occ) in thresholds.iter().zip(&occupancies) {
@@ -564,9 +641,25 @@ pub fn compile_with(
             warnings.push(fallback_warning(&format!("threshold {}", check::fmt_num(eps)), why));
         }
     }
-    // Lifting and evaluating on the full product costs more than solving: thresholds
-    // with the same occupancy (bit for bit) share one, and the distinct ones run on all
-    // cores. Every threshold's own checks follow.
+    Ok(Solved { occupancies, lp_variables, lp_constraints })
+}
+
+/// Each threshold's policy extracted from its occupancy, lifted to the full product and
+/// evaluated on the Markov chain it induces there: numbers are checked, not trusted, so
+/// a policy whose evaluation differs from the LP's values, or misses its threshold, is an
+/// error. Lifting and evaluating cost more than solving: thresholds with the same
+/// occupancy (bit for bit) share one, and the distinct ones run on all cores.
+#[allow(clippy::too_many_arguments)]
+fn lift_and_verify(
+    source: &str,
+    product: &ProductMdp,
+    quotient: &product::bisim::Quotient,
+    thresholds: &[(f64, Option<Span>)],
+    occupancies: &[Result<lp::Occupancy, LpError>],
+    objective: Objective,
+    max_task: f64,
+    opts: &Options,
+) -> Result<Vec<ThresholdResult>, Vec<Diagnostic>> {
     let mut distinct: Vec<&lp::Occupancy> = Vec::new();
     let mut seen = crate::hash::FirstEqual::default();
     let job_of: Vec<Option<usize>> = occupancies
@@ -583,9 +676,7 @@ pub fn compile_with(
         .collect();
     let lift_one = |occ: &&lp::Occupancy| -> Result<(Policy, policy::evaluate::Evaluation), String> {
         let t = Instant::now();
-        // Numbers are checked, not trusted: the lift evaluates the lifted policy on the
-        // full product (on the Markov chain that also gives its visits).
-        let lifted = policy::extract(&quotient.mdp, occ).and_then(|qp| policy::lift(&product, &quotient, &qp))?;
+        let lifted = policy::extract(&quotient.mdp, occ).and_then(|qp| policy::lift(product, quotient, &qp))?;
         lp::trace_time("extract and lift the policy, evaluate it on the product", t);
         Ok(lifted)
     };
@@ -629,43 +720,8 @@ pub fn compile_with(
         Ok(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol })
     };
     let mut results = Vec::new();
-    for ((&(eps, _), occ), &job) in thresholds.iter().zip(&occupancies).zip(&job_of) {
+    for ((&(eps, _), occ), &job) in thresholds.iter().zip(occupancies).zip(&job_of) {
         results.push(check_one(eps, occ, job)?);
     }
-    timings.lp = max_task_ms + ms(t);
-    timings.total = timings.parse + timings.automata + timings.opaque + timings.product + timings.lp;
-
-    let stats = Stats {
-        mdp_states: mdp.n_states(),
-        task_dfa_states: task.dfa.n_states(),
-        secret_dfa_states: secret.dfa.n_states(),
-        opaque_dfa_states: opaque.dfa.n_states(),
-        product_states: product.n_states(),
-        lp_variables,
-        lp_constraints,
-        solver: opts.solver.name(),
-    };
-    Ok((
-        Compiled {
-            scenario: match &opts.variant {
-                Some(v) => format!("{}/{v}", checked.name),
-                None => checked.name.clone(),
-            },
-            objective,
-            stats,
-            timings,
-            max_task_probability: max_task,
-            results,
-            mdp,
-            task,
-            secret,
-            opaque,
-            product,
-            start_name: checked.start_name.clone(),
-            stop_name: checked.stop_name.clone(),
-            quotient_states: quotient.mdp.n_states(),
-            checked,
-        },
-        warnings,
-    ))
+    Ok(results)
 }

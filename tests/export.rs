@@ -344,10 +344,20 @@ fn mps_values(cases: &[(&str, Objective, f64)]) {
 }
 
 #[test]
-fn exports_for_one_threshold_refuse_several() {
-    let err = export(RUNNING, Target::Mps, &Request::default()).err().unwrap();
+fn exports_for_one_threshold_refuse_several_and_name_the_first_of_the_file() {
+    let several = Request { thresholds: Some(vec![0.4, 0.6]), ..Request::default() };
+    let err = export(RUNNING, Target::Mps, &several).err().unwrap();
     assert_eq!(err[0].code, opq::diag::Code::Export);
-    assert!(err[0].message.contains("3 are given"), "{}", err[0].message);
+    assert!(err[0].message.contains("2 are given"), "{}", err[0].message);
+    // None given: the file's first (of its three), and a warning that says so.
+    let (files, warnings) = export(RUNNING, Target::Mps, &Request::default()).unwrap_or_else(|_| panic!("exports"));
+    assert_eq!(files.len(), 1);
+    let w = warnings.iter().find(|w| w.code == opq::diag::Code::Export).expect("a warning naming the threshold");
+    assert!(w.message.contains("the file's first, 0.4, of 3"), "{}", w.message);
+    assert!(w.primary.is_some(), "it points at the threshold in the file");
+    let first = Request { thresholds: Some(vec![0.4]), ..Request::default() };
+    let (same, _) = export(RUNNING, Target::Mps, &first).unwrap_or_else(|_| panic!("exports"));
+    assert_eq!(files[0].text(), same[0].text(), "the same LP as with --threshold 0.4");
 }
 
 // ------------------------------------------------------------ DOT
@@ -508,7 +518,7 @@ fn a_header_too_large_is_refused_before_anything_is_allocated() {
 fn the_command_writes_the_files_into_the_folder() {
     let dir = std::env::temp_dir().join(format!("opq-export-test-{}", std::process::id()));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_opq"))
-        .args(["export", concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq"), "--to", "prism"])
+        .args(["export", concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq"), "--to", "prism", "-o"])
         .arg(&dir)
         .output()
         .unwrap();

@@ -322,8 +322,14 @@ fn an_export_never_writes_through_a_link_in_its_folder() {
     std::os::unix::fs::symlink("../o/v", out.join("product.tra")).unwrap();
     std::os::unix::fs::symlink("../o/made-by-opq", out.join("product.lab")).unwrap();
     std::os::unix::fs::symlink(d.path("o"), out.join("product.sta")).unwrap();
-    let (code, err) =
-        opq(&["export".into(), "--to".into(), "prism".into(), scenario.into(), out.as_os_str().to_owned()]);
+    let (code, err) = opq(&[
+        "export".into(),
+        "--to".into(),
+        "prism".into(),
+        scenario.into(),
+        "-o".into(),
+        out.as_os_str().to_owned(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(std::fs::read_to_string(&victim).unwrap(), "not opq's to write\n", "written through a link");
     let outside: Vec<_> = std::fs::read_dir(d.path("o")).unwrap().flatten().map(|e| e.file_name()).collect();
@@ -343,7 +349,9 @@ fn an_export_blocked_by_a_folder_changes_no_file() {
     let d = Dir::new("export-folder");
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq");
     let out = d.path("out");
-    let export = || opq(&["export".into(), "--to".into(), "prism".into(), scenario.into(), out.as_os_str().to_owned()]);
+    let export = || {
+        opq(&["export".into(), "--to".into(), "prism".into(), scenario.into(), "-o".into(), out.as_os_str().to_owned()])
+    };
     assert_eq!(export().0, 0);
     let mut names: Vec<String> =
         std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name().into_string().unwrap()).collect();
@@ -414,8 +422,11 @@ fn a_full_or_closed_stderr_is_no_panic() {
     let bad = d.write("bad.opq", "scenario s\nstates a b\nstates a\ntask F c\n");
     let out = d.path("out");
     let out_arg = out.as_os_str().to_owned();
-    let export: Vec<OsString> =
-        ["export", "--to", "prism", running.to_str().unwrap()].iter().map(OsString::from).chain([out_arg]).collect();
+    let export: Vec<OsString> = ["export", "--to", "prism", running.to_str().unwrap(), "-o"]
+        .iter()
+        .map(OsString::from)
+        .chain([out_arg])
+        .collect();
     let lsp_input: Vec<u8> = [
         json!({"jsonrpc": "2.0", "id": 1, "method": "initialize", "params": {"capabilities": {}}}),
         json!({"jsonrpc": "2.0", "method": "initialized", "params": {}}),

@@ -269,10 +269,10 @@ fn export_takes_the_same_limit_as_compile() {
     let dir = std::env::temp_dir().join(format!("opq-limits-export-{}", std::process::id()));
     let d = dir.to_str().unwrap();
     for to in ["prism", "storm", "mps"] {
-        let tight = opq(&["export", "--to", to, "--threshold", "0.5", "--max-states", "3", example, d]);
+        let tight = opq(&["export", "--to", to, "--threshold", "0.5", "--max-states", "3", example, "-o", d]);
         refused(&tight, "opq::limit");
         assert!(stderr(&tight).contains("--max-states 12"), "the help raises the given limit: {}", stderr(&tight));
-        let ok = opq(&["export", "--to", to, "--threshold", "0.5", "--max-states", "100000", example, d]);
+        let ok = opq(&["export", "--to", to, "--threshold", "0.5", "--max-states", "100000", example, "-o", d]);
         assert_eq!(ok.status.code(), Some(0), "{to}: {}", stderr(&ok));
     }
     let _ = std::fs::remove_dir_all(&dir);

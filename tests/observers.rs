@@ -379,7 +379,7 @@ fn observer_is_a_variant_item_and_defaults_to_clock() {
     assert!(d.iter().any(|d| d.code == opq::diag::Code::DuplicateDecl), "{d:?}");
 }
 
-/// The observer's knowledge that reports and policy files print (`report::knowledge`) walks
+/// The observer's knowledge that reports and policy files print (`policy::knowledge`) walks
 /// the same ε-closed subsets as the opaque DFA: wherever the robot truly is, the observer
 /// considers that state possible — after silent moves too, which leave the opaque state
 /// unchanged (semantics.md §3b).
@@ -392,7 +392,7 @@ fn the_observer_always_considers_the_true_state_possible() {
     let mut silent_checked = 0;
     for src in &sources {
         let (b, _) = build(src, None).unwrap();
-        let knowledge = opq::report::knowledge::observer_knowledge(&b.mdp, &b.secret, &b.opaque);
+        let knowledge = opq::policy::knowledge::observer_knowledge(&b.mdp, &b.secret, &b.opaque);
         for v in &b.product.states {
             if v.mdp == opq::product::TOP {
                 continue;

@@ -129,7 +129,7 @@ fn an_export_replaces_a_link_to_a_device_rather_than_writing_it() {
     }
     let d = scratch("export-full");
     std::os::unix::fs::symlink(full, d.join("product.tra")).unwrap();
-    let o = run(&["export", "--to", "prism", EXAMPLE, d.to_str().unwrap()]);
+    let o = run(&["export", "--to", "prism", EXAMPLE, "-o", d.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(fs::symlink_metadata(d.join("product.tra")).unwrap().is_file(), "the link stayed");
     assert!(fs::read_to_string(d.join("product.tra")).unwrap().lines().count() > 1);
@@ -152,13 +152,13 @@ fn names(d: &Path) -> Vec<String> {
 fn an_export_that_fails_while_written_leaves_the_folder_as_it_was() {
     use std::os::unix::process::CommandExt;
     let d = scratch("export-fsize");
-    let o = run(&["export", "--to", "prism", EXAMPLE, d.to_str().unwrap()]);
+    let o = run(&["export", "--to", "prism", EXAMPLE, "-o", d.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let before = names(&d);
     for n in &before {
         fs::write(d.join(n), "old").unwrap();
     }
-    let mut c = opq(&["export", "--to", "prism", EXAMPLE, d.to_str().unwrap()]);
+    let mut c = opq(&["export", "--to", "prism", EXAMPLE, "-o", d.to_str().unwrap()]);
     // SAFETY: only async-signal-safe calls between fork and exec.
     unsafe {
         c.pre_exec(|| {

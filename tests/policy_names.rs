@@ -23,8 +23,8 @@ fn scratch(name: &str, text: &str) -> PathBuf {
     f
 }
 
-/// `opq evaluate --format json`'s results: (threshold, PH, PT, task probability).
-fn evaluate(scenario: &str, policy: &Path) -> Vec<[f64; 4]> {
+/// `opq evaluate --format json`'s results: (threshold, value, task probability).
+fn evaluate(scenario: &str, policy: &Path) -> Vec<[f64; 3]> {
     let (out, err, code) = opq(&["evaluate", scenario, "--policy", policy.to_str().unwrap(), "--format", "json"]);
     assert_eq!(code, 0, "{err}");
     let j: Value = serde_json::from_str(&out).unwrap();
@@ -34,7 +34,7 @@ fn evaluate(scenario: &str, policy: &Path) -> Vec<[f64; 4]> {
         .iter()
         .map(|r| {
             let f = |k: &str| r[k].as_f64().unwrap();
-            [f("threshold"), f("opacity"), f("transparency"), f("task_probability")]
+            [f("threshold"), f("value"), f("task_probability")]
         })
         .collect()
 }
@@ -46,16 +46,26 @@ fn numeric_and_named(scenario: &str, name: &str) -> (PathBuf, PathBuf) {
     assert_eq!(code, 0, "{err}");
     let numeric = scratch(&format!("{name}.json"), &out);
     let mut j: Value = serde_json::from_str(&out).unwrap();
+    // The observer's knowledge by name, from compile's table of opaque-DFA states.
+    let table = j.as_object_mut().unwrap().remove("observer").expect("compile writes the observer table");
+    let name_of = |q: &Value| {
+        let mut o = table.as_array().unwrap().iter().find(|o| o["opaque_state"] == *q).expect("in the table").clone();
+        let m = o.as_object_mut().unwrap();
+        m.remove("opaque_state");
+        m.remove("opacity_lost");
+        o
+    };
     for r in j["results"].as_array_mut().unwrap() {
         for row in r["policy"].as_array_mut().unwrap() {
             let o = row.as_object_mut().unwrap();
-            for k in ["task_state", "opaque_state", "occupancy", "task_done", "observer_secret"] {
+            let q = o["opaque_state"].clone();
+            for k in ["task_state", "opaque_state", "occupancy", "task_done"] {
                 assert!(o.remove(k).is_some(), "compile writes `{k}`");
             }
-            assert!(o["task"].is_string() && o["observer"]["robot_in"].is_array(), "{row}");
+            assert!(o["task"].is_string(), "{row}");
+            o.insert("observer".into(), name_of(&q));
         }
     }
-    j.as_object_mut().unwrap().remove("observer");
     let named = scratch(&format!("{name}_named.json"), &serde_json::to_string_pretty(&j).unwrap());
     (numeric, named)
 }
@@ -77,15 +87,18 @@ fn compile_names_shared_observer_states_by_a_shortest_word() {
     let j: Value = serde_json::from_str(&out).unwrap();
     let rows = j["results"][0]["policy"].as_array().unwrap();
     let at = |s: &str, q: u64| rows.iter().find(|r| r["mdp_state"] == s && r["opaque_state"] == q).unwrap();
+    let observer = |q: u64| j["observer"].as_array().unwrap().iter().find(|o| o["opaque_state"] == q).unwrap();
     // Opaque states 4 and 5 both mean "secret still open, robot in s5 or s6": the word
     // to each tells them apart (the observer saw [s5 s6] once or twice).
-    assert_eq!(
-        at("s5", 4)["observer"],
-        json!({"secret": "still open", "robot_in": ["s5", "s6"], "seen": ["⋊", "[s2 s3]", "[s5 s6]"]})
-    );
-    assert_eq!(at("s5", 5)["observer"]["seen"], json!(["⋊", "[s2 s3]", "[s5 s6]", "[s5 s6]"]));
+    let four = observer(4);
+    assert_eq!((&four["secret"], &four["robot_in"]), (&json!("still open"), &json!(["s5", "s6"])));
+    assert_eq!(four["seen"], json!(["⋊", "[s2 s3]", "[s5 s6]"]));
+    assert_eq!(observer(5)["seen"], json!(["⋊", "[s2 s3]", "[s5 s6]", "[s5 s6]"]));
     // A description of its own needs no word.
-    assert_eq!(at("s7", 8)["observer"], json!({"secret": "still open", "robot_in": ["s7"]}));
+    let eight = observer(8);
+    assert_eq!((&eight["secret"], &eight["robot_in"]), (&json!("still open"), &json!(["s7"])));
+    assert!(eight.get("seen").is_none(), "{eight}");
+    assert_eq!(at("s7", 8)["opaque_state"], 8);
     assert_eq!(at("s7", 8)["task"], "not yet");
     assert_eq!(at("s4", 7)["task"], "done");
 }
@@ -120,11 +133,11 @@ fn a_hand_written_policy_with_names_evaluates_and_simulates_like_the_compiled_on
     let hand = scratch("hand.json", HAND_WRITTEN);
     let (a, b) = (evaluate(RUNNING, &compiled), evaluate(RUNNING, &hand));
     assert_eq!((a.len(), b.len()), (1, 1));
-    for k in 0..4 {
+    for k in 0..3 {
         assert!((a[0][k] - b[0][k]).abs() < 1e-9, "{a:?} {b:?}");
     }
     // The paper's value at 0.6 (semantics.md §5: PH = 0.6 for the running example).
-    assert!((b[0][1] - 0.6).abs() < 1e-9 && (b[0][3] - 0.6).abs() < 1e-9, "{b:?}");
+    assert!((b[0][1] - 0.6).abs() < 1e-9 && (b[0][2] - 0.6).abs() < 1e-9, "{b:?}");
     // The simulation reads the same file, and its judges agree with the exact values.
     let (out, err, code) =
         opq(&["simulate", RUNNING, "--policy", hand.to_str().unwrap(), "--runs", "4000", "--format", "table"]);

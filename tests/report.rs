@@ -52,9 +52,13 @@ fn json_keeps_every_row_and_adds_the_descriptions() {
     for row in rows {
         let done = row["task_done"].as_bool().unwrap();
         assert_eq!(done, row["mdp_state"] == "s4", "the task F s4 is done exactly at s4: {row}");
-        assert!(row["observer_secret"].is_string());
+        assert!(row["task"].is_string());
     }
+    // The observer's knowledge is named once per opaque-DFA state, and every row's is there.
     let obs = j["observer"].as_array().unwrap();
+    for row in rows {
+        assert!(obs.iter().any(|o| o["opaque_state"] == row["opaque_state"]), "{row}");
+    }
     let three = obs.iter().find(|o| o["opaque_state"] == 3).unwrap();
     assert_eq!(three["robot_in"], serde_json::json!(["s2", "s3"]));
     assert_eq!(three["secret"], "still open");

@@ -268,19 +268,22 @@ fn compiled_policy_file(name: &str, objective: &str) -> (PathBuf, serde_json::Va
 fn exact_evaluation_of_the_compiled_policy_equals_the_lp_value() {
     for objective in ["opacity", "transparency"] {
         let (path, compiled) = compiled_policy_file(&format!("exact-{objective}.json"), objective);
-        let out = opq(&["evaluate", &running_example_path(), "--policy", path.to_str().unwrap(), "--format", "json"]);
+        // The value is the objective's: the command line's over the scenario's.
+        let p = path.to_str().unwrap();
+        let out =
+            opq(&["evaluate", &running_example_path(), "--policy", p, "--objective", objective, "--format", "json"]);
         assert!(out.status.success(), "{}", stderr(&out));
         let ev: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let want = compiled["results"].as_array().unwrap();
         let got = ev["results"].as_array().unwrap();
         assert_eq!(got.len(), want.len());
+        assert_eq!(ev["objective"], objective);
         for (g, w) in got.iter().zip(want) {
-            let key = if objective == "opacity" { "opacity" } else { "transparency" };
-            let (gv, wv) = (g[key].as_f64().unwrap(), w["value"].as_f64().unwrap());
+            let (gv, wv) = (g["value"].as_f64().unwrap(), w["value"].as_f64().unwrap());
             assert!((gv - wv).abs() < 1e-6, "{objective}: {gv} vs {wv}");
             let (gt, wt) = (g["task_probability"].as_f64().unwrap(), w["task_probability"].as_f64().unwrap());
             assert!((gt - wt).abs() < 1e-6, "task {gt} vs {wt}");
-            assert!((g["opacity"].as_f64().unwrap() + g["transparency"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+            assert_eq!(g["recorded_value"], w["value"], "the file's own value, read back");
         }
         // --threshold picks one policy.
         let out = opq(&[
@@ -334,14 +337,15 @@ fn the_same_seed_gives_byte_identical_output() {
     assert_eq!(all["runs"], 3000);
     assert_eq!(all["seed"], 42);
     let r = &all["results"][1];
+    assert_eq!(all["reference"], "LP");
     for k in [
         "threshold",
-        "lp_value",
+        "value",
         "simulated_value",
         "value_ci95",
-        "lp_task_probability",
+        "task_probability",
         "simulated_task_probability",
-        "task_ci95",
+        "task_probability_ci95",
     ] {
         assert!(!r[k].is_null(), "missing {k}");
     }

@@ -23,7 +23,7 @@ pub struct ScenarioArgs {
 /// Which scenario of the file (the base or a variant) and which objective.
 #[derive(Args, Debug, Clone, Default)]
 pub struct PickArgs {
-    /// Use this variant of the scenario (a `variant NAME { … }` block of the file) instead of the base.
+    /// Use this variant of the scenario (a `variant NAME { ... }` block of the file) instead of the base.
     #[arg(long, value_name = "NAME")]
     pub variant: Option<String>,
     /// Override the file's objective.
@@ -95,7 +95,7 @@ pub struct SolverArgs {
 pub enum ObjectiveArg {
     /// Keep the secret hidden: maximize PH, the probability that the observer cannot tell it.
     Opacity,
-    /// Make the secret known: maximize PT = 1 − PH.
+    /// Make the secret known: maximize PT = 1 - PH.
     Transparency,
 }
 

@@ -7,7 +7,7 @@ pub struct Args {
     /// The shell to complete for.
     #[arg(value_enum)]
     shell: clap_complete::Shell,
-    /// Write the script to this file instead of stdout (any name: shells look for `opq`, `_opq`, `opq.fish`…).
+    /// Write the script to this file instead of stdout (any name: shells look for `opq`, `_opq`, `opq.fish`, ...).
     #[arg(short = 'o', long = "output", value_name = "FILE")]
     output: Option<PathBuf>,
 }

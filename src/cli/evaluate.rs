@@ -5,7 +5,8 @@ use super::args::{LimitArgs, OutputArgs, ResultFormat, ScenarioArgs, ThresholdAr
 use super::scenario::{Scenario, read_policy};
 use crate::diag::{Code, Diagnostic};
 use crate::pipeline;
-use crate::sim::{Model, load, output};
+use crate::policy::load;
+use crate::sim::{Model, output};
 use crate::syntax::ast::Objective;
 use std::path::PathBuf;
 

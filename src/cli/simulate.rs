@@ -5,7 +5,7 @@ use super::args::{LimitArgs, OutputArgs, ResultFormat, ScenarioArgs, SolverArgs,
 use super::scenario::{Scenario, read_policy};
 use crate::diag::{Code, Diagnostic};
 use crate::pipeline::{self, Options};
-use crate::sim::load;
+use crate::policy::load;
 use crate::sim::{Model, Report, Simulator, output};
 use crate::syntax::ast::Objective;
 use std::path::PathBuf;

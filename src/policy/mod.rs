@@ -1,8 +1,11 @@
 //! Stage 8: the policy `π(a | v) = m(v, a) / Σ_b m(v, b)` (semantics.md §5), listed on
 //! the product states it reaches, and its exact evaluation on the induced Markov chain,
-//! independent of the LP.
+//! independent of the LP; what the policy's memory means to the observer
+//! ([`knowledge`]), and policy files read back onto a product ([`load`]).
 
 pub mod evaluate;
+pub mod knowledge;
+pub mod load;
 pub mod visits;
 
 use crate::lp::Occupancy;

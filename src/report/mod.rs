@@ -1,13 +1,13 @@
 //! Output for people and programs, on top of the pipeline (next to [`crate::cli`]):
 //! the formats of `opq compile` ([`compile`]), the meaning of the policy's memory
-//! ([`knowledge`]), the exact trade-off curve of `opq frontier` ([`frontier`]) and
+//! ([`knowledge`], which lives with the policy), the exact trade-off curve of `opq frontier` ([`frontier`]) and
 //! the pictures of `opq render` ([`render`]) and the explained plays of
 //! `opq explain-play` ([`witness`]).
 //! The pipeline computes; this module only reads its results and prints them.
 
 pub mod compile;
 pub mod frontier;
-pub mod knowledge;
+pub use crate::policy::knowledge;
 pub mod render;
 pub mod svg;
 pub mod witness;

@@ -32,15 +32,14 @@
 //! action and a successor lead to is memoized after its first lookup, so a move costs a
 //! few table reads (about 20 million moves per second and core on the power plant).
 
-pub mod load;
 pub mod output;
 
-use crate::check::Checked;
+use crate::policy::load;
+
 use crate::diag::{Code, Diagnostic};
 use crate::hash::FxMap;
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
-use crate::opacity::OpaqueDfa;
 use crate::pipeline::{Built, Compiled};
 use crate::product::{ProductMdp, ProductState, STOP, TOP};
 use crate::syntax::ast::Objective;
@@ -63,18 +62,10 @@ fn cumulative(w: impl IntoIterator<Item = f64>) -> Vec<f64> {
 
 // ------------------------------------------------------------------------- the model
 
-/// What a simulation reads: the original MDP, the automata, the product (for the
-/// policy's state ids only) and the checked scenario (for the task formula and names).
-#[derive(Clone, Copy)]
-pub struct Model<'a> {
-    pub mdp: &'a Mdp,
-    pub task: &'a LtlfDfa,
-    pub secret: &'a LtlfDfa,
-    pub opaque: &'a OpaqueDfa,
-    pub product: &'a ProductMdp,
-    pub checked: &'a Checked,
-}
+/// What a simulation reads, as a policy file is read against it ([`crate::policy::load`]).
+pub use crate::policy::load::Model;
 
+/// The model of a compiled or built scenario.
 impl<'a> Model<'a> {
     pub fn of_compiled(c: &'a Compiled) -> Self {
         Model {

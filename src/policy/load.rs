@@ -1,5 +1,5 @@
 //! Reading a policy file (the JSON that `opq compile --format json` writes) back onto a
-//! scenario's product MDP, for `opq evaluate --policy`.
+//! scenario's product MDP, for `opq evaluate --policy` and `opq simulate --policy`.
 //!
 //! Rows are matched by `(mdp_state, task_state, opaque_state)` and actions by name. A
 //! file that does not fit the scenario gets `opq::policy` diagnostics, never a panic:
@@ -13,16 +13,32 @@
 //! past their bound with `opq::limit`, and a policy is kept as its rows ([`Rows`]), not
 //! as a table over every product state.
 
-use super::Model;
+use super::knowledge::{MemoryNames, SecretKnowledge, letter_name};
+use crate::check::Checked;
 use crate::diag::{Code, Diagnostic, Span, suggest};
+use crate::ltlf::LtlfDfa;
+use crate::model::Mdp;
+use crate::opacity::OpaqueDfa;
 use crate::product::{ProductMdp, START, STOP, TOP};
-use crate::report::knowledge::{MemoryNames, SecretKnowledge, letter_name};
 use serde::Deserialize;
 use serde::de::{DeserializeSeed, MapAccess, SeqAccess, Visitor};
 use serde_json::value::RawValue;
 use std::cell::{Cell, OnceCell};
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write;
+
+/// What a policy file is read against (and what a simulation reads): the original MDP,
+/// the automata, the product (for the policy's state ids) and the checked scenario (for
+/// the task formula and names).
+#[derive(Clone, Copy)]
+pub struct Model<'a> {
+    pub mdp: &'a Mdp,
+    pub task: &'a LtlfDfa,
+    pub secret: &'a LtlfDfa,
+    pub opaque: &'a OpaqueDfa,
+    pub product: &'a ProductMdp,
+    pub checked: &'a Checked,
+}
 
 /// Probabilities of a row must sum to 1 within this.
 pub const SUM_TOLERANCE: f64 = 1e-6;
