@@ -2,11 +2,12 @@
 //! -- FILE [MAX_STATES] [OUT_DIR]`.
 //!
 //! Compiles FILE once, then times, for each format the command prints (the compact table,
-//! `--policy full`, `--format json --no-timings`, `--format csv`), the building of the
-//! output's view (`View::new`) and the formatting, each as `opq compile` does them after
-//! the pipeline returns. With OUT_DIR the outputs are written there as `table.out`,
-//! `full.out`, `json.out`, `csv.out`, to compare byte for byte with the command's.
-//! `OPQ_OUTPUT_FORMATS` (comma separated, default all four) picks the formats; `json-size`
+//! `--policy full`, `--format json --no-timings` with and without `--policy none`,
+//! `--format csv` likewise), the building of the output's view (`View::new`) and the
+//! formatting, each as `opq compile` does them after the pipeline returns. With OUT_DIR
+//! the outputs are written there as `table.out`, `full.out`, `json.out`,
+//! `json-values.out`, `csv.out`, `csv-values.out`, to compare byte for byte with the
+//! command's. `OPQ_OUTPUT_FORMATS` (comma separated, default all six) picks the formats; `json-size`
 //! (not in the default) writes the JSON through a byte counter instead of into memory,
 //! for a case whose JSON is too big to hold.
 

@@ -153,7 +153,7 @@ fn error_for(name: &str, from: &str, to: &str, points_at: &str) -> String {
     assert!(HAND_WRITTEN.contains(from), "{from}");
     let text = HAND_WRITTEN.replacen(from, to, 1);
     let f = scratch(name, &text);
-    let (out, err, code) = opq(&["evaluate", RUNNING, "--policy", f.to_str().unwrap(), "--format", "json"]);
+    let (out, err, code) = opq(&["evaluate", RUNNING, "--policy", f.to_str().unwrap(), "--format", "table"]);
     assert_eq!((code, out.as_str()), (1, ""), "{err}");
     assert!(err.contains("opq::policy"), "{err}");
     assert!(err.contains("help:"), "{err}");
@@ -161,6 +161,18 @@ fn error_for(name: &str, from: &str, to: &str, points_at: &str) -> String {
     let line = text[..at].matches('\n').count() + 1;
     let column = at - text[..at].rfind('\n').map_or(0, |i| i + 1) + 1;
     assert!(err.contains(&format!("{name}:{line}:{column}]")), "expected {name}:{line}:{column}: {err}");
+    // Under `--format json` the same diagnostic is a JSON line with the same place (its
+    // column counts characters, not bytes).
+    let chars = text[text[..at].rfind('\n').map_or(0, |i| i + 1)..at].chars().count() + 1;
+    let (_, json, code) = opq(&["evaluate", RUNNING, "--policy", f.to_str().unwrap(), "--format", "json"]);
+    assert_eq!(code, 1);
+    let d: Value = serde_json::from_str(json.lines().next().unwrap_or("")).unwrap_or_else(|e| panic!("{e}: {json}"));
+    assert_eq!(d["code"], "opq::policy");
+    assert_eq!(
+        (d["spans"][0]["line"].as_u64(), d["spans"][0]["column"].as_u64()),
+        (Some(line as u64), Some(chars as u64))
+    );
+    assert_eq!(d["spans"][0]["start"].as_u64(), Some(at as u64), "{d}");
     err
 }
 
