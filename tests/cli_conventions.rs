@@ -213,6 +213,13 @@ fn diagnostics_are_json_lines_with_code_and_line_and_column() {
         assert_eq!(ds[0]["code"], "opq::syntax", "{cmd:?}");
         assert_eq!(ds[0]["spans"][0]["line"], 2);
     }
+    // Into a file: JSON (by extension or without one); text goes to stderr only.
+    let file = scratch("diagnostics");
+    let o = opq(&["check", bad, "-o", file.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(diagnostic_lines(&std::fs::read_to_string(&file).unwrap())[0]["code"], "opq::syntax");
+    let txt = scratch("diagnostics.txt");
+    assert_eq!(opq(&["check", bad, "-o", txt.to_str().unwrap()]).status.code(), Some(2));
     // A clean file: no diagnostic, exit 0.
     let o = opq(&["check", RUNNING, "--format", "json"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));

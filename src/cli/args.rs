@@ -223,14 +223,29 @@ formats! {
     } default Table / Table
 }
 
-formats! {
-    /// `check`.
-    CheckFormat {
-        /// Rendered diagnostics on stderr.
-        Text => ["txt", "text"],
-        /// One JSON object per diagnostic and line, on stdout (docs/json.md).
-        Json => ["json", "jsonl"],
-    } default Text / Text
+/// `check`.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum CheckFormat {
+    /// Rendered diagnostics on stderr.
+    Text,
+    /// One JSON object per diagnostic and line, on stdout or into `-o` (docs/json.md).
+    Json,
+}
+
+impl Format for CheckFormat {
+    fn extensions(self) -> &'static [&'static str] {
+        match self {
+            CheckFormat::Text => &["txt", "text"],
+            CheckFormat::Json => &["json", "jsonl"],
+        }
+    }
+    fn default_for(_terminal: bool) -> Self {
+        CheckFormat::Text
+    }
+    /// Only the JSON is a result that goes to a file.
+    fn without_extension() -> Self {
+        CheckFormat::Json
+    }
 }
 
 /// `ltlf`.

@@ -24,6 +24,12 @@ pub fn run(a: Args) -> i32 {
         Ok(f) => f,
         Err(code) => return code,
     };
+    if format == CheckFormat::Text && a.out.output.is_some() {
+        return super::usage(
+            "`opq check` writes the diagnostics as text on stderr; only their JSON goes to a file",
+            "pass `--format json` (or name the file `.json`)",
+        );
+    }
     // In JSON the diagnostics of the files are the result: they go to stdout (or `-o`);
     // a file that cannot be read is reported on stderr, as JSON too.
     let mut status = 0;
