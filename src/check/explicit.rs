@@ -22,6 +22,17 @@ pub struct ExplicitSpec {
     pub class_names: Vec<String>,
     /// Per class: declared `silent` (entering its states emits nothing, semantics.md §3b).
     pub class_silent: Vec<bool>,
+    /// `E(· | s)` (semantics.md §3c): per state, the classes emitted on entering it with
+    /// their probabilities; empty for a state that emits its own class surely, and empty
+    /// altogether when no state is noisy.
+    pub noise: Vec<Vec<(u32, f64)>>,
+}
+
+impl ExplicitSpec {
+    /// Whether entering some state may emit another class than its own.
+    pub fn is_noisy(&self) -> bool {
+        !self.noise.is_empty()
+    }
 }
 
 impl ExplicitSpec {
@@ -248,6 +259,8 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, observer: Observer, cx:
     if ok && observer == Observer::Changes {
         ineffective_silent(&rows, &class_of, &silent_spans, &class_names, cx);
     }
+    let noise = if ok { noise_rows(decls, &states, &class_of, &class_names, cx) } else { Some(Vec::new()) };
+    ok &= noise.is_some();
     let init = init?;
     ok.then_some(ExplicitSpec {
         states: states.names,
@@ -258,7 +271,101 @@ pub(super) fn check(decls: &[Decl], scenario: &Scenario, observer: Observer, cx:
         class_of,
         class_names,
         class_silent,
+        noise: noise.unwrap_or_default(),
     })
+}
+
+/// `noise { s -> t: p, ... }`: each row is a distribution over the classes of the listed
+/// states, emitted on entering `s`. Rows that give `s`'s own class surely are dropped, and
+/// when none is left the scenario is noiseless.
+fn noise_rows(
+    decls: &[Decl],
+    states: &Names,
+    class_of: &[u32],
+    class_names: &[String],
+    cx: &mut Cx,
+) -> Option<Vec<Vec<(u32, f64)>>> {
+    let mut noise: Vec<Vec<(u32, f64)>> = vec![Vec::new(); states.len()];
+    let mut row_at: Vec<Option<crate::diag::Span>> = vec![None; states.len()];
+    let mut ok = true;
+    for d in decls {
+        let DeclKind::Noise(rows) = &d.kind else { continue };
+        for row in rows {
+            let s = states.resolve(cx, &row.state, "state");
+            let what = format!("the noise of state `{}`", row.state.name);
+            let dist =
+                cx.distribution(&row.classes, row.span, &what, |i| i.span, |cx, i| states.resolve(cx, i, "state"));
+            let (Some(s), Some(dist)) = (s, dist) else {
+                ok = false;
+                continue;
+            };
+            if let Some(first) = row_at[s as usize].replace(row.state.span) {
+                cx.push(
+                    Diagnostic::error(Code::Noise, format!("state `{}` has two noise rows", row.state.name))
+                        .at(row.state.span, "second row")
+                        .also(first, "first row")
+                        .help("give each state one noise row listing every class it may be taken for"),
+                );
+                ok = false;
+                continue;
+            }
+            // Two states of one class name the same symbol.
+            let mut by_class: Vec<(u32, f64)> = Vec::with_capacity(dist.len());
+            for (&(t, p), w) in dist.iter().zip(&row.classes) {
+                let c = class_of[t as usize];
+                if let Some(j) = by_class.iter().position(|e| e.0 == c) {
+                    cx.push(
+                        Diagnostic::error(
+                            Code::Noise,
+                            format!("{what} lists the class {} twice", class_names[c as usize]),
+                        )
+                        .at(w.item.span, "the same class again")
+                        .also(row.classes[j].item.span, "first listed here")
+                        .help("a state stands for its observation class: list each class once, with its total probability"),
+                    );
+                    ok = false;
+                }
+                by_class.push((c, p));
+            }
+            // The state's own class first (pictures draw the state in it), then by id.
+            let own = class_of[s as usize];
+            by_class.retain(|e| e.1 > 0.0);
+            by_class.sort_by_key(|e| (e.0 != own, e.0));
+            if !(by_class.len() == 1 && by_class[0].0 == own) {
+                noise[s as usize] = by_class;
+            }
+        }
+    }
+    if !ok {
+        return None;
+    }
+    if noise.iter().all(Vec::is_empty) {
+        return Some(Vec::new());
+    }
+    // A class that every state may emit tells the observer nothing (semantics.md §3c).
+    let n_classes = class_names.len();
+    let mut emitters = vec![0usize; n_classes];
+    for (s, e) in noise.iter().enumerate() {
+        if e.is_empty() {
+            emitters[class_of[s] as usize] += 1;
+        } else {
+            e.iter().for_each(|&(c, _)| emitters[c as usize] += 1);
+        }
+    }
+    if n_classes > 1
+        && let Some(c) = emitters.iter().position(|&n| n == states.len())
+        && let Some(d) = decls.iter().find(|d| matches!(d.kind, DeclKind::Noise(_)))
+    {
+        cx.push(
+            Diagnostic::warning(
+                Code::UninformativeNoise,
+                format!("every state may be taken for the class {}, so seeing it tells the observer nothing", class_names[c]),
+            )
+            .at(d.keyword, "this noise")
+            .help("the observer knows which classes each state may emit, not how likely they are; make some state unable to emit it, or merge the classes"),
+        );
+    }
+    Some(noise)
 }
 
 /// Under `observer changes`, a move within a class emits nothing anyway: a silent class

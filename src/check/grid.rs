@@ -1,6 +1,6 @@
 //! Checks of gridworld scenarios (semantics.md §4): geometry, sensors, drones, variants.
 
-use super::{Cx, Names, once};
+use super::{Cx, Names, noise_clauses, once};
 use crate::diag::{Code, Diagnostic, Span, suggest};
 use crate::syntax::ast::*;
 
@@ -13,6 +13,16 @@ pub struct Sensor {
     pub kind: SensorKind,
     /// Covered cells, sorted.
     pub cover: Vec<u32>,
+    /// The probability that the covered robot goes unseen (semantics.md §3c).
+    pub miss: f64,
+    /// The probability that a binary sensor reads `on` where the robot is not.
+    pub false_alarm: f64,
+}
+
+impl Sensor {
+    pub fn is_noisy(&self) -> bool {
+        self.miss > 0.0 || self.false_alarm > 0.0
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -21,7 +31,13 @@ pub struct Drone {
     pub route: Vec<u32>,
     pub move_prob: f64,
     pub camera: Vec<Direction>,
+    /// The probability that the camera misses the robot it covers (semantics.md §3c).
+    pub miss: f64,
 }
+
+/// At most this many noisy sensors and cameras: each doubles the number of symbols a move
+/// may emit, so a move has at most `2^MAX_NOISY` of them.
+pub const MAX_NOISY: usize = 10;
 
 /// A validated gridworld.
 #[derive(Clone, Debug)]
@@ -36,6 +52,13 @@ pub struct GridSpec {
     pub regions: Vec<(String, Vec<u32>)>,
     pub sensors: Vec<Sensor>,
     pub drones: Vec<Drone>,
+}
+
+impl GridSpec {
+    /// Whether some sensor or camera is noisy (semantics.md §3c).
+    pub fn is_noisy(&self) -> bool {
+        self.sensors.iter().any(Sensor::is_noisy) || self.drones.iter().any(|d| d.miss > 0.0)
+    }
 }
 
 /// The name of the built-in proposition that holds in alarm cells.
@@ -428,14 +451,22 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
                     _ => ok = false,
                 }
             }
-            DeclKind::Sensor { name, kind, cells } => {
+            DeclKind::Sensor { name, kind, cells, noise } => {
                 let declared = observers.declare(cx, name, "sensor or drone");
-                match (declared, open_cells(cx, cells, &format!("coverage of sensor `{}`", name.name))) {
-                    (Some(_), Some(cover)) => sensors.push(Sensor { name: name.name.clone(), kind: *kind, cover }),
+                let cover = open_cells(cx, cells, &format!("coverage of sensor `{}`", name.name));
+                let owner = match kind {
+                    SensorKind::Binary => format!("sensor `{}`", name.name),
+                    SensorKind::Precise => format!("the precise sensor `{}`", name.name),
+                };
+                let noise = noise_clauses(cx, noise, &owner, *kind == SensorKind::Binary);
+                match (declared, cover, noise) {
+                    (Some(_), Some(cover), Some((miss, false_alarm))) => {
+                        sensors.push(Sensor { name: name.name.clone(), kind: *kind, cover, miss, false_alarm })
+                    }
                     _ => ok = false,
                 }
             }
-            DeclKind::Drone { name, route, move_prob, camera } => {
+            DeclKind::Drone { name, route, move_prob, camera, noise } => {
                 let declared = observers.declare(cx, name, "sensor or drone");
                 let before = cx.diags.len();
                 let mp = cx.prob(move_prob, "move probability");
@@ -475,12 +506,16 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
                 let mut cam: Vec<Direction> = camera.iter().map(|(d, _)| *d).collect();
                 cam.sort_unstable();
                 cam.dedup();
-                if declared.is_some() && cx.diags.len() == before && cells.len() == route.len() {
+                let noise = noise_clauses(cx, noise, &format!("the camera of drone `{}`", name.name), false);
+                if let (Some(_), true, true, Some((miss, _))) =
+                    (declared, cx.diags.len() == before, cells.len() == route.len(), noise)
+                {
                     drones.push(Drone {
                         name: name.name.clone(),
                         route: cells.iter().map(|c| c.0).collect(),
                         move_prob: mp,
                         camera: cam,
+                        miss,
                     });
                 } else {
                     ok = false;
@@ -500,6 +535,29 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
             .at(g.keyword, "no observer")
             .help("declare `sensor NAME binary covers CELLS` or `drone NAME route CELLS move P`"),
         );
+    }
+    let noisy: Vec<Span> = decls
+        .iter()
+        .filter_map(|d| match &d.kind {
+            DeclKind::Sensor { name, noise, .. } | DeclKind::Drone { name, noise, .. }
+                if noise.iter().any(|n| n.prob.value > 0.0) =>
+            {
+                Some(name.span)
+            }
+            _ => None,
+        })
+        .collect();
+    if noisy.len() > MAX_NOISY {
+        let mut d = Diagnostic::error(
+            Code::Limit,
+            format!("{} noisy sensors and cameras, more than the {MAX_NOISY} opq accepts", noisy.len()),
+        )
+        .at(noisy[MAX_NOISY], "one too many");
+        for &sp in &noisy[..MAX_NOISY] {
+            d = d.also(sp, "noisy");
+        }
+        cx.push(d.help(format!("each noisy reading doubles the symbols a move may emit; make at most {MAX_NOISY} of them noisy")));
+        ok = false;
     }
     let start_dist = start_dist?;
     ok.then_some(GridSpec {
@@ -528,8 +586,11 @@ pub(super) fn redundant_observers(decls: &[Decl], g: &GridSpec, cx: &mut Cx) {
     let open = g.wall.iter().filter(|w| !**w).count();
     for (i, s) in g.sensors.iter().enumerate() {
         let Some(sp) = span_of(&s.name) else { continue };
+        // Noisy readings are drawn independently, so a noisy sensor repeats no other.
         let same = g.sensors.iter().enumerate().find(|&(j, o)| {
             j != i
+                && !s.is_noisy()
+                && !o.is_noisy()
                 && o.cover == s.cover
                 && ((o.kind == s.kind && j < i) || (o.kind == SensorKind::Precise && s.kind == SensorKind::Binary))
         });
@@ -544,7 +605,7 @@ pub(super) fn redundant_observers(decls: &[Decl], g: &GridSpec, cx: &mut Cx) {
                 d = d.also(osp, "the same coverage here");
             }
             cx.push(d);
-        } else if s.kind == SensorKind::Binary && s.cover.len() == open {
+        } else if s.kind == SensorKind::Binary && s.cover.len() == open && !s.is_noisy() {
             cx.push(
                 Diagnostic::warning(
                     Code::UnusedSensor,
@@ -558,10 +619,10 @@ pub(super) fn redundant_observers(decls: &[Decl], g: &GridSpec, cx: &mut Cx) {
     for (i, dr) in g.drones.iter().enumerate() {
         let Some(sp) = span_of(&dr.name) else { continue };
         // Drones that move at random move independently; only deterministic ones coincide.
-        let deterministic = dr.move_prob == 0.0 || dr.move_prob == 1.0;
+        let deterministic = (dr.move_prob == 0.0 || dr.move_prob == 1.0) && dr.miss == 0.0;
         let same = g.drones[..i]
             .iter()
-            .find(|o| deterministic && o.route == dr.route && o.move_prob == dr.move_prob && o.camera == dr.camera);
+            .find(|o| deterministic && o.miss == 0.0 && o.route == dr.route && o.move_prob == dr.move_prob && o.camera == dr.camera);
         if let Some(o) = same {
             let mut d = Diagnostic::warning(
                 Code::UnusedSensor,

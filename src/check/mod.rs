@@ -224,6 +224,107 @@ impl Cx {
     }
 }
 
+/// Checks the noise clauses of a sensor or drone camera (semantics.md §3c) and returns its
+/// miss and false-alarm probabilities (0 where none is given), or `None` after an error.
+/// `owner` names it in messages (``sensor `s1` ``); `binary` allows false alarms.
+pub(crate) fn noise_clauses(cx: &mut Cx, items: &[NoiseItem], owner: &str, binary: bool) -> Option<(f64, f64)> {
+    let before = cx.diags.len();
+    let mut got: [Option<(f64, Span)>; 2] = [None, None];
+    for it in items {
+        let slot = match it.kind {
+            NoiseKind::Miss => 0,
+            NoiseKind::FalseAlarm => 1,
+        };
+        let word = it.kind.as_str();
+        if let Some((_, first)) = got[slot] {
+            cx.push(
+                Diagnostic::error(Code::Noise, format!("`{word}` is given twice for {owner}"))
+                    .at(it.span(), "given again here")
+                    .also(first, "first given here")
+                    .help(format!("give one `{word}` probability per sensor or camera")),
+            );
+            continue;
+        }
+        let v = it.prob.value;
+        if it.kind == NoiseKind::FalseAlarm && !binary {
+            cx.push(
+                Diagnostic::error(Code::Noise, format!("{owner} cannot raise false alarms"))
+                    .at(it.span(), "only binary sensors have false alarms")
+                    .help("a precise sensor or a camera reads a cell, and a false alarm would have to invent one; give it a `miss` probability only, or make it a `binary` sensor"),
+            );
+        } else if !(0.0..=1.0).contains(&v) || (v == 1.0 && it.kind == NoiseKind::FalseAlarm) {
+            let what = if it.kind == NoiseKind::Miss { "miss" } else { "false-alarm" };
+            let help = if v == 1.0 {
+                "a false alarm that always sounds makes the sensor read `on` everywhere; remove the sensor, or give a probability below 1"
+            } else {
+                "a noise probability is a number from 0 up to (not including) 1, such as `0.05` or `1/20`"
+            };
+            cx.push(
+                Diagnostic::error(Code::ProbabilityRange, format!("{what} probability {} is outside [0, 1)", fmt_num(v)))
+                    .at(it.prob.span, "not a noise probability")
+                    .help(help),
+            );
+        } else if v == 1.0 {
+            cx.push(
+                Diagnostic::error(Code::Noise, format!("a miss probability of 1 makes {owner} blind"))
+                    .at(it.span(), "never sees the robot")
+                    .help("a sensor or camera that never detects tells the observer nothing: remove it, or give a miss probability below 1"),
+            );
+        }
+        got[slot] = Some((v, it.span()));
+    }
+    let (miss, fa) = (got[0].map_or(0.0, |g| g.0), got[1].map_or(0.0, |g| g.0));
+    if cx.diags.len() != before {
+        return None;
+    }
+    if miss > 0.0
+        && fa > 0.0
+        && let (Some((_, ms)), Some((_, fs))) = (got[0], got[1])
+    {
+        cx.push(
+            Diagnostic::warning(Code::UninformativeNoise, format!("{owner} both misses and raises false alarms, so none of its readings proves anything"))
+                .at(ms.join(fs), "every reading is possible wherever the robot is")
+                .help("the observer knows which readings are possible, not how likely they are: keep only `miss` (an `on` still proves presence) or only `false` (an `off` still proves absence), or remove the sensor"),
+        );
+    }
+    Some((miss, fa))
+}
+
+/// Noise needs an observer that sees the symbol drawn on each move: `changes` would have
+/// to remember the last one drawn (semantics.md §3c), so the two are refused together.
+fn noise_with_changes(decls: &[Decl], observer_decl: Option<&Decl>, cx: &mut Cx) {
+    let Some(od) = observer_decl.filter(|d| matches!(d.kind, DeclKind::Observer(Observer::Changes))) else {
+        return;
+    };
+    for d in decls {
+        // A probability of 0 is no noise at all (semantics.md §3c), so it is allowed.
+        let at = match &d.kind {
+            DeclKind::Sensor { noise, .. } | DeclKind::Drone { noise, .. } => {
+                match noise.iter().find(|n| n.prob.value > 0.0) {
+                    Some(n) => n.span(),
+                    None => continue,
+                }
+            }
+            DeclKind::Noise(rows) => {
+                let mistaken = |r: &&NoiseRow| {
+                    r.classes.iter().any(|w| w.item.name != r.state.name && w.prob.as_ref().is_none_or(|p| p.value > 0.0))
+                };
+                match rows.iter().find(mistaken) {
+                    Some(r) => r.span,
+                    None => continue,
+                }
+            }
+            _ => continue,
+        };
+        cx.push(
+            Diagnostic::error(Code::Noise, "noisy observations cannot be combined with `observer changes`")
+                .at(at, "noise declared here")
+                .also(od.span, "the observer of changes")
+                .help("`changes` compares each reading with the last one drawn, which the observer would have to remember; use `observer clock` or `observer events`, or drop the noise"),
+        );
+    }
+}
+
 /// Prints a number without float noise (`0.30000000000000004` as `0.3`).
 pub fn fmt_num(x: f64) -> String {
     let s = format!("{:.10}", x);
@@ -329,6 +430,7 @@ fn is_explicit_decl(k: &DeclKind) -> bool {
             | DeclKind::Transitions(_)
             | DeclKind::Label { .. }
             | DeclKind::Observe(_)
+            | DeclKind::Noise(_)
             | DeclKind::Model { .. }
     )
 }
@@ -398,6 +500,7 @@ fn check_inner(
                 .help("an explicit scenario observes classes of states: use `observer changes` or `observer clock`, and mark unobserved classes `silent`, as in `observe { s1 | silent s2 }`"),
         );
     }
+    noise_with_changes(&decls, observer_decl, cx);
     let import: Vec<&Decl> = decls.iter().filter(|d| matches!(d.kind, DeclKind::Model { .. })).collect();
     let model = if grid {
         grid::check(&decls, cx).map(ModelSpec::Grid)

@@ -777,6 +777,7 @@ pub(super) fn check(d: &Decl, files: &Files, cx: &mut Cx) -> Option<ExplicitSpec
         labels,
         class_of,
         class_silent: vec![false; class_names.len()],
+        noise: Vec::new(),
         class_names,
     })
 }

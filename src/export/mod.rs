@@ -140,6 +140,13 @@ impl std::fmt::Write for Sink<'_> {
 pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFile>, Vec<Diagnostic>), Vec<Diagnostic>> {
     let (built, mut warnings) = pipeline::build_with(source, req.variant.as_deref(), &req.files, req.limits)?;
     let per_state = || {
+        if built.mdp.noisy {
+            return Diagnostic::error(
+                Code::Export,
+                "the observations are noisy: entering a state emits one of several symbols, and the model files hold one class per state",
+            )
+            .help("the product files carry the noise in their probabilities (`--to prism`, `--to storm`); `--to prism-model` writes the MDP with the noise of each state as comments");
+        }
         Diagnostic::error(
             Code::Export,
             "this observer's observation of a move is not the class of the state it enters, which the model files need",

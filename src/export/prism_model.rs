@@ -3,7 +3,10 @@
 //! proposition, and the observation as formulas, one Boolean formula `obs_K` per class
 //! (the class of the state just entered: semantics.md §3, §4). The stop move and the
 //! markers are opq's, not the model's, so they are left out; a state with no action is
-//! a deadlock, which PRISM fixes with a self-loop by default.
+//! a deadlock, which PRISM fixes with a self-loop by default. Under noise (semantics.md
+//! §3c) a state emits one of several symbols on being entered: the module's moves are the
+//! MDP's (the noise does not change where the robot goes), and comments give `E(o | s)`
+//! per state instead of the class formulas.
 
 use super::ident::ident;
 use super::num;
@@ -36,8 +39,19 @@ pub fn module(b: &Built) -> Option<String> {
     }
     for st in 0..n as u32 {
         for r in m.rows(st) {
-            let d: Vec<String> =
-                m.succs(r).map(|i| format!("{}:(s'={})", num(m.succ_prob[i]), m.succ_target[i])).collect();
+            let d: Vec<String> = if m.noisy {
+                // One entry per symbol: the move to a target is their sum.
+                let mut to: Vec<(u32, f64)> = Vec::new();
+                for i in m.succs(r) {
+                    match to.iter_mut().find(|x| x.0 == m.succ_target[i]) {
+                        Some(x) => x.1 += m.succ_prob[i],
+                        None => to.push((m.succ_target[i], m.succ_prob[i])),
+                    }
+                }
+                to.iter().map(|&(t, p)| format!("{}:(s'={t})", num(p))).collect()
+            } else {
+                m.succs(r).map(|i| format!("{}:(s'={})", num(m.succ_prob[i]), m.succ_target[i])).collect()
+            };
             let _ =
                 writeln!(s, "  [{}] s={st} -> {};", ident(&m.action_names[m.row_action[r] as usize]), d.join(" + "));
         }
@@ -55,6 +69,10 @@ pub fn module(b: &Built) -> Option<String> {
             if states.is_empty() { "false".into() } else { states.join(" | ") }
         );
     }
+    if m.noisy {
+        noise_comments(m, &mut s);
+        return Some(s);
+    }
     // The class of each state, from the observations of the moves into it.
     let class = super::prism::class_of_target(m)?;
     s.push('\n');
@@ -68,4 +86,30 @@ pub fn module(b: &Built) -> Option<String> {
         );
     }
     Some(s)
+}
+
+/// `E(o | s)` of each state some move enters, as comments: the noise of semantics.md §3c,
+/// which no PRISM formula of the state alone can say.
+fn noise_comments(m: &crate::model::Mdp, s: &mut String) {
+    let _ = writeln!(s, "\n// The observations are noisy (semantics.md §3c); the noise declared:");
+    for l in &m.noise_notes {
+        let _ = writeln!(s, "//   {l}");
+    }
+    let _ = writeln!(s, "// Entering a state emits each observation with the probability given here:");
+    let mut done = vec![false; m.n_states()];
+    for r in 0..m.row_action.len() {
+        for i in m.succs(r) {
+            let t = m.succ_target[i];
+            if std::mem::replace(&mut done[t as usize], true) {
+                continue;
+            }
+            let total: f64 = m.succs(r).filter(|&j| m.succ_target[j] == t).map(|j| m.succ_prob[j]).sum();
+            let emits: Vec<String> = m
+                .succs(r)
+                .filter(|&j| m.succ_target[j] == t)
+                .map(|j| format!("{} {}", m.obs_names[m.succ_obs[j] as usize], num(m.succ_prob[j] / total)))
+                .collect();
+            let _ = writeln!(s, "//   s={t}: {}", emits.join(", "));
+        }
+    }
 }

@@ -152,8 +152,9 @@ struct Row {
 }
 
 /// The rows of a `transitions` block whose tokens are `open+1 .. close`, when they all have
-/// the form `STATE ACTION... -> S (: P)? (, S (: P)?)*` with comments only between rows.
-fn rows(toks: &[Tok], open: usize, close: usize) -> Option<Vec<Row>> {
+/// the form `STATE ACTION... -> S (: P)? (, S (: P)?)*` with comments only between rows;
+/// those of a `noise` block (`min_names` 1) have no actions: `STATE -> S (: P)?, ...`.
+fn rows(toks: &[Tok], open: usize, close: usize, min_names: usize) -> Option<Vec<Row>> {
     let mut out = Vec::new();
     let mut i = open + 1;
     while i < close {
@@ -165,7 +166,7 @@ fn rows(toks: &[Tok], open: usize, close: usize) -> Option<Vec<Row>> {
         while i < close && toks[i].kind == Kind::Ident {
             i += 1;
         }
-        if i - start < 2 || i >= close || !toks[i].is("->") {
+        if i - start < min_names || i >= close || !toks[i].is("->") {
             return None;
         }
         let arrow = i;
@@ -264,8 +265,11 @@ pub fn layout(source: &str) -> String {
             continue;
         }
         let prev_code = toks[..o].iter().rev().find(|t| !t.comment());
-        let transitions = prev_code.is_some_and(|t| t.is("transitions"));
-        let structured = if transitions { rows(&toks, o, c) } else { None };
+        let structured = match prev_code {
+            Some(t) if t.is("transitions") => rows(&toks, o, c, 2),
+            Some(t) if t.is("noise") => rows(&toks, o, c, 1),
+            _ => None,
+        };
         let next = &toks[o + 1];
         multi[o] = structured.is_some() || next.newlines > 0 || next.kind == Kind::LineComment;
         multi[c] = multi[o];

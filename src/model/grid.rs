@@ -167,16 +167,13 @@ pub(super) fn lower(g: &GridSpec, observer: Observer) -> Mdp {
 
     // Observation symbols, interned, each with whether some sensor or camera detects
     // the robot in it.
-    let mut obs_index: HashMap<Vec<u32>, u32> = HashMap::new();
-    let mut obs_names: Vec<String> = Vec::new();
-    let mut obs_detects: Vec<bool> = Vec::new();
-    let mut observe = |key: &[u32]| -> (u32, bool) {
+    let mut symbols = Symbols::default();
+    // The true readings after entering the state `key`.
+    let reading = |key: &[u32]| -> Vec<u32> {
         let robot = key[0];
         let mut sym = Vec::with_capacity(g.sensors.len() + 2 * n_drones);
-        let mut detected = false;
         for s in &g.sensors {
             let seen = s.cover.binary_search(&robot).is_ok();
-            detected |= seen;
             sym.push(match (s.kind, seen) {
                 (SensorKind::Binary, b) => u32::from(b),
                 (SensorKind::Precise, true) => robot + 1,
@@ -187,34 +184,12 @@ pub(super) fn lower(g: &GridSpec, observer: Observer) -> Mdp {
             let at = DroneAt::decode(key[1 + k]);
             sym.push(d.route[at.index as usize]);
             let seen = cover[k][at.index as usize].binary_search(&robot).is_ok();
-            detected |= seen;
             sym.push(if seen { robot + 1 } else { 0 });
         }
-        if let Some(&id) = obs_index.get(&sym) {
-            return (id, obs_detects[id as usize]);
-        }
-        obs_detects.push(detected);
-        let mut parts = Vec::new();
-        for (s, &v) in g.sensors.iter().zip(&sym) {
-            parts.push(match s.kind {
-                SensorKind::Binary => format!("{}:{}", s.name, if v == 1 { "on" } else { "off" }),
-                SensorKind::Precise if v == 0 => format!("{}:-", s.name),
-                SensorKind::Precise => format!("{}:{}", s.name, v - 1),
-            });
-        }
-        for (k, d) in g.drones.iter().enumerate() {
-            let (pos, seen) = (sym[g.sensors.len() + 2 * k], sym[g.sensors.len() + 2 * k + 1]);
-            parts.push(if seen == 0 {
-                format!("{}@{}:-", d.name, pos)
-            } else {
-                format!("{}@{}:{}", d.name, pos, seen - 1)
-            });
-        }
-        let id = obs_names.len() as u32;
-        obs_names.push(if parts.is_empty() { "-".into() } else { parts.join(" ") });
-        obs_index.insert(sym, id);
-        (id, detected)
+        sym
     };
+    let noisy = g.is_noisy();
+    let mut drawn: Vec<(Vec<u32>, f64)> = Vec::new();
 
     let mut b = MdpBuilder::new(ACTIONS.iter().map(|s| s.to_string()).collect(), aps);
     let mut next_id = 0u32;
@@ -223,7 +198,7 @@ pub(super) fn lower(g: &GridSpec, observer: Observer) -> Mdp {
         next_id += 1;
         let key = keys[id as usize].clone();
         // Under `changes`, a move emits nothing when it leaves the observation as it was.
-        let before = if observer == Observer::Changes { observe(&key).0 } else { u32::MAX };
+        let before = if observer == Observer::Changes { symbols.intern(g, reading(&key)).0 } else { u32::MAX };
         let robot = key[0];
         let drones: Vec<DroneAt> = key[1..].iter().map(|&c| DroneAt::decode(c)).collect();
         // Alarm cells disable the robot: only `stop` remains (semantics.md §4).
@@ -249,15 +224,27 @@ pub(super) fn lower(g: &GridSpec, observer: Observer) -> Mdp {
                     for (dv, q) in &joint {
                         let mut k2 = vec![t];
                         k2.extend(dv);
-                        let (mut o, detected) = observe(&k2);
-                        match observer {
-                            Observer::Clock => {}
-                            Observer::Changes if o == before => o = SILENT,
-                            Observer::Events if !detected => o = SILENT,
-                            Observer::Changes | Observer::Events => {}
-                        }
+                        let sym = reading(&k2);
                         let sid = intern(k2, &mut keys, &mut queue);
-                        succ.push((sid, p * q, o));
+                        let emit = |(o, detected): (u32, bool)| match observer {
+                            Observer::Changes if o == before => SILENT,
+                            Observer::Events if !detected => SILENT,
+                            Observer::Clock | Observer::Changes | Observer::Events => o,
+                        };
+                        if !noisy {
+                            succ.push((sid, p * q, emit(symbols.intern(g, sym))));
+                            continue;
+                        }
+                        // One entry per symbol the noisy sensors may draw (semantics.md
+                        // §3c); two draws that both emit nothing add up.
+                        draws(g, &sym, &mut drawn);
+                        for (sym, e) in drawn.drain(..) {
+                            let o = emit(symbols.intern(g, sym));
+                            match succ.iter_mut().find(|x| x.0 == sid && x.2 == o) {
+                                Some(x) => x.1 += p * q * e,
+                                None => succ.push((sid, p * q * e, o)),
+                            }
+                        }
                     }
                 }
                 b.row(a as u32, succ);
@@ -276,7 +263,82 @@ pub(super) fn lower(g: &GridSpec, observer: Observer) -> Mdp {
         }
         b.end_state(name, cell_aps[robot as usize].iter().copied());
     }
-    b.finish(initial, obs_names)
+    b.finish(initial, symbols.names)
+}
+
+/// The interned observation symbols: a tuple of readings (sensors, then each drone's
+/// position and camera reading) to a dense id, its display name and whether it detects
+/// the robot (a binary sensor `on`, a precise sensor or a camera reading a cell).
+#[derive(Default)]
+struct Symbols {
+    index: HashMap<Vec<u32>, u32>,
+    names: Vec<String>,
+    detects: Vec<bool>,
+}
+
+impl Symbols {
+    fn intern(&mut self, g: &GridSpec, sym: Vec<u32>) -> (u32, bool) {
+        if let Some(&id) = self.index.get(&sym) {
+            return (id, self.detects[id as usize]);
+        }
+        let ns = g.sensors.len();
+        let mut detected = sym[..ns].iter().any(|&v| v != 0);
+        let mut parts = Vec::new();
+        for (s, &v) in g.sensors.iter().zip(&sym) {
+            parts.push(match s.kind {
+                SensorKind::Binary => format!("{}:{}", s.name, if v == 1 { "on" } else { "off" }),
+                SensorKind::Precise if v == 0 => format!("{}:-", s.name),
+                SensorKind::Precise => format!("{}:{}", s.name, v - 1),
+            });
+        }
+        for (k, d) in g.drones.iter().enumerate() {
+            let (pos, seen) = (sym[ns + 2 * k], sym[ns + 2 * k + 1]);
+            detected |= seen != 0;
+            parts.push(if seen == 0 {
+                format!("{}@{}:-", d.name, pos)
+            } else {
+                format!("{}@{}:{}", d.name, pos, seen - 1)
+            });
+        }
+        let id = self.names.len() as u32;
+        self.names.push(if parts.is_empty() { "-".into() } else { parts.join(" ") });
+        self.detects.push(detected);
+        self.index.insert(sym, id);
+        (id, detected)
+    }
+}
+
+/// `E(· | s')` of semantics.md §3c: the symbols the noisy sensors and cameras may draw
+/// when the true readings are `truth`, with their probabilities (readings independent),
+/// the true symbol first when it is possible. Zero-probability draws are left out.
+fn draws(g: &GridSpec, truth: &[u32], out: &mut Vec<(Vec<u32>, f64)>) {
+    out.clear();
+    out.push((Vec::with_capacity(truth.len()), 1.0));
+    let ns = g.sensors.len();
+    for (i, &v) in truth.iter().enumerate() {
+        // The reading's alternatives: the true one, then the noisy one.
+        let (miss, false_alarm) = if i < ns {
+            (g.sensors[i].miss, g.sensors[i].false_alarm)
+        } else if (i - ns) % 2 == 1 {
+            (g.drones[(i - ns) / 2].miss, 0.0)
+        } else {
+            (0.0, 0.0) // a drone's position is never noisy
+        };
+        let alt: [(u32, f64); 2] = if v != 0 { [(v, 1.0 - miss), (0, miss)] } else { [(0, 1.0 - false_alarm), (1, false_alarm)] };
+        let n = out.len();
+        if alt[1].1 > 0.0 {
+            for j in 0..n {
+                let mut sym = out[j].0.clone();
+                sym.push(alt[1].0);
+                out.push((sym, out[j].1 * alt[1].1));
+            }
+        }
+        for e in &mut out[..n] {
+            e.0.push(alt[0].0);
+            e.1 *= alt[0].1;
+        }
+        out.retain(|e| e.1 > 0.0);
+    }
 }
 
 #[cfg(test)]
@@ -298,7 +360,7 @@ mod tests {
             slip: 0.6,
             start: vec![(0, 1.0)],
             regions: vec![],
-            sensors: vec![Sensor { name: "s".into(), kind: SensorKind::Binary, cover: vec![1] }],
+            sensors: vec![Sensor { name: "s".into(), kind: SensorKind::Binary, cover: vec![1], miss: 0.0, false_alarm: 0.0 }],
             drones: vec![],
         }
     }
@@ -323,7 +385,7 @@ mod tests {
 
     #[test]
     fn drone_turns_around_at_both_ends() {
-        let d = Drone { name: "d".into(), route: vec![34, 28, 22], move_prob: 0.65, camera: vec![] };
+        let d = Drone { name: "d".into(), route: vec![34, 28, 22], move_prob: 0.65, camera: vec![], miss: 0.0 };
         let start = DroneAt { index: 0, forward: true };
         let m = drone_moves(&d, start);
         assert_eq!(m.len(), 2);

@@ -37,6 +37,14 @@ pub struct Mdp {
     /// silent classes. It is an ordinary symbol id, named [`SILENT_NAME`], that every
     /// later stage must erase from observation words.
     pub silent: Option<u32>,
+    /// Whether some observation is noisy (semantics.md §3c): a row may then hold one
+    /// target several times, once per symbol that entering it may emit, with the
+    /// probability `P(s' | s, a) · E(o | s')`. Without noise every row's targets are
+    /// distinct and each move has one symbol.
+    pub noisy: bool,
+    /// One line per noisy sensor, camera or state, for legends and exports
+    /// (`s1: miss 0.1, false 0.02`).
+    pub noise_notes: Vec<String>,
 }
 
 /// The display name of the silent observation symbol.
@@ -92,7 +100,8 @@ impl MdpBuilder {
         mdp.label_start.push(0);
         MdpBuilder { mdp, labels_done: 0 }
     }
-    /// Adds a row of the current state. Successors must be distinct.
+    /// Adds a row of the current state. Successor entries must be distinct pairs of
+    /// target and observation; a target appears several times only under noise.
     pub fn row(&mut self, action: u32, succs: impl IntoIterator<Item = (u32, f64, u32)>) {
         for (t, p, o) in succs {
             self.mdp.succ_target.push(t);
@@ -127,9 +136,44 @@ impl MdpBuilder {
 
 /// Lowers the model part of a checked scenario.
 pub fn lower(checked: &Checked) -> Mdp {
-    match &checked.model {
+    let mut m = match &checked.model {
         ModelSpec::Explicit(e) => explicit::lower(e, checked.observer),
         ModelSpec::Grid(g) => grid::lower(g, checked.observer),
+    };
+    m.noise_notes = noise_notes(&checked.model);
+    m.noisy = !m.noise_notes.is_empty();
+    m
+}
+
+/// One line per noisy sensor, camera (gridworlds) or state (explicit scenarios).
+pub fn noise_notes(model: &ModelSpec) -> Vec<String> {
+    use crate::check::fmt_num;
+    match model {
+        ModelSpec::Grid(g) => {
+            let sensors = g.sensors.iter().filter(|s| s.is_noisy()).map(|s| {
+                let mut parts = Vec::new();
+                if s.miss > 0.0 {
+                    parts.push(format!("miss {}", fmt_num(s.miss)));
+                }
+                if s.false_alarm > 0.0 {
+                    parts.push(format!("false {}", fmt_num(s.false_alarm)));
+                }
+                format!("{}: {}", s.name, parts.join(", "))
+            });
+            let drones = g.drones.iter().filter(|d| d.miss > 0.0).map(|d| format!("{} camera: miss {}", d.name, fmt_num(d.miss)));
+            sensors.chain(drones).collect()
+        }
+        ModelSpec::Explicit(e) => e
+            .noise
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| !n.is_empty())
+            .map(|(s, n)| {
+                let parts: Vec<String> =
+                    n.iter().map(|&(c, q)| format!("{} {}", e.class_names[c as usize], fmt_num(q))).collect();
+                format!("{}: {}", e.states[s], parts.join(", "))
+            })
+            .collect(),
     }
 }
 

@@ -108,6 +108,7 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
             close_choice(&mut p, START, false, false);
         } else {
             for r in mdp.rows(v.mdp) {
+                let first = p.succ_target.len();
                 for e in mdp.succs(r) {
                     let s2 = mdp.succ_target[e];
                     let w = ProductState {
@@ -118,6 +119,9 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
                     let t = index.id(w, &mut p.states)?;
                     p.succ_target.push(t);
                     p.succ_prob.push(mdp.succ_prob[e]);
+                }
+                if mdp.noisy {
+                    merge_targets(&mut p, first);
                 }
                 close_choice(&mut p, mdp.row_action[r], false, false);
             }
@@ -150,6 +154,24 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
     p.succ_prob.shrink_to_fit();
     p.states.shrink_to_fit();
     Ok(p)
+}
+
+/// Under noise, several symbols of one MDP move may lead to the same product state: the
+/// successors of the choice being built (from `first` on) are merged by target, their
+/// probabilities added up (semantics.md §3c), in increasing target order.
+fn merge_targets(p: &mut ProductMdp, first: usize) {
+    let mut pairs: Vec<(u32, f64)> = p.succ_target[first..].iter().copied().zip(p.succ_prob[first..].iter().copied()).collect();
+    pairs.sort_by_key(|x| x.0);
+    p.succ_target.truncate(first);
+    p.succ_prob.truncate(first);
+    for (t, q) in pairs {
+        if p.succ_target.len() > first && p.succ_target.last() == Some(&t) {
+            *p.succ_prob.last_mut().expect("a target was pushed") += q;
+        } else {
+            p.succ_target.push(t);
+            p.succ_prob.push(q);
+        }
+    }
 }
 
 /// The build's index from product state to id: open addressing over the ids themselves

@@ -416,6 +416,19 @@ fn eye(s: &mut Svg, x: f64, y: f64, share: f64) {
     ));
 }
 
+/// A sensor's or camera's noise for the legend (semantics.md §3c): `, miss 0.1, false
+/// 0.02`, empty when it is exact.
+fn noise_note(miss: f64, false_alarm: f64) -> String {
+    let mut out = String::new();
+    if miss > 0.0 {
+        out.push_str(&format!(", miss {}", crate::check::fmt_num(miss)));
+    }
+    if false_alarm > 0.0 {
+        out.push_str(&format!(", false {}", crate::check::fmt_num(false_alarm)));
+    }
+    out
+}
+
 fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax: f64) {
     s.open_group("legend", "");
     let mut y = y0 + 12.0;
@@ -459,7 +472,7 @@ fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax:
             &|s, x, y| {
                 s.rect(x + 1.5, y + 1.5, 17.0, 13.0, &format!(r#"fill="none" stroke="{col}" stroke-width="3"{dash}"#))
             },
-            &format!("sensor {} ({kind})", sen.name),
+            &format!("sensor {} ({kind}{})", sen.name, noise_note(sen.miss, sen.false_alarm)),
         );
     }
     for d in &g.drones {
@@ -479,7 +492,11 @@ fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax:
         item(
             s,
             &|s, x, y| s.rect(x, y, 20.0, 16.0, &format!(r#"fill="{DRONE}" fill-opacity="0.2""#)),
-            &format!("drone {} camera footprint", d.name),
+            &if d.miss > 0.0 {
+                format!("drone {} camera footprint (miss {})", d.name, crate::check::fmt_num(d.miss))
+            } else {
+                format!("drone {} camera footprint", d.name)
+            },
         );
     }
     if plan.is_some() {
@@ -524,10 +541,15 @@ pub fn explicit_dot(
     let n = mdp.n_states();
     let mut obs_of = vec![u32::MAX; n];
     // The class of a state is the observation of entering it (the start move's is `⋊`).
+    // Under noise a state may emit several classes: it is drawn in its own, which the
+    // lowering lists first.
     for s in 0..n as u32 {
         for r in mdp.rows(s) {
             for e in mdp.succs(r) {
-                obs_of[mdp.succ_target[e] as usize] = mdp.succ_obs[e];
+                let t = mdp.succ_target[e] as usize;
+                if !mdp.noisy || obs_of[t] == u32::MAX {
+                    obs_of[t] = mdp.succ_obs[e];
+                }
             }
         }
     }
@@ -568,6 +590,8 @@ pub fn explicit_dot(
     let q = |s: &str| format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""));
     let mut o = String::new();
     let _ = writeln!(o, "digraph {} {{", q(name));
+    // Noisy states (semantics.md §3c) are listed under the title.
+    let title = std::iter::once(title).chain(mdp.noise_notes.iter().map(|l| format!("noise {l}"))).collect::<Vec<_>>().join("\n");
     let _ = writeln!(o, "  label={}; labelloc=t; fontname=\"Helvetica\";", q(&title));
     let _ = writeln!(o, "  node [shape=circle fontname=\"Helvetica\"]; edge [fontname=\"Helvetica\" fontsize=10];");
     let _ = writeln!(o, "  {} [shape=point width=0.15 label=\"\"];", q(start_name));
@@ -609,7 +633,16 @@ pub fn explicit_dot(
             let m = mass[s as usize].iter().find(|x| x.0 == a).map(|x| x.1);
             for e in mdp.succs(r) {
                 let t = mdp.succ_target[e];
-                let lbl = format!("{an} {}", fmt_p(mdp.succ_prob[e]));
+                // Under noise a target has one entry per symbol: one edge, their sum.
+                if mdp.noisy && mdp.succs(r).start < e && mdp.succ_target[e - 1] == t {
+                    continue;
+                }
+                let p: f64 = if mdp.noisy {
+                    mdp.succs(r).filter(|&f| mdp.succ_target[f] == t).map(|f| mdp.succ_prob[f]).sum()
+                } else {
+                    mdp.succ_prob[e]
+                };
+                let lbl = format!("{an} {}", fmt_p(p));
                 let style = match (plan.is_some(), m) {
                     (true, Some(m)) if m > 1e-9 => format!(" penwidth={} color=\"#1b1b1b\"", num(1.0 + 5.0 * m)),
                     (true, _) => " color=\"#c8c8c8\" fontcolor=\"#a0a0a0\"".to_string(),

@@ -110,6 +110,49 @@ impl Observer {
     }
 }
 
+/// Which noise a sensor or camera clause gives (semantics.md §3c).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoiseKind {
+    /// `miss P`: a covered robot goes unseen with probability `P`.
+    Miss,
+    /// `false P`: a binary sensor reads `true` where the robot is not, with probability `P`.
+    FalseAlarm,
+}
+
+impl NoiseKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            NoiseKind::Miss => "miss",
+            NoiseKind::FalseAlarm => "false",
+        }
+    }
+}
+
+/// One noise clause of a sensor or drone: `miss 0.1` or `false 1/50`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NoiseItem {
+    pub kind: NoiseKind,
+    /// The word `miss` or `false`.
+    pub keyword: Span,
+    pub prob: Prob,
+}
+
+impl NoiseItem {
+    /// The whole clause.
+    pub fn span(&self) -> Span {
+        self.keyword.join(self.prob.span)
+    }
+}
+
+/// One row of an explicit scenario's `noise { STATE -> STATE: P, ... }`: entering `state`
+/// emits the class of each listed state with its probability.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NoiseRow {
+    pub state: Ident,
+    pub classes: Vec<Weighted<Ident>>,
+    pub span: Span,
+}
+
 /// One observation class of an explicit scenario; `silent` is where `silent` was written.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObsClass {
@@ -128,6 +171,8 @@ pub enum DeclKind {
         states: Vec<Ident>,
     },
     Observe(Vec<ObsClass>),
+    /// `noise { ... }`: per state, the observation classes emitted on entering it.
+    Noise(Vec<NoiseRow>),
     Observer(Observer),
     StartState(Ident),
     StopAction(Ident),
@@ -147,12 +192,14 @@ pub enum DeclKind {
         name: Ident,
         kind: SensorKind,
         cells: Vec<CellItem>,
+        noise: Vec<NoiseItem>,
     },
     Drone {
         name: Ident,
         route: Vec<Cell>,
         move_prob: Prob,
         camera: Vec<(Direction, Span)>,
+        noise: Vec<NoiseItem>,
     },
     Variant {
         name: Ident,

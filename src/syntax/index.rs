@@ -239,6 +239,12 @@ impl Index {
             DeclKind::Observe(classes) => {
                 classes.iter().flat_map(|c| &c.states).for_each(|s| self.use_(s, RefKind::State))
             }
+            DeclKind::Noise(rows) => {
+                for row in rows {
+                    self.use_(&row.state, RefKind::State);
+                    row.classes.iter().for_each(|w| self.use_(&w.item, RefKind::State));
+                }
+            }
             DeclKind::StartState(i) => self.def(i, DefKind::StartState, sp, variant),
             DeclKind::StopAction(i) => self.def(i, DefKind::StopAction, sp, variant),
             DeclKind::Alarms(_) => self.def(&keyword("alarm"), DefKind::Alarm, sp, variant),

@@ -128,6 +128,16 @@ fn tight_span(p: &Pair<Rule>) -> Span {
     Span::new(start, start + text.len())
 }
 
+/// `miss P` or `false P`.
+fn noise_item(p: Pair<Rule>) -> Result<NoiseItem, Diagnostic> {
+    let sp = span(&p);
+    let mut it = p.into_inner();
+    let kw = need(it.next(), "`miss` or `false`", sp)?;
+    let kind = if kw.as_rule() == Rule::kw_miss { NoiseKind::Miss } else { NoiseKind::FalseAlarm };
+    let pr = prob(need(it.next(), "probability", sp)?);
+    Ok(NoiseItem { kind, keyword: span(&kw), prob: pr })
+}
+
 fn ident(p: Pair<Rule>) -> Ident {
     Ident { name: p.as_str().to_string(), span: span(&p) }
 }
@@ -247,6 +257,16 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
             })
             .collect(),
         ),
+        Rule::noise_decl => DeclKind::Noise(
+            it.map(|row| {
+                let rsp = tight_span(&row);
+                let mut parts = row.into_inner();
+                let state = ident(need(parts.next(), "state", rsp)?);
+                let classes = weighted_states(need(parts.next(), "classes", rsp)?)?;
+                Ok(NoiseRow { state, classes, span: rsp })
+            })
+            .collect::<Result<_, Diagnostic>>()?,
+        ),
         Rule::observer_decl => {
             let k = next("observer kind")?;
             let at = span(&k);
@@ -288,15 +308,18 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
             let kind_pair = need(kind_pair.into_inner().next(), "sensor kind", at)?;
             let kind = if kind_pair.as_rule() == Rule::kw_binary { SensorKind::Binary } else { SensorKind::Precise };
             let _covers = next("`covers`")?;
-            DeclKind::Sensor { name, kind, cells: cell_set(next("cells")?)? }
+            let cells = cell_set(next("cells")?)?;
+            DeclKind::Sensor { name, kind, cells, noise: it.map(noise_item).collect::<Result<_, _>>()? }
         }
         Rule::drone_decl => {
             let name = ident(next("drone name")?);
             let mut route = Vec::new();
             let mut move_prob = None;
             let mut camera = Vec::new();
+            let mut noise = Vec::new();
             for q in it {
                 match q.as_rule() {
+                    Rule::noise_item => noise.push(noise_item(q)?),
                     Rule::cell => route.push(cell(q)?),
                     Rule::prob => move_prob = Some(prob(q)),
                     Rule::direction => {
@@ -313,7 +336,7 @@ fn decl(p: Pair<Rule>) -> Result<Decl, Diagnostic> {
                 }
             }
             let move_prob = move_prob.ok_or_else(|| tree_error("move probability", sp))?;
-            DeclKind::Drone { name, route, move_prob, camera }
+            DeclKind::Drone { name, route, move_prob, camera, noise }
         }
         Rule::variant_decl => {
             let name = ident(next("variant name")?);
@@ -380,11 +403,13 @@ fn describe(rule: Rule) -> Option<&'static str> {
         kw_scenario => "`scenario NAME` (every file starts with it)",
         kw_states | kw_actions | kw_initial | kw_transitions | kw_label | kw_observe | kw_start_state
         | kw_stop_action | kw_task | kw_secret | kw_objective | kw_thresholds | kw_threshold | kw_grid | kw_walls
-        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_observer | kw_model => {
+        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_observer | kw_model | kw_noise => {
             "a declaration"
         }
         kw_clock | kw_changes | kw_events | observer_kind => "`clock`, `changes` or `events`",
         kw_silent => "`silent`",
+        kw_miss | kw_false | noise_item => "`miss P` or `false P` (a noisy reading)",
+        noise_row => "a noise row (`STATE -> STATE: PROB, ...`)",
         path | path_text => "a file name in double quotes",
         model_file => "a file kind and name (`labels \"m.lab\"`)",
         kw_without => "`without`",
@@ -444,6 +469,8 @@ pub const KEYWORDS: &[&str] = &[
     "without",
     "observer",
     "silent",
+    "noise",
+    "miss",
     "none",
     "model",
     "true",
@@ -515,8 +542,9 @@ const FORMS: &[(&str, &str)] = &[
     ("slip", "`slip P`"),
     ("start", "`start CELL` or `start C1: P, C2: P`"),
     ("region", "`region NAME = CELLS`"),
-    ("sensor", "`sensor NAME binary covers CELLS` (or `precise`)"),
-    ("drone", "`drone NAME route C1 C2 ... move P`, optionally followed by `camera north east ...`"),
+    ("noise", "`noise { STATE -> STATE: P, STATE }`: the classes entering a state may emit, one row per state"),
+    ("sensor", "`sensor NAME binary covers CELLS` (or `precise`), optionally followed by `miss P false P`"),
+    ("drone", "`drone NAME route C1 C2 ... move P`, optionally followed by `camera north east ...` and `miss P`"),
     ("variant", "`variant NAME { without NAME ... DECLARATIONS }`"),
 ];
 

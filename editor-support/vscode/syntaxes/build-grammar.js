@@ -17,7 +17,7 @@ const DECLARATION = [
   'scenario', 'states', 'actions', 'initial', 'transitions', 'label', 'observe',
   'start_state', 'stop_action', 'task', 'secret', 'objective', 'thresholds', 'threshold',
   'grid', 'walls', 'alarms', 'slip', 'start', 'region', 'sensor', 'covers', 'drone',
-  'route', 'move', 'camera', 'variant', 'without', 'observer', 'model',
+  'route', 'move', 'camera', 'variant', 'without', 'observer', 'model', 'noise', 'miss',
 ];
 // `silent` marks an observation class; `observer` takes one of OBSERVERS, which are not
 // reserved (they are keywords only right after `observer`).
@@ -94,7 +94,7 @@ function block(keyword, inner) {
   };
 }
 
-const SPECIAL = new Set([...NAMED.map(([k]) => k), 'transitions', 'observe', 'grid', 'observer']);
+const SPECIAL = new Set([...NAMED.map(([k]) => k), 'transitions', 'noise', 'observe', 'grid', 'observer']);
 
 const grammar = {
   $schema: 'https://raw.githubusercontent.com/martinring/tmlanguage/master/tmlanguage.json',
@@ -138,15 +138,15 @@ const grammar = {
       patterns: NAMED.map(([keyword, kind]) => namedDeclaration(keyword, kind)),
     },
     transitions: {
-      patterns: [
-        block('transitions', [
+      patterns: ['transitions', 'noise'].map((keyword) =>
+        block(keyword, [
           { include: '#comments' },
-          { comment: 'the arrow of a transition', name: 'keyword.operator.arrow.opq', match: '->' },
+          { comment: 'the arrow of a transition or noise row', name: 'keyword.operator.arrow.opq', match: '->' },
           { include: '#numbers' },
           { include: '#punctuation' },
           { include: '#identifiers' },
         ]),
-      ],
+      ),
     },
     observe: {
       patterns: [
