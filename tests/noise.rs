@@ -59,11 +59,18 @@ fn with_noise(src: &str, clause: impl Fn(Option<SensorKind>) -> String) -> Strin
         }
     }
     let mut states: Vec<String> = Vec::new();
+    let mut classes: Vec<Vec<String>> = Vec::new();
     for d in decls {
         match &d.kind {
-            DeclKind::Sensor { kind, .. } => inserts.push((d.span.end, format!(" {}", clause(Some(*kind))))),
-            DeclKind::Drone { .. } => inserts.push((d.span.end, format!(" {}", clause(None)))),
+            // A declaration that is noisy already keeps its noise.
+            DeclKind::Sensor { kind, noise, .. } if noise.is_empty() => {
+                inserts.push((d.span.end, format!(" {}", clause(Some(*kind)))))
+            }
+            DeclKind::Drone { noise, .. } if noise.is_empty() => inserts.push((d.span.end, format!(" {}", clause(None)))),
             DeclKind::States(ids) => states.extend(ids.iter().map(|i| i.name.clone())),
+            DeclKind::Observe(cs) => {
+                classes.extend(cs.iter().map(|c| c.states.iter().map(|i| i.name.clone()).collect()))
+            }
             DeclKind::Model { .. } => return src.to_string(),
             _ => {}
         }
@@ -73,11 +80,14 @@ fn with_noise(src: &str, clause: impl Fn(Option<SensorKind>) -> String) -> Strin
     for (at, text) in inserts {
         out.insert_str(at, &text);
     }
-    if states.len() > 1 {
+    if !states.is_empty() {
+        // Each state keeps its class surely; another class gets probability 0.
         let rows: Vec<String> = states
             .iter()
-            .enumerate()
-            .map(|(i, s)| format!("  {s} -> {s}, {}: 0", states[(i + 1) % states.len()]))
+            .map(|s| match classes.iter().find(|c| !c.contains(s)) {
+                Some(other) => format!("  {s} -> {s}, {}: 0", other[0]),
+                None => format!("  {s} -> {s}"),
+            })
             .collect();
         out.push_str(&format!("\nnoise {{\n{}\n}}\n", rows.join("\n")));
     }
@@ -114,7 +124,7 @@ fn noise_zero_is_the_noiseless_scenario_exactly() {
             let label = format!("{} {variant:?}", path.display());
             let (a, _) = build(&src, variant).unwrap_or_else(|d| panic!("{label}: {:?}", d[0].message));
             let (b, _) = build(&zero, variant).unwrap_or_else(|d| panic!("{label} with noise 0: {:?}", d[0].message));
-            assert!(!b.mdp.noisy, "{label}: noise 0 is no noise");
+            assert_eq!(a.mdp.noisy, b.mdp.noisy, "{label}: noise 0 is no noise");
             assert_eq!(sizes(&a), sizes(&b), "{label}");
             assert_eq!(a.mdp.succ_prob, b.mdp.succ_prob, "{label}");
             assert_eq!(a.mdp.succ_obs, b.mdp.succ_obs, "{label}");
@@ -750,7 +760,7 @@ fn the_noise_declarations_are_checked() {
     assert!(codes("sensor s binary covers 1 miss 1/10\nsensor t precise covers 0 miss 0.05\n").is_empty());
     // All at once: the range, the blind camera and the false alarm of a precise sensor.
     assert_eq!(
-        codes("sensor s binary covers 1 miss -0.5\nsensor t precise covers 0 false 0.1\ndrone d route 1 move 1 miss 1\n")
+        codes("sensor s binary covers 1 miss 2\nsensor t precise covers 0 false 0.1\ndrone d route 1 move 1 miss 1\n")
             .len(),
         3
     );
