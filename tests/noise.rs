@@ -66,7 +66,9 @@ fn with_noise(src: &str, clause: impl Fn(Option<SensorKind>) -> String) -> Strin
             DeclKind::Sensor { kind, noise, .. } if noise.is_empty() => {
                 inserts.push((d.span.end, format!(" {}", clause(Some(*kind)))))
             }
-            DeclKind::Drone { noise, .. } if noise.is_empty() => inserts.push((d.span.end, format!(" {}", clause(None)))),
+            DeclKind::Drone { noise, .. } if noise.is_empty() => {
+                inserts.push((d.span.end, format!(" {}", clause(None))))
+            }
             DeclKind::States(ids) => states.extend(ids.iter().map(|i| i.name.clone())),
             DeclKind::Observe(cs) => {
                 classes.extend(cs.iter().map(|c| c.states.iter().map(|i| i.name.clone()).collect()))
@@ -243,7 +245,9 @@ fn more_noise_never_lowers_the_best_opacity() {
         let mut rungs: Vec<(Vec<f64>, Vec<f64>, f64)> = vec![(vec![0.0; k], vec![0.0; k], 0.0)];
         for _ in 0..3 {
             let (m, f, c) = rungs.last().unwrap().clone();
-            let up = |x: f64, rng: &mut Rng| if rng.below(2) == 0 { x } else { (x + 0.1 * (1 + rng.below(3)) as f64).min(0.9) };
+            let up = |x: f64, rng: &mut Rng| {
+                if rng.below(2) == 0 { x } else { (x + 0.1 * (1 + rng.below(3)) as f64).min(0.9) }
+            };
             let m: Vec<f64> = m.iter().map(|&x| up(x, &mut rng)).collect();
             let f: Vec<f64> = f.iter().map(|&x| up(x, &mut rng)).collect();
             let c = up(c, &mut rng);
@@ -369,6 +373,11 @@ fn step_estimate(
     out
 }
 
+/// An observer's estimate: `(MDP state, secret DFA state)` pairs, sorted.
+type Estimate = Vec<(u32, u32)>;
+/// A policy: per product state, its choices with their probabilities.
+type Dist = Vec<Vec<(u32, f64)>>;
+
 /// `PH` of the policy `dist` by a forward sweep over runs merged by (product state,
 /// observer's estimate): every move is drawn from the MDP's dynamics (the successor
 /// probabilities summed per target) and the noise model given by `emit`, symbol by symbol;
@@ -388,12 +397,8 @@ fn sweep(
     let emits = |t: u32, o: Option<u32>| emit(t).iter().any(|&(x, q)| x == o && q > 0.0);
     // The start move: `⋊`, then every initial state entered.
     let qo = b.opaque.dfa.next(b.product.states[0].opaque, b.opaque.start_letter());
-    let init: Vec<(u32, u32)> = b
-        .mdp
-        .initial
-        .iter()
-        .map(|&(s, _)| (s, b.secret.dfa.next(b.secret.dfa.initial, sl[s as usize])))
-        .collect();
+    let init: Vec<(u32, u32)> =
+        b.mdp.initial.iter().map(|&(s, _)| (s, b.secret.dfa.next(b.secret.dfa.initial, sl[s as usize]))).collect();
     let mut init = init;
     init.sort_unstable();
     init.dedup();
@@ -418,7 +423,7 @@ fn sweep(
         *front.entry((index[&v], init_set.clone())).or_default() += pr;
     }
     let mut ph = 0.0;
-    let mut cache: HashMap<(Vec<(u32, u32)>, Option<u32>), Vec<(u32, u32)>> = HashMap::new();
+    let mut cache: HashMap<(Estimate, Option<u32>), Estimate> = HashMap::new();
     for _ in 0..steps {
         let mut next: HashMap<(u32, Vec<(u32, u32)>), f64> = HashMap::new();
         let mut keys: Vec<_> = front.into_iter().collect();
@@ -479,7 +484,7 @@ fn sweep(
 }
 
 /// The LP's optimum policy and the uniform policy, with their exact `PH`.
-fn policies(src: &str, b: &Built) -> Vec<(Vec<Vec<(u32, f64)>>, f64, &'static str)> {
+fn policies(src: &str, b: &Built) -> Vec<(Dist, f64, &'static str)> {
     let opts = Options { objective: Some(Objective::Opacity), thresholds: Some(vec![0.0]), ..Options::default() };
     let (c, _) = compile(src, &opts).unwrap_or_else(|d| panic!("{:?}\n{src}", d[0].message));
     let n = b.product.n_states();
@@ -597,7 +602,8 @@ fn random_explicit(rng: &mut Rng, layers: usize) -> RandomExplicit {
                 t.dedup();
                 let w: Vec<u64> = t.iter().map(|_| 1 + rng.below(3) as u64).collect();
                 let total: u64 = w.iter().sum();
-                let succ: Vec<String> = t.iter().zip(&w).map(|(&t, w)| format!("{}: {w}/{total}", name(t, k + 1))).collect();
+                let succ: Vec<String> =
+                    t.iter().zip(&w).map(|(&t, w)| format!("{}: {w}/{total}", name(t, k + 1))).collect();
                 src += &format!("  {} {a} -> {}\n", name(i, k), succ.join(", "));
             }
         }
@@ -611,9 +617,8 @@ fn random_explicit(rng: &mut Rng, layers: usize) -> RandomExplicit {
         }
         out
     };
-    let classes: Vec<String> = (0..n_classes)
-        .map(|c| format!("{}{}", if silent[c] { "silent " } else { "" }, members(c).join(" ")))
-        .collect();
+    let classes: Vec<String> =
+        (0..n_classes).map(|c| format!("{}{}", if silent[c] { "silent " } else { "" }, members(c).join(" "))).collect();
     src += &format!("observe {{ {} }}\n", classes.join(" | "));
     // Noise: some base states may be taken for other classes.
     let mut emit: Vec<Vec<(usize, f64)>> = (0..m).map(|i| vec![(class_of[i], 1.0)]).collect();
@@ -773,7 +778,8 @@ fn the_noise_declarations_are_checked() {
     assert!(codes("sensor s binary covers 1 miss 0\nobserver changes\n").is_empty());
     // Explicit scenarios: a distribution over classes.
     let explicit = "scenario e\nstates a b c\nactions go\ninitial a\ntransitions {\n  a go -> b: 0.5, c\n}\nobserve { a | b | c }\ntask F b\nsecret F c\n";
-    let ecodes = |extra: &str| -> Vec<Code> { diagnostics(&format!("{explicit}{extra}")).iter().map(|d| d.code).collect() };
+    let ecodes =
+        |extra: &str| -> Vec<Code> { diagnostics(&format!("{explicit}{extra}")).iter().map(|d| d.code).collect() };
     assert!(ecodes("noise { b -> c: 0.2, b }\n").is_empty());
     assert_eq!(ecodes("noise { b -> c: 0.2, b: 0.7 }\n"), [Code::ProbabilitySum]);
     assert_eq!(ecodes("noise { b -> c: 0.2, b\n b -> c }\n"), [Code::Noise]);

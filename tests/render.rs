@@ -8,6 +8,7 @@ use std::path::Path;
 
 const POWER_PLANT: &str = include_str!("../examples/power_plant.opq");
 const TRANSPARENCY: &str = include_str!("../examples/power_plant_transparency.opq");
+const NOISY: &str = include_str!("../examples/power_plant_noisy.opq");
 
 fn draw(src: &str, threshold: Option<&str>, out: &str) -> Output {
     let t: Option<GivenThreshold> = threshold.map(|t| t.parse().unwrap());
@@ -106,7 +107,11 @@ fn power_plant_png_has_the_wall_and_the_start_where_they_are() {
 
 #[test]
 fn docs_pictures_are_what_render_draws() {
-    for (src, file) in [(POWER_PLANT, "power_plant.svg"), (TRANSPARENCY, "power_plant_transparency.svg")] {
+    for (src, file) in [
+        (POWER_PLANT, "power_plant.svg"),
+        (TRANSPARENCY, "power_plant_transparency.svg"),
+        (NOISY, "power_plant_noisy.svg"),
+    ] {
         let want = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs").join(file)).unwrap();
         assert!(
             svg(src, Some("0.8")) == want,

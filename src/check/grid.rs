@@ -556,7 +556,9 @@ pub(super) fn check(decls: &[Decl], cx: &mut Cx) -> Option<GridSpec> {
         for &sp in &noisy[..MAX_NOISY] {
             d = d.also(sp, "noisy");
         }
-        cx.push(d.help(format!("each noisy reading doubles the symbols a move may emit; make at most {MAX_NOISY} of them noisy")));
+        cx.push(d.help(format!(
+            "each noisy reading doubles the symbols a move may emit; make at most {MAX_NOISY} of them noisy"
+        )));
         ok = false;
     }
     let start_dist = start_dist?;
@@ -620,9 +622,13 @@ pub(super) fn redundant_observers(decls: &[Decl], g: &GridSpec, cx: &mut Cx) {
         let Some(sp) = span_of(&dr.name) else { continue };
         // Drones that move at random move independently; only deterministic ones coincide.
         let deterministic = (dr.move_prob == 0.0 || dr.move_prob == 1.0) && dr.miss == 0.0;
-        let same = g.drones[..i]
-            .iter()
-            .find(|o| deterministic && o.miss == 0.0 && o.route == dr.route && o.move_prob == dr.move_prob && o.camera == dr.camera);
+        let same = g.drones[..i].iter().find(|o| {
+            deterministic
+                && o.miss == 0.0
+                && o.route == dr.route
+                && o.move_prob == dr.move_prob
+                && o.camera == dr.camera
+        });
         if let Some(o) = same {
             let mut d = Diagnostic::warning(
                 Code::UnusedSensor,

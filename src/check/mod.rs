@@ -260,9 +260,12 @@ pub(crate) fn noise_clauses(cx: &mut Cx, items: &[NoiseItem], owner: &str, binar
                 "a noise probability is a number from 0 up to (not including) 1, such as `0.05` or `1/20`"
             };
             cx.push(
-                Diagnostic::error(Code::ProbabilityRange, format!("{what} probability {} is outside [0, 1)", fmt_num(v)))
-                    .at(it.prob.span, "not a noise probability")
-                    .help(help),
+                Diagnostic::error(
+                    Code::ProbabilityRange,
+                    format!("{what} probability {} is outside [0, 1)", fmt_num(v)),
+                )
+                .at(it.prob.span, "not a noise probability")
+                .help(help),
             );
         } else if v == 1.0 {
             cx.push(
@@ -307,7 +310,9 @@ fn noise_with_changes(decls: &[Decl], observer_decl: Option<&Decl>, cx: &mut Cx)
             }
             DeclKind::Noise(rows) => {
                 let mistaken = |r: &&NoiseRow| {
-                    r.classes.iter().any(|w| w.item.name != r.state.name && w.prob.as_ref().is_none_or(|p| p.value > 0.0))
+                    r.classes
+                        .iter()
+                        .any(|w| w.item.name != r.state.name && w.prob.as_ref().is_none_or(|p| p.value > 0.0))
                 };
                 match rows.iter().find(mistaken) {
                     Some(r) => r.span,

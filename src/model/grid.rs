@@ -324,7 +324,8 @@ fn draws(g: &GridSpec, truth: &[u32], out: &mut Vec<(Vec<u32>, f64)>) {
         } else {
             (0.0, 0.0) // a drone's position is never noisy
         };
-        let alt: [(u32, f64); 2] = if v != 0 { [(v, 1.0 - miss), (0, miss)] } else { [(0, 1.0 - false_alarm), (1, false_alarm)] };
+        let alt: [(u32, f64); 2] =
+            if v != 0 { [(v, 1.0 - miss), (0, miss)] } else { [(0, 1.0 - false_alarm), (1, false_alarm)] };
         let n = out.len();
         if alt[1].1 > 0.0 {
             for j in 0..n {
@@ -360,7 +361,13 @@ mod tests {
             slip: 0.6,
             start: vec![(0, 1.0)],
             regions: vec![],
-            sensors: vec![Sensor { name: "s".into(), kind: SensorKind::Binary, cover: vec![1], miss: 0.0, false_alarm: 0.0 }],
+            sensors: vec![Sensor {
+                name: "s".into(),
+                kind: SensorKind::Binary,
+                cover: vec![1],
+                miss: 0.0,
+                false_alarm: 0.0,
+            }],
             drones: vec![],
         }
     }

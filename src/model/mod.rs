@@ -160,7 +160,11 @@ pub fn noise_notes(model: &ModelSpec) -> Vec<String> {
                 }
                 format!("{}: {}", s.name, parts.join(", "))
             });
-            let drones = g.drones.iter().filter(|d| d.miss > 0.0).map(|d| format!("{} camera: miss {}", d.name, fmt_num(d.miss)));
+            let drones = g
+                .drones
+                .iter()
+                .filter(|d| d.miss > 0.0)
+                .map(|d| format!("{} camera: miss {}", d.name, fmt_num(d.miss)));
             sensors.chain(drones).collect()
         }
         ModelSpec::Explicit(e) => e

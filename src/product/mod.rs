@@ -160,7 +160,8 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
 /// successors of the choice being built (from `first` on) are merged by target, their
 /// probabilities added up (semantics.md §3c), in increasing target order.
 fn merge_targets(p: &mut ProductMdp, first: usize) {
-    let mut pairs: Vec<(u32, f64)> = p.succ_target[first..].iter().copied().zip(p.succ_prob[first..].iter().copied()).collect();
+    let mut pairs: Vec<(u32, f64)> =
+        p.succ_target[first..].iter().copied().zip(p.succ_prob[first..].iter().copied()).collect();
     pairs.sort_by_key(|x| x.0);
     p.succ_target.truncate(first);
     p.succ_prob.truncate(first);

@@ -591,7 +591,10 @@ pub fn explicit_dot(
     let mut o = String::new();
     let _ = writeln!(o, "digraph {} {{", q(name));
     // Noisy states (semantics.md §3c) are listed under the title.
-    let title = std::iter::once(title).chain(mdp.noise_notes.iter().map(|l| format!("noise {l}"))).collect::<Vec<_>>().join("\n");
+    let title = std::iter::once(title)
+        .chain(mdp.noise_notes.iter().map(|l| format!("noise {l}")))
+        .collect::<Vec<_>>()
+        .join("\n");
     let _ = writeln!(o, "  label={}; labelloc=t; fontname=\"Helvetica\";", q(&title));
     let _ = writeln!(o, "  node [shape=circle fontname=\"Helvetica\"]; edge [fontname=\"Helvetica\" fontsize=10];");
     let _ = writeln!(o, "  {} [shape=point width=0.15 label=\"\"];", q(start_name));

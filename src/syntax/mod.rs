@@ -403,9 +403,8 @@ fn describe(rule: Rule) -> Option<&'static str> {
         kw_scenario => "`scenario NAME` (every file starts with it)",
         kw_states | kw_actions | kw_initial | kw_transitions | kw_label | kw_observe | kw_start_state
         | kw_stop_action | kw_task | kw_secret | kw_objective | kw_thresholds | kw_threshold | kw_grid | kw_walls
-        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_observer | kw_model | kw_noise => {
-            "a declaration"
-        }
+        | kw_alarms | kw_slip | kw_start | kw_region | kw_sensor | kw_drone | kw_variant | kw_observer | kw_model
+        | kw_noise => "a declaration",
         kw_clock | kw_changes | kw_events | observer_kind => "`clock`, `changes` or `events`",
         kw_silent => "`silent`",
         kw_miss | kw_false | noise_item => "`miss P` or `false P` (a noisy reading)",
