@@ -137,6 +137,26 @@ codes! {
         "A picture could not be made. The output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
 }
 
+impl Code {
+    /// What `opq explain CODE` prints: the code, then its explanation filled to
+    /// [`crate::wrap::WIDTH`] columns.
+    pub fn page(self) -> String {
+        format!("{}\n\n{}", self.as_str(), crate::wrap::words(self.explain(), "", ""))
+    }
+
+    /// What `opq explain` prints: each code with the first sentence of its explanation,
+    /// a longer sentence going on under the first.
+    pub fn list() -> String {
+        let w = Code::ALL.iter().map(|c| c.as_str().len()).max().unwrap_or(0) + 1;
+        let mut s = String::new();
+        for c in Code::ALL {
+            let first = c.explain().split(". ").next().unwrap_or("");
+            s.push_str(&crate::wrap::words(first, &format!("{:<w$}", c.as_str()), &" ".repeat(w)));
+        }
+        s
+    }
+}
+
 impl fmt::Display for Code {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())

@@ -6,7 +6,7 @@
 //! [`cli`], [`report`], [`export`], [`import`] (over [`input`]), [`formatter`], [`lsp`]
 //! and [`sim`] sit on top. Each stage has its own data type and one entry function. Shared by the
 //! stages: [`sparse`] (sparse LU and Markov-chain solves), [`limit`], [`output`],
-//! [`rng`], [`hash`], [`parallel`] and [`diag`].
+//! [`rng`], [`hash`], [`parallel`], [`wrap`] and [`diag`].
 
 pub mod automata;
 pub mod check;
@@ -34,3 +34,4 @@ pub mod rng;
 pub mod sim;
 pub mod sparse;
 pub mod syntax;
+pub mod wrap;

@@ -95,3 +95,71 @@ fn svg_of_the_curve_is_xml_with_curve_and_marks() {
     let labels: Vec<&str> = marks.children().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).collect();
     assert!(labels.contains(&"ε=0.95: 0.125000") && labels.contains(&"0.95"), "{labels:?}");
 }
+
+/// A label's box from its anchor and the layout's width estimate.
+fn label_box(n: &roxmltree::Node) -> [f64; 4] {
+    let num = |a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
+    let (x, y, size) = (num("x"), num("y"), num("font-size"));
+    let w = opq::report::svg::text_width(n.text().unwrap_or(""), size, false);
+    assert_eq!(n.attribute("text-anchor"), Some("middle"));
+    [x - w / 2.0, y - 0.8 * size, x + w / 2.0, y + 0.25 * size]
+}
+
+#[test]
+fn threshold_labels_sit_above_their_lines_and_markers_stay_apart() {
+    let src = include_str!("../examples/power_plant.opq");
+    let (curve, _) = compute(src, None, None).expect("the power plant's curve");
+    let svg = opq::report::frontier::svg(&curve);
+    let doc = roxmltree::Document::parse(&svg).expect("well-formed XML");
+    let of = |class: &str| doc.descendants().filter(|n| n.attribute("class") == Some(class)).collect::<Vec<_>>();
+    let (lines, labels) = (of("threshold"), of("threshold-label"));
+    assert_eq!(lines.len(), curve.thresholds.len());
+    assert_eq!(labels.len(), lines.len());
+    let top: f64 = lines[0].attribute("y1").unwrap().parse().unwrap();
+    for (l, t) in lines.iter().zip(&labels) {
+        // Centred on its own line, above the plot.
+        assert_eq!(l.attribute("x1"), t.attribute("x"), "{:?}", t.text());
+        assert!(label_box(t)[3] <= top, "{:?} reaches into the plot", t.text());
+    }
+    for (i, a) in labels.iter().enumerate() {
+        for b in &labels[i + 1..] {
+            let (p, q) = (label_box(a), label_box(b));
+            let meet = p[0] < q[2] && q[0] < p[2] && p[1] < q[3] && q[1] < p[3];
+            assert!(!meet, "labels {:?} and {:?} overlap", a.text(), b.text());
+        }
+    }
+    // No two markers overlap; a marker holding several breakpoints says how many, and
+    // every breakpoint is near its marker.
+    let g = doc.descendants().find(|n| n.attribute("id") == Some("breakpoints")).expect("breakpoints");
+    let marks: Vec<(f64, f64, f64)> = g
+        .children()
+        .filter(|n| n.has_tag_name("circle"))
+        .map(|n| {
+            let v = |a: &str| n.attribute(a).unwrap().parse::<f64>().unwrap();
+            (v("cx"), v("cy"), v("r"))
+        })
+        .collect();
+    assert!(marks.len() >= 5, "{marks:?}");
+    for (i, a) in marks.iter().enumerate() {
+        for b in &marks[i + 1..] {
+            assert!((b.0 - a.0).hypot(b.1 - a.1) >= a.2 + b.2, "breakpoint markers overlap: {a:?} {b:?}");
+        }
+    }
+    // The power plant's 17 breakpoints between task probabilities 0.548 and 0.562 share
+    // markers, and the subtitle says how many there are.
+    assert!(marks.len() + 10 <= curve.breakpoints.len(), "{} markers", marks.len());
+    let count = doc.descendants().find(|n| n.attribute("id") == Some("breakpoint-count")).expect("the count");
+    assert_eq!(
+        count.text(),
+        Some(
+            format!("{} breakpoints, close ones under one marker; `opq frontier` lists them", curve.breakpoints.len())
+                .as_str()
+        )
+    );
+    let (x0, pw) = (70.0, 546.0);
+    for p in &curve.breakpoints {
+        let (px, py) = (x0 + p.task_probability * pw, top + (1.0 - p.value) * 336.0);
+        let near = marks.iter().map(|m| (m.0 - px).hypot(m.1 - py)).fold(f64::INFINITY, f64::min);
+        assert!(near < opq::report::frontier::MARKER_REACH + 0.1, "breakpoint {p:?} is {near} from a marker");
+    }
+}

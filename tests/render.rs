@@ -3,7 +3,7 @@
 //! in `docs/` are exactly what `opq render` draws (snapshots).
 
 use opq::report::compile::GivenThreshold;
-use opq::report::render::{self, CELL, ORIGIN, Output, START_COLOUR, WALL};
+use opq::report::render::{self, CELL, ORIGIN, Output, START_COLOUR, START_RADIUS, WALL};
 use std::path::Path;
 
 const POWER_PLANT: &str = include_str!("../examples/power_plant.opq");
@@ -98,7 +98,7 @@ fn power_plant_png_has_the_wall_and_the_start_where_they_are() {
     assert!(close(pixel(&png, x, y), hex(WALL)), "{:?}", pixel(&png, x, y));
     // The start, cell 30 (row 5, column 0): its ring, down and left of the centre.
     let (cx, cy) = (ORIGIN.0 + 0.5 * CELL, ORIGIN.1 + 5.5 * CELL);
-    let r = 0.3 * CELL / 2f64.sqrt();
+    let r = START_RADIUS / 2f64.sqrt();
     assert!(close(pixel(&png, cx - r, cy + r), hex(START_COLOUR)), "{:?}", pixel(&png, cx - r, cy + r));
     // An open cell far from everything drawn is not the wall's colour.
     assert!(!close(pixel(&png, ORIGIN.0 + 1.5 * CELL, ORIGIN.1 + 3.2 * CELL), hex(WALL)));
@@ -135,4 +135,224 @@ fn unknown_picture_format_is_a_coded_error() {
     let t: GivenThreshold = "0.8".parse().unwrap();
     let e = render::command(POWER_PLANT, Some(&t), None, None, Path::new("plan.jpg")).err().unwrap();
     assert_eq!(e[0].code, opq::diag::Code::Render);
+}
+
+/// A small grid with a region of a long name and a drone whose camera looks onto a wall
+/// (cell 5, north of the route's 9).
+const DEPOT: &str = "scenario depot_test
+grid 4 x 3
+walls 5
+slip 0.8
+start 8
+region depot = 3
+region hide = 1
+sensor s binary covers 10 11
+drone d route 9 10 move 0.5 camera north
+task F depot
+secret F hide
+objective opacity
+thresholds 0.5
+";
+
+/// An axis-aligned box: left, top, right, bottom.
+type Box4 = [f64; 4];
+
+fn meets(a: &Box4, b: &Box4) -> bool {
+    a[0] < b[2] && b[0] < a[2] && a[1] < b[3] && b[1] < a[3]
+}
+
+fn f(n: &roxmltree::Node, attr: &str) -> f64 {
+    n.attribute(attr).unwrap_or_else(|| panic!("no {attr} on {n:?}")).parse().unwrap()
+}
+
+/// A text element's box, from its anchor, font size and the layout's width estimate
+/// (ascent 0.8 em above the baseline, descent 0.25 em below).
+fn text_box(n: &roxmltree::Node) -> Box4 {
+    let (x, y, size) = (f(n, "x"), f(n, "y"), f(n, "font-size"));
+    let bold = n.attribute("font-weight") == Some("bold");
+    let w = opq::report::svg::text_width(n.text().unwrap_or(""), size, bold);
+    let x0 = match n.attribute("text-anchor") {
+        Some("end") => x - w,
+        Some("middle") => x - w / 2.0,
+        _ => x,
+    };
+    [x0, y - 0.8 * size, x0 + w, y + 0.25 * size]
+}
+
+/// The box of a drawn mark: a line with its stroke, a polygon's points, a rectangle, a
+/// circle or ellipse with its stroke.
+fn mark_box(n: &roxmltree::Node) -> Box4 {
+    let stroke = n.attribute("stroke-width").and_then(|w| w.parse::<f64>().ok()).unwrap_or(0.0) / 2.0;
+    match n.tag_name().name() {
+        "line" => {
+            // Butt ends: the stroke widens the line across it, not along it.
+            let (x1, y1, x2, y2) = (f(n, "x1"), f(n, "y1"), f(n, "x2"), f(n, "y2"));
+            let len = (x2 - x1).hypot(y2 - y1).max(1e-9);
+            let (ex, ey) = (stroke * ((y2 - y1) / len).abs(), stroke * ((x2 - x1) / len).abs());
+            [x1.min(x2) - ex, y1.min(y2) - ey, x1.max(x2) + ex, y1.max(y2) + ey]
+        }
+        "polygon" | "polyline" => {
+            let pts: Vec<(f64, f64)> = n
+                .attribute("points")
+                .unwrap()
+                .split(' ')
+                .map(|p| {
+                    let (a, b) = p.split_once(',').unwrap();
+                    (a.parse().unwrap(), b.parse().unwrap())
+                })
+                .collect();
+            let xs = pts.iter().map(|p| p.0);
+            let ys = pts.iter().map(|p| p.1);
+            [
+                xs.clone().fold(f64::INFINITY, f64::min),
+                ys.clone().fold(f64::INFINITY, f64::min),
+                xs.fold(f64::NEG_INFINITY, f64::max),
+                ys.fold(f64::NEG_INFINITY, f64::max),
+            ]
+        }
+        "rect" => {
+            let (x, y) = (f(n, "x"), f(n, "y"));
+            [x - stroke, y - stroke, x + f(n, "width") + stroke, y + f(n, "height") + stroke]
+        }
+        "circle" => {
+            let r = f(n, "r") + stroke;
+            [f(n, "cx") - r, f(n, "cy") - r, f(n, "cx") + r, f(n, "cy") + r]
+        }
+        "ellipse" => {
+            let (rx, ry) = (f(n, "rx") + stroke, f(n, "ry") + stroke);
+            [f(n, "cx") - rx, f(n, "cy") - ry, f(n, "cx") + rx, f(n, "cy") + ry]
+        }
+        t => panic!("no box for <{t}>"),
+    }
+}
+
+/// The stroke width a start ring is drawn with (its group's).
+fn start_stroke(doc: &roxmltree::Document) -> f64 {
+    group(doc, "start").attribute("stroke-width").unwrap().parse().unwrap()
+}
+
+/// In the grid, no text overlaps another text or any mark of the plan (arrow, stop,
+/// eye, start ring), and no arrow overlaps the start ring.
+fn nothing_overlaps(s: &str, what: &str) {
+    let doc = roxmltree::Document::parse(s).expect("well-formed XML");
+    let texts: Vec<(Box4, String)> = ["labels", "policy"]
+        .iter()
+        .flat_map(|g| group(&doc, g).children().filter(|n| n.has_tag_name("text")).collect::<Vec<_>>())
+        .map(|n| (text_box(&n), n.text().unwrap_or("").to_string()))
+        .collect();
+    let policy = group(&doc, "policy");
+    let mut marks: Vec<(Box4, String)> = policy
+        .descendants()
+        .filter(|n| n.is_element() && !n.has_tag_name("text") && !n.has_tag_name("g") && n != &policy)
+        .map(|n| (mark_box(&n), format!("{} {:?}", n.tag_name().name(), n.attribute("class"))))
+        .collect();
+    let sw = start_stroke(&doc) / 2.0;
+    let rings: Vec<Box4> = group(&doc, "start")
+        .children()
+        .filter(|n| n.has_tag_name("circle"))
+        .map(|n| {
+            let r = f(&n, "r") + sw;
+            [f(&n, "cx") - r, f(&n, "cy") - r, f(&n, "cx") + r, f(&n, "cy") + r]
+        })
+        .collect();
+    assert!(!rings.is_empty() && marks.len() > 10 && texts.len() > 10, "{what}: nothing to check");
+    for (i, (a, ta)) in texts.iter().enumerate() {
+        for (b, tb) in &texts[i + 1..] {
+            assert!(!meets(a, b), "{what}: texts `{ta}` {a:?} and `{tb}` {b:?} overlap");
+        }
+        for (b, m) in &marks {
+            assert!(!meets(a, b), "{what}: text `{ta}` {a:?} overlaps {m} {b:?}");
+        }
+        for r in &rings {
+            assert!(!meets(a, r), "{what}: text `{ta}` {a:?} overlaps the start ring {r:?}");
+        }
+    }
+    marks.retain(|(_, m)| m.contains("arrow"));
+    for (b, m) in &marks {
+        for r in &rings {
+            assert!(!meets(b, r), "{what}: {m} {b:?} overlaps the start ring {r:?}");
+        }
+    }
+}
+
+#[test]
+fn no_text_overlaps_an_arrow_a_ring_or_another_text() {
+    for t in ["0.4", "0.6", "0.8", "0.95"] {
+        nothing_overlaps(&svg(POWER_PLANT, Some(t)), &format!("power plant at {t}"));
+        nothing_overlaps(&svg(TRANSPARENCY, Some(t)), &format!("transparency at {t}"));
+    }
+    nothing_overlaps(&svg(DEPOT, Some("0.5")), "depot");
+}
+
+#[test]
+fn the_legend_samples_keep_clear_of_the_legend_texts() {
+    for (src, t) in [(DEPOT, Some("0.5")), (DEPOT, None), (POWER_PLANT, Some("0.8"))] {
+        let s = svg(src, t);
+        let doc = roxmltree::Document::parse(&s).expect("well-formed XML");
+        let legend = group(&doc, "legend");
+        let texts: Vec<Box4> =
+            legend.children().filter(|n| n.attribute("class") == Some("legend-text")).map(|n| text_box(&n)).collect();
+        let samples: Vec<(Box4, String)> = legend
+            .descendants()
+            .filter(|n| n.is_element() && n != &legend && n.attribute("class") != Some("legend-text"))
+            .filter(|n| !n.has_tag_name("g"))
+            .map(|n| {
+                let b = if n.has_tag_name("text") { text_box(&n) } else { mark_box(&n) };
+                (b, format!("{} {:?}", n.tag_name().name(), n.text()))
+            })
+            .collect();
+        assert!(texts.len() >= 5 && samples.len() >= texts.len());
+        for (b, what) in &samples {
+            for t in &texts {
+                assert!(!meets(b, t), "legend sample {what} {b:?} overlaps a legend text {t:?}");
+            }
+        }
+        // The picture is wide enough for the legend.
+        let width: f64 = doc.root_element().attribute("width").unwrap().parse().unwrap();
+        assert!(texts.iter().all(|t| t[2] <= width), "the legend runs off the picture");
+    }
+    let s = svg(DEPOT, Some("0.5"));
+    assert!(s.contains(r#"class="legend-sample">depot</text>"#), "the sample is the region's name as cells show it");
+}
+
+#[test]
+fn walls_have_one_colour_even_under_a_drone_camera() {
+    for (src, what) in [(DEPOT, "depot"), (POWER_PLANT, "power plant"), (TRANSPARENCY, "transparency")] {
+        for t in [None, Some("0.5")] {
+            let s = svg(src, t);
+            let doc = roxmltree::Document::parse(&s).expect("well-formed XML");
+            let walls: Vec<Box4> =
+                doc.descendants().filter(|n| n.attribute("class") == Some("wall")).map(|n| mark_box(&n)).collect();
+            assert!(!walls.is_empty());
+            assert!(
+                doc.descendants()
+                    .filter(|n| n.attribute("class") == Some("wall"))
+                    .all(|n| n.attribute("fill") == Some(WALL)),
+                "{what}: a wall of another colour"
+            );
+            // Nothing filled is painted over a wall (texts, the cell number, aside).
+            let first_wall = doc.descendants().position(|n| n.attribute("class") == Some("wall")).unwrap();
+            for n in doc.descendants().skip(first_wall).filter(|n| n.has_tag_name("rect")) {
+                if n.attribute("class") == Some("wall") {
+                    continue;
+                }
+                let fill = n.ancestors().find_map(|a| a.attribute("fill")).unwrap_or("black");
+                if fill == "none" || fill.starts_with("url(") {
+                    continue;
+                }
+                let inner = |b: &Box4| [b[0] + 1.0, b[1] + 1.0, b[2] - 1.0, b[3] - 1.0];
+                let b = mark_box(&n);
+                assert!(
+                    walls.iter().all(|w| !meets(&inner(w), &b)),
+                    "{what}: a rect filled {fill} ({:?}) lies over a wall",
+                    n.attribute("class")
+                );
+            }
+        }
+    }
+    // The depot grid's camera does look onto the wall: its footprint is shaded around it.
+    let s = svg(DEPOT, None);
+    let doc = roxmltree::Document::parse(&s).unwrap();
+    let d = group(&doc, "drone-d");
+    assert_eq!(d.children().filter(|n| n.attribute("class") == Some("footprint")).count(), 3, "9, 10 and 6, not 5");
 }

@@ -13,6 +13,7 @@ use super::knowledge::{MemoryNames, letter_name};
 use crate::pipeline::Compiled;
 use crate::policy::Policy;
 use crate::product::{START, STOP, TOP};
+use crate::wrap;
 use serde::Serialize;
 use serde::ser::{SerializeMap, SerializeSeq};
 use serde_json::value::RawValue;
@@ -204,26 +205,27 @@ pub fn table(view: &View, opts: TableOptions) -> String {
     let mut s = String::new();
     let st = &c.stats;
     let _ = writeln!(s, "scenario {}: maximize {}", c.scenario, c.objective.as_str());
-    let _ = writeln!(
-        s,
-        "sizes: MDP {} states | task DFA {} | secret DFA {} | opaque DFA {} | product {} states ({} up to bisimulation) | LP {} variables x {} constraints, solver {}",
-        st.mdp_states,
-        st.task_dfa_states,
-        st.secret_dfa_states,
-        st.opaque_dfa_states,
-        st.product_states,
-        c.quotient_states,
-        st.lp_variables,
-        st.lp_constraints,
-        st.solver
-    );
+    let sizes = [
+        format!("MDP {} states", st.mdp_states),
+        format!("task DFA {}", st.task_dfa_states),
+        format!("secret DFA {}", st.secret_dfa_states),
+        format!("opaque DFA {}", st.opaque_dfa_states),
+        format!("product {} states ({} up to bisimulation)", st.product_states, c.quotient_states),
+        format!("LP {} variables x {} constraints", st.lp_variables, st.lp_constraints),
+        format!("solver {}", st.solver),
+    ];
+    wrap::fill(&mut s, sizes.iter().map(String::as_str), " | ", "sizes: ", "       ", wrap::WIDTH);
     if opts.timings {
         let t = &c.timings;
-        let _ = writeln!(
-            s,
-            "time (ms): parse {:.1} | automata {:.1} | opaque {:.1} | product {:.1} | lp {:.1} | total {:.1}",
-            t.parse, t.automata, t.opaque, t.product, t.lp, t.total
-        );
+        let times = [
+            format!("parse {:.1}", t.parse),
+            format!("automata {:.1}", t.automata),
+            format!("opaque {:.1}", t.opaque),
+            format!("product {:.1}", t.product),
+            format!("lp {:.1}", t.lp),
+            format!("total {:.1}", t.total),
+        ];
+        wrap::fill(&mut s, times.iter().map(String::as_str), " | ", "time (ms): ", "           ", wrap::WIDTH);
     }
     let _ = writeln!(s, "largest achievable task probability: {:.6}", c.max_task_probability);
     let _ = writeln!(s);
@@ -233,32 +235,136 @@ pub fn table(view: &View, opts: TableOptions) -> String {
         let _ = writeln!(s, "{:>10}  {:>16.6}  {:>16.6}", view.label(i), r.value, r.task_probability);
     }
     let names = Names::new(c);
+    let order = Order::new(c);
+    if !c.results.is_empty() {
+        s.push('\n');
+        let what = if opts.full {
+            "Each policy has one line per product state it reaches: its MDP state, task state and opaque \
+             state (what they mean follows the policy), the expected visits (occupancy) and the action \
+             probabilities."
+        } else {
+            "Each policy has one line per MDP state it reaches: the expected visits (occupancy) and the \
+             action mass, summed over the policy's memory (* the choice depends on the memory; `--policy \
+             full` shows it)."
+        };
+        s.push_str(&wrap::words(what, "", ""));
+        if let Some(example) = order.example_state(c) {
+            s.push_str(&wrap::words(&example, "", ""));
+        }
+    }
     // Where each threshold's policy lines are in `s`, for a later threshold with the
     // same policy to copy.
     let mut bodies: Vec<std::ops::Range<usize>> = Vec::with_capacity(c.results.len());
     for (i, r) in c.results.iter().enumerate() {
         let _ = writeln!(s);
-        let _ =
-            write!(s, "policy for threshold {} ({vn} {:.6}, task {:.6})", view.label(i), r.value, r.task_probability);
-        if opts.full {
-            s.push_str(":\n");
-        } else {
-            s.push_str(
-                ", by MDP state (summed over the memory; * the choice depends on the memory, `--policy full` shows it):\n",
-            );
-        }
+        let head =
+            format!("policy for threshold {} ({vn} {:.6}, task {:.6}):", view.label(i), r.value, r.task_probability);
+        s.push_str(&wrap::words(&head, "", "  "));
         let from = s.len();
         match view.same_policy_as(i) {
             Some(j) => {
                 let body = s[bodies[j].clone()].to_string();
                 s.push_str(&body);
             }
-            None if opts.full => full_policy(&mut s, view, &names, &r.policy),
-            None => compact_policy(&mut s, &names, &r.policy),
+            None if opts.full => full_policy(&mut s, view, &names, &order, &r.policy),
+            None => compact_policy(&mut s, &names, &order, &r.policy),
         }
         bodies.push(from..s.len());
     }
     s
+}
+
+/// The order the table lists MDP states in: a gridworld's by robot cell, then by each
+/// drone's cell and heading (numerically: cell 2 before cell 10); an explicit model's as
+/// declared. The start comes first.
+struct Order {
+    /// Per MDP state, its place in the listing; `None`: the model's own order.
+    rank: Option<Vec<u32>>,
+}
+
+impl Order {
+    fn new(c: &Compiled) -> Order {
+        if !matches!(c.checked.model, crate::check::ModelSpec::Grid(_)) {
+            return Order { rank: None };
+        }
+        let keys: Vec<Vec<Piece>> = c.mdp.state_names.iter().map(|n| natural_key(n)).collect();
+        let mut ids: Vec<u32> = (0..keys.len() as u32).collect();
+        ids.sort_by(|&a, &b| keys[a as usize].cmp(&keys[b as usize]).then(a.cmp(&b)));
+        let mut rank = vec![0u32; ids.len()];
+        for (i, &s) in ids.iter().enumerate() {
+            rank[s as usize] = i as u32;
+        }
+        Order { rank: Some(rank) }
+    }
+
+    /// The listing key of MDP state `s` (`TOP`, the start, first).
+    fn key(&self, s: u32) -> u64 {
+        match (&self.rank, s) {
+            (_, TOP) => 0,
+            (Some(r), s) => 1 + r[s as usize] as u64,
+            (None, s) => 1 + s as u64,
+        }
+    }
+
+    /// A sentence reading a gridworld state's name, with a state of the model as its
+    /// example; `None` for an explicit model (its names are the user's).
+    fn example_state(&self, c: &Compiled) -> Option<String> {
+        let crate::check::ModelSpec::Grid(g) = &c.checked.model else { return None };
+        // The first state listed whose drones all move (a heading to show), or the first.
+        let mut by_rank: Vec<u32> = (0..c.mdp.state_names.len() as u32).collect();
+        by_rank.sort_by_key(|&s| self.key(s));
+        let name = by_rank
+            .iter()
+            .map(|&s| c.mdp.state_names[s as usize].as_str())
+            .find(|n| n.split(' ').skip(1).all(|d| d.contains('>')))
+            .or_else(|| c.mdp.state_names.first().map(String::as_str))?;
+        let mut parts = name.split(' ');
+        let cell = parts.next()?;
+        let (num, rc) = cell.split_once('(')?;
+        let (r, col) = rc.trim_end_matches(')').split_once(',')?;
+        let mut out = format!("A state `{name}` is the robot in cell {num} (row {r}, column {col})");
+        let drones: Vec<String> = parts
+            .filter_map(|d| {
+                let (who, at) = d.split_once('@')?;
+                Some(match at.split_once('>') {
+                    Some((here, next)) => format!("drone {who} at cell {here}, flying to cell {next}"),
+                    None => format!("drone {who} at cell {at}"),
+                })
+            })
+            .collect();
+        match drones.len() {
+            0 => {}
+            1 => out.push_str(&format!(" with {}", drones[0])),
+            _ => out.push_str(&format!(" with {}", drones.join("; "))),
+        }
+        out.push_str(&format!("; rows are sorted by cell{}.", if g.drones.is_empty() { "" } else { ", then drones" }));
+        Some(out)
+    }
+}
+
+/// A piece of a name for sorting: a run of digits by its value, other text as text.
+#[derive(PartialEq, Eq, PartialOrd, Ord)]
+enum Piece {
+    Number(u64),
+    Text(String),
+}
+
+/// `name` cut into runs of digits and runs of other characters, so that names compare
+/// with their numbers as numbers (`2(0,2)` before `10(1,4)`).
+fn natural_key(name: &str) -> Vec<Piece> {
+    let mut out = Vec::new();
+    let mut rest = name;
+    while let Some(ch) = rest.chars().next() {
+        let digit = ch.is_ascii_digit();
+        let end = rest.find(|c: char| c.is_ascii_digit() != digit).unwrap_or(rest.len());
+        let (run, tail) = rest.split_at(end);
+        out.push(match run.parse::<u64>() {
+            Ok(n) if digit => Piece::Number(n),
+            _ => Piece::Text(run.to_string()),
+        });
+        rest = tail;
+    }
+    out
 }
 
 /// Appends `p` as the table prints a probability: exact-looking when it is, 6 digits
@@ -271,61 +377,77 @@ fn push_prob(s: &mut String, p: f64) {
     }
 }
 
-/// Appends `name p, name p, …`.
-fn push_actions<'n>(s: &mut String, actions: impl Iterator<Item = (&'n str, f64)>) {
-    for (i, (a, p)) in actions.enumerate() {
-        if i > 0 {
-            s.push_str(", ");
-        }
-        s.push_str(a);
-        s.push(' ');
-        push_prob(s, p);
-    }
+/// Appends a row: `prefix`, then `name p, name p, …` filled to the width, a broken
+/// line going on under the first action.
+fn push_actions<'n>(s: &mut String, prefix: &str, actions: impl Iterator<Item = (&'n str, f64)>) {
+    let items: Vec<String> = actions
+        .map(|(a, p)| {
+            let mut item = format!("{a} ");
+            push_prob(&mut item, p);
+            item
+        })
+        .collect();
+    let indent = " ".repeat(wrap::columns(prefix));
+    wrap::fill(s, items.iter().map(String::as_str), ", ", prefix, &indent, wrap::WIDTH);
 }
 
 /// One line per product state, then what the memory states of the table mean.
-fn full_policy(s: &mut String, view: &View, names: &Names, policy: &Policy) {
+fn full_policy(s: &mut String, view: &View, names: &Names, order: &Order, policy: &Policy) {
     let c = view.c;
     let w = policy.rows().map(|r| names.state(r.state).chars().count()).max().unwrap_or(5).max(5);
     let _ = writeln!(s, "  {:<w$}  {:>4}  {:>6}  {:>10}  actions", "state", "task", "opaque", "occupancy");
     let mut task_seen = vec![false; c.task.dfa.n_states()];
     let mut opaque_seen = vec![false; c.opaque.dfa.n_states()];
-    for row in policy.rows() {
+    let mut rows: Vec<usize> = (0..policy.len()).collect();
+    if order.rank.is_some() {
+        // The policy's rows are sorted by (MDP state, task, opaque) ids; only the MDP
+        // states move.
+        rows.sort_by_key(|&i| order.key(names.mdp_state(policy.row(i).state)));
+    }
+    let mut prefix = String::new();
+    for &i in &rows {
+        let row = policy.row(i);
         let v = c.product.states[row.state as usize];
         task_seen[v.task as usize] = true;
         opaque_seen[v.opaque as usize] = true;
-        let _ =
-            write!(s, "  {:<w$}  {:>4}  {:>6}  {:>10.6}  ", names.state(row.state), v.task, v.opaque, row.occupancy);
-        push_actions(s, row.actions.iter().map(|&(ch, p)| (names.action_name(ch), p)));
-        s.push('\n');
-    }
-    s.push_str("  task states: ");
-    for (i, q) in (0..task_seen.len() as u32).filter(|&q| task_seen[q as usize]).enumerate() {
+        prefix.clear();
         let _ = write!(
-            s,
-            "{}{q} = {}",
-            if i > 0 { ", " } else { "" },
-            if task_done(c, q) { "task done" } else { "not yet" }
+            prefix,
+            "  {:<w$}  {:>4}  {:>6}  {:>10.6}  ",
+            names.state(row.state),
+            v.task,
+            v.opaque,
+            row.occupancy
         );
+        push_actions(s, &prefix, row.actions.iter().map(|&(ch, p)| (names.action_name(ch), p)));
     }
-    s.push('\n');
+    let tasks: Vec<String> = (0..task_seen.len() as u32)
+        .filter(|&q| task_seen[q as usize])
+        .map(|q| format!("{q} = {}", if task_done(c, q) { "task done" } else { "not yet" }))
+        .collect();
+    wrap::fill(s, tasks.iter().map(String::as_str), ", ", "  task states: ", "    ", wrap::WIDTH);
     let _ = writeln!(s, "  opaque states (what the observer knows: the secret; where the robot may be):");
+    let indent = " ".repeat(10);
     for q in (0..opaque_seen.len() as u32).filter(|&q| opaque_seen[q as usize]) {
         let k = &view.names().knowledge[q as usize];
-        let _ = writeln!(
-            s,
-            "  {:>6}  secret {}; robot in {}",
-            q,
-            k.secret.describe(),
-            k.describe_states(&c.mdp, &c.start_name, SHOWN_STATES)
-        );
+        // Words, then the state names whole (a grid state's name has a space), comma-separated.
+        let secret = format!("secret {}; robot in", k.secret.describe());
+        let (shown, more) = k.shown_states(&c.mdp, &c.start_name, SHOWN_STATES);
+        let mut units: Vec<String> = secret.split(' ').map(str::to_string).collect();
+        let last = shown.len().saturating_sub(1);
+        units.extend(shown.iter().enumerate().map(|(i, n)| if i < last { format!("{n},") } else { n.to_string() }));
+        if more > 0 {
+            units.push(format!("… ({more} more)"));
+        }
+        wrap::fill(s, units.iter().map(String::as_str), " ", &format!("  {q:>6}  "), &indent, wrap::WIDTH);
     }
 }
 
 /// One line per MDP state: occupancy and action mass summed over the memory.
-fn compact_policy(s: &mut String, names: &Names, policy: &Policy) {
+fn compact_policy(s: &mut String, names: &Names, order: &Order, policy: &Policy) {
     let c = names.c;
     let mut groups = by_mdp_state(names, policy);
+    groups.sort_by_key(|g| order.key(names.mdp_state(policy.row(g.first_row).state)));
     // Actions in the model's order (start first, stop last), whatever row came first.
     let rank = |k: u32| {
         let a = names.key_name(k);
@@ -344,15 +466,16 @@ fn compact_policy(s: &mut String, names: &Names, policy: &Policy) {
     let w = groups.iter().map(|g| state(g).chars().count() + 1).max().unwrap_or(5).max(5);
     let _ = writeln!(s, "  {:<w$}  {:>10}  actions", "state", "occupancy");
     let mut name = String::new();
+    let mut prefix = String::new();
     for g in &groups {
         name.clear();
         name.push_str(state(g));
         if g.memory_dependent {
             name.push('*');
         }
-        let _ = write!(s, "  {:<w$}  {:>10.6}  ", name, g.occupancy);
-        push_actions(s, g.actions.iter().map(|&(k, p)| (names.key_name(k), p)));
-        s.push('\n');
+        prefix.clear();
+        let _ = write!(prefix, "  {:<w$}  {:>10.6}  ", name, g.occupancy);
+        push_actions(s, &prefix, g.actions.iter().map(|&(k, p)| (names.key_name(k), p)));
     }
 }
 
@@ -405,23 +528,34 @@ fn by_mdp_state(names: &Names, policy: &Policy) -> Vec<Group> {
     out
 }
 
-/// A variant comparison: one line per scenario variant, one column per threshold.
+/// A variant comparison: one line per scenario variant, one column per threshold; the
+/// columns that do not fit the width go on in a further block of lines.
 pub fn comparison(all: &[View]) -> String {
     let mut s = String::new();
     let Some(first) = all.first() else { return s };
-    let w = all.iter().map(|v| v.c.scenario.len()).max().unwrap_or(8).max(8);
+    let w = all.iter().map(|v| wrap::columns(&v.c.scenario)).max().unwrap_or(8).max(8);
     let _ = writeln!(s, "{} by threshold (task probability in parentheses):", value_name(first.c));
-    let _ = write!(s, "{:<w$}", "scenario");
-    for i in 0..first.c.results.len() {
-        let _ = write!(s, "  {:>20}", first.label(i));
-    }
-    let _ = writeln!(s);
-    for v in all {
-        let _ = write!(s, "{:<w$}", v.c.scenario);
-        for r in &v.c.results {
-            let _ = write!(s, "  {:>20}", format!("{:.6} ({:.4})", r.value, r.task_probability));
+    let n = first.c.results.len();
+    // Each column is two spaces and a cell of `CELL` columns: `0.123456 (0.1234)`.
+    const CELL: usize = 17;
+    let per_block = (wrap::WIDTH.saturating_sub(w) / (CELL + 2)).max(1);
+    let cells: Vec<usize> = (0..n).collect();
+    for (b, block) in cells.chunks(per_block).enumerate() {
+        if b > 0 {
+            s.push('\n');
+        }
+        let _ = write!(s, "{:<w$}", "scenario");
+        for &i in block {
+            let _ = write!(s, "  {:>CELL$}", first.label(i));
         }
         let _ = writeln!(s);
+        for v in all {
+            let _ = write!(s, "{:<w$}", v.c.scenario);
+            for r in block.iter().filter_map(|&i| v.c.results.get(i)) {
+                let _ = write!(s, "  {:>CELL$}", format!("{:.6} ({:.4})", r.value, r.task_probability));
+            }
+            let _ = writeln!(s);
+        }
     }
     s
 }

@@ -7,7 +7,7 @@
 //! file's thresholds marked.
 
 use super::render::Output;
-use super::svg::{Svg, esc, num};
+use super::svg::{Svg, esc, num, text_width};
 use crate::diag::{Code, Diagnostic};
 use crate::lp::{Goal, Lp, Solver, hull};
 use crate::pipeline;
@@ -186,16 +186,78 @@ pub fn csv(c: &Curve) -> String {
     s
 }
 
+/// The font size of a threshold's label.
+const LABEL_SIZE: f64 = 11.0;
+/// The height of a row of threshold labels.
+const LABEL_ROW: f64 = 14.0;
+
+/// The row of each threshold's label, the labels centred above their lines at `xs`
+/// (in any order): a label goes in the first row where it keeps 4 pixels from the
+/// labels already there.
+fn label_rows(xs: &[f64], texts: &[&str]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..xs.len()).collect();
+    order.sort_by(|&a, &b| xs[a].total_cmp(&xs[b]).then(a.cmp(&b)));
+    // Per row, the right end of its last label.
+    let mut ends: Vec<f64> = Vec::new();
+    let mut row = vec![0; xs.len()];
+    for i in order {
+        let half = text_width(texts[i], LABEL_SIZE, false) / 2.0;
+        let r = ends.iter().position(|&e| xs[i] - half >= e + 4.0).unwrap_or(ends.len());
+        if r == ends.len() {
+            ends.push(0.0);
+        }
+        ends[r] = xs[i] + half;
+        row[i] = r;
+    }
+    row
+}
+
+/// The radius of a breakpoint's marker.
+pub const MARKER_RADIUS: f64 = 3.5;
+/// Breakpoints this close to a marker (in pixels) share it.
+pub const MARKER_REACH: f64 = 2.0 * MARKER_RADIUS + 2.0;
+
+/// Where the markers of the breakpoints (plotted points, in order) go, so that they do
+/// not overlap: a marker stands at a breakpoint and stands for the breakpoints after it
+/// within [`MARKER_REACH`].
+fn markers(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let mut out: Vec<(f64, f64)> = Vec::new();
+    for &p in pts {
+        if out.last().is_none_or(|m| (p.0 - m.0).hypot(p.1 - m.1) >= MARKER_REACH) {
+            out.push(p);
+        }
+    }
+    out
+}
+
 /// The curve as a plot: task probability across, the objective up, both on [0, 1].
 pub fn svg(c: &Curve) -> String {
-    let (w, h) = (640.0, 440.0);
-    let (left, right, top, bottom) = (70.0, 24.0, 48.0, 56.0);
-    let (pw, ph) = (w - left - right, h - top - bottom);
+    let (w, left, right, bottom) = (640.0, 70.0, 24.0, 56.0);
+    let pw = w - left - right;
+    let xs: Vec<f64> = c.thresholds.iter().map(|m| left + m.threshold.clamp(0.0, 1.0) * pw).collect();
+    let texts: Vec<&str> = c.thresholds.iter().map(|m| m.text.as_str()).collect();
+    let rows = label_rows(&xs, &texts);
+    let n_rows = rows.iter().map(|&r| r + 1).max().unwrap_or(0);
+    // The labels sit in rows above the plot, under the title.
+    let top = 60.0 + LABEL_ROW * n_rows as f64;
+    let ph = 336.0;
+    let h = top + ph + bottom;
     let x = |t: f64| left + t.clamp(0.0, 1.0) * pw;
     let y = |v: f64| top + (1.0 - v.clamp(0.0, 1.0)) * ph;
+    let plotted: Vec<(f64, f64)> = c.breakpoints.iter().map(|p| (x(p.task_probability), y(p.value))).collect();
     let mut g = Svg::new(w, h);
     let vn = value_name(c);
     g.text(w / 2.0, 26.0, 15.0, "middle", r#"font-weight="bold""#, &format!("{}: the exact trade-off", c.scenario));
+    let n = c.breakpoints.len();
+    let shared = if markers(&plotted).len() < n { ", close ones under one marker" } else { "" };
+    g.text(
+        w / 2.0,
+        44.0,
+        11.0,
+        "middle",
+        r##"id="breakpoint-count" fill="#333""##,
+        &format!("{n} breakpoint{}{shared}; `opq frontier` lists them", if n == 1 { "" } else { "s" }),
+    );
     g.open_group("axes", r##"stroke="#444" stroke-width="1""##);
     for i in 0..=10 {
         let t = i as f64 / 10.0;
@@ -233,23 +295,24 @@ pub fn svg(c: &Curve) -> String {
         g.polygon(&area, r##"id="achievable" fill="#c6dbef" fill-opacity="0.55" stroke="none""##);
     }
     g.polyline(&pts, r##"id="curve" fill="none" stroke="#1f5fa8" stroke-width="2.5" stroke-linejoin="round""##);
+    // Breakpoints closer than a marker's size share one (the subtitle says so), so that
+    // a cluster of them does not blur into a blot.
     g.open_group("breakpoints", r##"fill="#1f5fa8" stroke="white" stroke-width="1""##);
-    for p in &c.breakpoints {
-        g.circle(x(p.task_probability), y(p.value), 4.0, "");
+    for (mx, my) in markers(&plotted) {
+        g.circle(mx, my, MARKER_RADIUS, "");
     }
     g.close_group();
     g.open_group("thresholds", r##"stroke="#c0392b" fill="#c0392b""##);
-    // Each mark names its threshold at the top of its line (staggered, so close ones do
-    // not collide); the values are listed in a box at the lower left.
-    let halo = r#"stroke="white" stroke-width="3" paint-order="stroke""#;
+    // Each mark names its threshold centred above the top of its line (in rows, so
+    // that close ones do not collide); the values are listed in a box at the lower left.
     for (i, m) in c.thresholds.iter().enumerate() {
-        let tx = x(m.threshold);
-        g.line(tx, top, tx, top + ph, r#"stroke-dasharray="4 3" stroke-width="1""#);
+        let tx = xs[i];
+        let ly = top - 5.0 - LABEL_ROW * rows[i] as f64;
+        g.line(tx, top, tx, top + ph, r#"class="threshold" stroke-dasharray="4 3" stroke-width="1""#);
         if let Some(v) = m.value {
             g.circle(tx, y(v), 4.5, r#"fill="white" stroke-width="2""#);
         }
-        let (dx, anchor) = if m.threshold > 0.85 { (-4.0, "end") } else { (4.0, "start") };
-        g.text(tx + dx, top + 14.0 + 13.0 * (i % 4) as f64, 11.0, anchor, halo, &m.text);
+        g.text(tx, ly, LABEL_SIZE, "middle", r#"class="threshold-label" stroke="none""#, &m.text);
     }
     if !c.thresholds.is_empty() {
         let n = c.thresholds.len() as f64;

@@ -92,15 +92,16 @@ pub struct Knowledge {
 }
 
 impl Knowledge {
-    /// The possible states by name, the list cut after `max` names.
-    pub fn describe_states(&self, mdp: &Mdp, start_name: &str, max: usize) -> String {
+    /// The possible states by name, the list cut after `max` names: the names shown
+    /// and how many more there are.
+    pub fn shown_states<'a>(&self, mdp: &'a Mdp, start_name: &'a str, max: usize) -> (Vec<&'a str>, usize) {
         // Only the names shown are looked up: a state's estimate can hold every MDP state.
         let start = self.start.then_some(start_name);
         let stopped = self.stopped.then_some("(stopped)");
         let all = start.iter().copied().chain(self.states.iter().map(|&s| mdp.state_names[s as usize].as_str()));
         let names: Vec<&str> = all.chain(stopped).take(max).collect();
         let n = self.start as usize + self.states.len() + self.stopped as usize;
-        if n <= max { names.join(" ") } else { format!("{} … ({} more)", names.join(" "), n - max) }
+        (names, n.saturating_sub(max))
     }
 
     /// All possible states by name (for JSON).

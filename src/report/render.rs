@@ -14,7 +14,7 @@
 //! size, with the system's fonts.
 
 use super::compile::GivenThreshold;
-use super::svg::{Svg, num};
+use super::svg::{Svg, num, text_width};
 use crate::check::ModelSpec;
 use crate::check::grid::GridSpec;
 use crate::diag::{Code, Diagnostic};
@@ -43,6 +43,31 @@ const SENSOR_COLOURS: [&str; 6] = ["#e6ab02", "#4daf4a", "#3f3f9f", "#984ea3", "
 pub const CELL: f64 = 64.0;
 /// The grid's top-left corner in the picture.
 pub const ORIGIN: (f64, f64) = (24.0, 78.0);
+
+// The layout of a cell, from its centre: the plan's arrows are arms along the axes from
+// `ARM_FROM` to `ARM_TO`, at most `ARM_HALF` wide on either side of their axis; the start
+// ring and the stop square fit inside `ARM_FROM`; the texts (region top left, visits
+// bottom left, cell number bottom right) and the eye (top right) keep to the corners
+// the arms leave free.
+/// Where an arrow starts, from the cell's centre.
+const ARM_FROM: f64 = 0.2 * CELL;
+/// Where an arrow's tip is, from the cell's centre.
+const ARM_TO: f64 = 0.42 * CELL;
+/// The widest stroke of an arrow (action mass 1).
+const ARM_WIDTH: f64 = 7.0;
+/// An arrow head's length for stroke width `w`; its half-width is 0.6 of that.
+fn head_len(w: f64) -> f64 {
+    4.0 + 0.6 * w
+}
+/// How far the widest arrow reaches either side of its axis.
+pub const ARM_HALF: f64 = 0.6 * (4.0 + 0.6 * ARM_WIDTH);
+/// The start ring's radius (drawn with stroke width `START_STROKE`) and the largest
+/// stop square's side: the ring lies between the square and the arrows.
+pub const START_RADIUS: f64 = 0.165 * CELL;
+const START_STROKE: f64 = 3.0;
+const STOP_MAX: f64 = 12.0;
+/// Texts in a cell keep this far from its edge.
+const PAD: f64 = 4.0;
 
 /// What `opq render` writes.
 pub enum Output {
@@ -246,9 +271,11 @@ pub fn centre(g: &GridSpec, c: u32) -> (f64, f64) {
 
 pub fn grid_svg(name: &str, variant: Option<&str>, g: &GridSpec, plan: Option<&Plan>) -> String {
     let (gw, gh) = (g.width as f64 * CELL, g.height as f64 * CELL);
-    let legend_w = 250.0;
+    let vmax = plan.map(|p| p.visits.iter().cloned().fold(0.0, f64::max)).unwrap_or(0.0);
+    let entries = legend_entries(g, plan, vmax);
+    let legend_w = legend_width(&entries).max(226.0) + 24.0;
     let width = ORIGIN.0 + gw + 24.0 + legend_w;
-    let legend_h = 30.0 + 22.0 * (g.sensors.len() + 2 * g.drones.len() + 9) as f64;
+    let legend_h = 30.0 + 22.0 * entries.len() as f64;
     let height = (ORIGIN.1 + gh + 24.0).max(ORIGIN.1 + legend_h);
     let mut s = Svg::new(width, height);
     let scenario = match variant {
@@ -269,7 +296,6 @@ pub fn grid_svg(name: &str, variant: Option<&str>, g: &GridSpec, plan: Option<&P
 
     // Cells: the heat map under everything.
     s.open_group("cells", r##"stroke="#b0b0b0" stroke-width="1""##);
-    let vmax = plan.map(|p| p.visits.iter().cloned().fold(0.0, f64::max)).unwrap_or(0.0);
     for c in 0..g.cells() {
         let (x, y) = cell_xy(c);
         if g.wall[c as usize] {
@@ -310,7 +336,9 @@ pub fn grid_svg(name: &str, variant: Option<&str>, g: &GridSpec, plan: Option<&P
     // Drones: camera footprint over the whole route, then the route.
     for d in &g.drones {
         s.open_group(&format!("drone-{}", d.name), &format!(r#"stroke="{DRONE}""#));
-        let mut seen: Vec<u32> = d.route.iter().flat_map(|&c| footprint(g, d, c)).collect();
+        // A wall stays a wall: the footprint is shaded on the open cells it covers.
+        let mut seen: Vec<u32> =
+            d.route.iter().flat_map(|&c| footprint(g, d, c)).filter(|&c| !g.wall[c as usize]).collect();
         seen.sort_unstable();
         seen.dedup();
         for &c in &seen {
@@ -332,25 +360,46 @@ pub fn grid_svg(name: &str, variant: Option<&str>, g: &GridSpec, plan: Option<&P
         let fill = if g.wall[c as usize] { "#9a9a9a" } else { "#666" };
         s.text(x + CELL - 4.0, y + CELL - 5.0, 9.0, "end", &format!(r#"fill="{fill}""#), &c.to_string());
     }
+    // A region's name in the top-left corner: the whole top edge without a plan, the
+    // quarter left of the arrows with one; a name too long for its room is drawn smaller
+    // (down to 9), then cut short with `…`.
+    let room = if plan.is_some() { CELL / 2.0 - ARM_HALF - 6.0 - 1.0 } else { CELL - 2.0 * 6.0 };
     for (r, cells) in &g.regions {
+        let (size, shown) = fit(r, room, 16.0, 9.0, true);
         for &c in cells {
             let (x, y) = cell_xy(c);
-            s.text(x + 6.0, y + 19.0, 16.0, "start", r#"font-weight="bold" class="region""#, r);
+            s.text(x + 6.0, y + 19.0, size, "start", r#"font-weight="bold" class="region""#, &shown);
         }
     }
     s.close_group();
     // The start.
-    s.open_group("start", &format!(r#"fill="none" stroke="{START_COLOUR}" stroke-width="5""#));
+    s.open_group("start", &format!(r#"fill="none" stroke="{START_COLOUR}" stroke-width="{}""#, num(START_STROKE)));
     for &(c, p) in g.start.iter().filter(|x| x.1 > 0.0) {
         let (x, y) = centre(g, c);
-        s.circle(x, y, CELL * 0.3, &format!(r#"stroke-opacity="{}""#, num3(0.4 + 0.6 * p)));
+        s.circle(x, y, START_RADIUS, &format!(r#"stroke-opacity="{}""#, num3(0.4 + 0.6 * p)));
     }
     s.close_group();
     if let Some(p) = plan {
         draw_plan(&mut s, g, p, &open);
     }
-    legend(&mut s, g, plan, ORIGIN.0 + gw + 24.0, ORIGIN.1, vmax);
+    legend(&mut s, &entries, ORIGIN.0 + gw + 24.0, ORIGIN.1);
     s.finish()
+}
+
+/// The font size (from `size` down to `min`) and text that fit `text` in `room` wide,
+/// cut with `…` where even `min` is too large.
+fn fit(text: &str, room: f64, size: f64, min: f64, bold: bool) -> (f64, String) {
+    let w = text_width(text, size, bold);
+    if w <= room {
+        return (size, text.to_string());
+    }
+    let smaller = (size * room / w).floor();
+    if smaller >= min {
+        return (smaller, text.to_string());
+    }
+    let keep = (room / text_width("x", min, bold)).floor() as usize;
+    let cut: String = text.chars().take(keep.saturating_sub(1)).chain(['…']).collect();
+    (min, cut)
 }
 
 fn num3(x: f64) -> String {
@@ -372,33 +421,43 @@ fn draw_plan(s: &mut Svg, g: &GridSpec, p: &Plan, open: &[u32]) {
             if m < 0.005 {
                 continue;
             }
-            let w = 1.0 + 7.0 * m;
-            let (x0, y0) = (cx + dx * CELL * 0.08, cy + dy * CELL * 0.08);
-            let (x1, y1) = (cx + dx * CELL * 0.45, cy + dy * CELL * 0.45);
-            let head = 5.0 + 0.9 * w;
+            let w = 1.0 + (ARM_WIDTH - 1.0) * m;
+            let (x0, y0) = (cx + dx * ARM_FROM, cy + dy * ARM_FROM);
+            let (x1, y1) = (cx + dx * ARM_TO, cy + dy * ARM_TO);
+            let head = head_len(w);
             let (bx, by) = (x1 - dx * head, y1 - dy * head);
             s.line(x0, y0, bx, by, &format!(r#"class="arrow" stroke-width="{}""#, num(w)));
             let (px, py) = (-dy, dx);
             s.polygon(
-                &[(x1, y1), (bx + px * head * 0.8, by + py * head * 0.8), (bx - px * head * 0.8, by - py * head * 0.8)],
-                r#"stroke="none""#,
+                &[(x1, y1), (bx + px * head * 0.6, by + py * head * 0.6), (bx - px * head * 0.6, by - py * head * 0.6)],
+                r#"class="arrow-head" stroke="none""#,
             );
         }
         let stop = p.mass[k][4];
         if stop >= 0.005 {
-            let side = 5.0 + 11.0 * stop.sqrt();
+            let side = 4.0 + (STOP_MAX - 4.0) * stop.sqrt();
             s.rect(cx - side / 2.0, cy - side / 2.0, side, side, r#"class="stop" stroke="white" stroke-width="1.5""#);
         }
         if p.seen[k] > 0.0 {
             eye(s, cx + CELL * 0.28, cy - CELL * 0.3, (p.seen[k] / p.visits[k]).clamp(0.0, 1.0));
         }
+        // The visits in the bottom-left corner, left of the arrows.
+        let v = p.visits[k];
+        let text = if v < 10.0 {
+            format!("{v:.2}")
+        } else if v < 100.0 {
+            format!("{v:.1}")
+        } else {
+            format!("{v:.0}")
+        };
+        let (size, text) = fit(&text, CELL / 2.0 - PAD - ARM_HALF - 1.0, 9.0, 6.0, false);
         s.text(
-            cx - CELL / 2.0 + 4.0,
+            cx - CELL / 2.0 + PAD,
             cy + CELL / 2.0 - 5.0,
-            9.0,
+            size,
             "start",
-            r##"stroke="none" fill="#000""##,
-            &format!("{:.2}", p.visits[k]),
+            r##"class="visits" stroke="none" fill="#000""##,
+            &text,
         );
     }
     s.close_group();
@@ -416,56 +475,94 @@ fn eye(s: &mut Svg, x: f64, y: f64, share: f64) {
     ));
 }
 
-fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax: f64) {
-    s.open_group("legend", "");
-    let mut y = y0 + 12.0;
-    let mut item = |s: &mut Svg, draw: &dyn Fn(&mut Svg, f64, f64), text: &str| {
-        draw(s, x, y - 11.0);
-        s.text(x + 30.0, y + 2.0, 12.0, "start", "", text);
-        y += 22.0;
-    };
-    item(s, &|s, x, y| s.rect(x, y, 20.0, 16.0, &format!(r#"fill="{WALL}""#)), "wall");
-    item(
-        s,
-        &|s, x, y| {
-            s.rect(x, y, 20.0, 16.0, &format!(r#"fill="url(#alarm-hatch)" stroke="{ALARM_COLOUR}" stroke-width="2""#))
-        },
-        "alarm (the play stops)",
-    );
-    item(
-        s,
-        &|s, x, y| {
-            s.circle(x + 10.0, y + 8.0, 7.0, &format!(r#"fill="none" stroke="{START_COLOUR}" stroke-width="3""#))
-        },
-        "start",
-    );
+/// One line of the legend: a sample drawn in a box `width` wide and 16 high whose top
+/// left corner is the point it is given, and its text right of the box.
+pub struct Entry {
+    pub width: f64,
+    pub draw: Box<dyn Fn(&mut Svg, f64, f64)>,
+    pub text: String,
+}
+
+impl Entry {
+    /// An entry with the usual 20-wide sample.
+    fn new(draw: impl Fn(&mut Svg, f64, f64) + 'static, text: impl Into<String>) -> Entry {
+        Entry { width: 20.0, draw: Box::new(draw), text: text.into() }
+    }
+}
+
+/// The legend's font size.
+const LEGEND_SIZE: f64 = 12.0;
+/// The gap between a legend sample and its text.
+const LEGEND_GAP: f64 = 10.0;
+
+/// Where the legend's texts start, right of its widest sample.
+fn legend_text_x(entries: &[Entry]) -> f64 {
+    entries.iter().map(|e| e.width).fold(20.0, f64::max) + LEGEND_GAP
+}
+
+/// The legend's width: its widest text, after the samples.
+fn legend_width(entries: &[Entry]) -> f64 {
+    legend_text_x(entries) + entries.iter().map(|e| text_width(&e.text, LEGEND_SIZE, false)).fold(0.0, f64::max)
+}
+
+/// What the legend explains, one entry a line, in order.
+fn legend_entries(g: &GridSpec, plan: Option<&Plan>, vmax: f64) -> Vec<Entry> {
+    let mut v = vec![
+        Entry::new(|s, x, y| s.rect(x, y, 20.0, 16.0, &format!(r#"fill="{WALL}""#)), "wall"),
+        Entry::new(
+            |s, x, y| {
+                s.rect(
+                    x,
+                    y,
+                    20.0,
+                    16.0,
+                    &format!(r#"fill="url(#alarm-hatch)" stroke="{ALARM_COLOUR}" stroke-width="2""#),
+                )
+            },
+            "alarm (the play stops)",
+        ),
+        Entry::new(
+            |s, x, y| {
+                s.circle(
+                    x + 10.0,
+                    y + 8.0,
+                    START_RADIUS * 0.7,
+                    &format!(r#"fill="none" stroke="{START_COLOUR}" stroke-width="{}""#, num(START_STROKE)),
+                )
+            },
+            "start",
+        ),
+    ];
     if !g.regions.is_empty() {
-        let mut names: Vec<&str> = g.regions.iter().map(|(r, _)| r.as_str()).collect();
+        let mut names: Vec<String> = g.regions.iter().map(|(r, _)| r.clone()).collect();
         names.sort_unstable();
         names.dedup();
         let shown = if names.len() > 4 { format!("{}, …", names[..4].join(", ")) } else { names.join(", ") };
-        item(
-            s,
-            &|s, x, y| s.text(x + 3.0, y + 14.0, 16.0, "start", r#"font-weight="bold""#, names[0]),
-            &format!("regions {shown}"),
-        );
+        // The first name as the cells show it, in its own width.
+        let (size, sample) = fit(&names[0], 120.0, 16.0, 9.0, true);
+        let width = text_width(&sample, size, true) + 3.0;
+        v.push(Entry {
+            width,
+            draw: Box::new(move |s, x, y| {
+                s.text(x + 3.0, y + 14.0, size, "start", r#"font-weight="bold" class="legend-sample""#, &sample)
+            }),
+            text: format!("region{} {shown}", if names.len() > 1 { "s" } else { "" }),
+        });
     }
     for (i, sen) in g.sensors.iter().enumerate() {
         let col = SENSOR_COLOURS[i % SENSOR_COLOURS.len()];
         let (dash, kind) =
             if sen.kind == SensorKind::Binary { (r#" stroke-dasharray="6 4""#, "binary") } else { ("", "precise") };
-        item(
-            s,
-            &|s, x, y| {
+        v.push(Entry::new(
+            move |s, x, y| {
                 s.rect(x + 1.5, y + 1.5, 17.0, 13.0, &format!(r#"fill="none" stroke="{col}" stroke-width="3"{dash}"#))
             },
-            &format!("sensor {} ({kind})", sen.name),
-        );
+            format!("sensor {} ({kind})", sen.name),
+        ));
     }
     for d in &g.drones {
-        item(
-            s,
-            &|s, x, y| {
+        v.push(Entry::new(
+            |s, x, y| {
                 s.line(
                     x,
                     y + 8.0,
@@ -474,23 +571,20 @@ fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax:
                     &format!(r#"stroke="{DRONE}" stroke-width="3" stroke-dasharray="2 5" stroke-linecap="round""#),
                 )
             },
-            &format!("drone {} route (starts at ◆)", d.name),
-        );
-        item(
-            s,
-            &|s, x, y| s.rect(x, y, 20.0, 16.0, &format!(r#"fill="{DRONE}" fill-opacity="0.2""#)),
-            &format!("drone {} camera footprint", d.name),
-        );
+            format!("drone {} route (starts at ◆)", d.name),
+        ));
+        v.push(Entry::new(
+            |s, x, y| s.rect(x, y, 20.0, 16.0, &format!(r#"fill="{DRONE}" fill-opacity="0.2""#)),
+            format!("drone {} camera footprint", d.name),
+        ));
     }
     if plan.is_some() {
-        item(
-            s,
-            &|s, x, y| s.rect(x, y, 20.0, 16.0, &format!(r#"fill="{HEAT}" fill-opacity="0.85""#)),
-            &format!("expected visits (darkest {:.2})", vmax),
-        );
-        item(
-            s,
-            &|s, x, y| {
+        v.push(Entry::new(
+            |s, x, y| s.rect(x, y, 20.0, 16.0, &format!(r#"fill="{HEAT}" fill-opacity="0.85""#)),
+            format!("expected visits (darkest {:.2})", vmax),
+        ));
+        v.push(Entry::new(
+            |s, x, y| {
                 s.line(x, y + 8.0, x + 14.0, y + 8.0, &format!(r#"stroke="{ARROW}" stroke-width="6""#));
                 s.polygon(
                     &[(x + 20.0, y + 8.0), (x + 12.0, y + 1.0), (x + 12.0, y + 15.0)],
@@ -498,14 +592,27 @@ fn legend(s: &mut Svg, g: &GridSpec, plan: Option<&Plan>, x: f64, y0: f64, vmax:
                 );
             },
             "action mass (width = probability)",
-        );
-        item(
-            s,
-            &|s, x, y| s.rect(x + 4.0, y + 2.0, 12.0, 12.0, &format!(r#"fill="{ARROW}""#)),
+        ));
+        v.push(Entry::new(
+            |s, x, y| s.rect(x + 4.0, y + 2.0, 12.0, 12.0, &format!(r#"fill="{ARROW}""#)),
             "stop (side grows with its mass)",
-        );
-        item(s, &|s, x, y| eye(s, x + 10.0, y + 8.0, 1.0), "the observer sees the robot");
-        item(s, &|s, x, y| eye(s, x + 10.0, y + 8.0, 0.0), "... on part of its visits (paler)");
+        ));
+        v.push(Entry::new(|s, x, y| eye(s, x + 10.0, y + 8.0, 1.0), "the observer sees the robot"));
+        v.push(Entry::new(|s, x, y| eye(s, x + 10.0, y + 8.0, 0.0), "... on part of its visits (paler)"));
+    }
+    v
+}
+
+/// The legend at `(x, y0)`: each entry's sample, its text right of the widest sample
+/// so that the texts line up and no sample runs into one.
+fn legend(s: &mut Svg, entries: &[Entry], x: f64, y0: f64) {
+    s.open_group("legend", "");
+    let text_x = x + legend_text_x(entries);
+    let mut y = y0 + 12.0;
+    for e in entries {
+        (e.draw)(s, x, y - 11.0);
+        s.text(text_x, y + 2.0, LEGEND_SIZE, "start", r#"class="legend-text""#, &e.text);
+        y += 22.0;
     }
     s.close_group();
 }

@@ -33,6 +33,13 @@ pub fn esc(s: &str) -> String {
     o
 }
 
+/// A generous estimate of the width of `text` at font size `size` in DejaVu Sans (its
+/// digits are 0.64 em wide, most letters less), for laying texts out so that they do not
+/// overlap: 0.62 em a character, 0.7 em in bold.
+pub fn text_width(text: &str, size: f64, bold: bool) -> f64 {
+    text.chars().count() as f64 * size * if bold { 0.7 } else { 0.62 }
+}
+
 impl Svg {
     pub fn new(width: f64, height: f64) -> Svg {
         let mut out = String::new();

@@ -24,6 +24,7 @@ use crate::report::compile::GivenThreshold;
 use crate::report::render::Output;
 use crate::sim::{Model, Simulator};
 use crate::syntax::ast::{Formula, Objective};
+use crate::wrap;
 use std::fmt::Write;
 
 /// A play of the MDP without its markers: the states `s0 … sn` and the moves between
@@ -453,11 +454,11 @@ fn text(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
     let (obj, value) = objective_names(compiled.objective);
     let mut out = String::new();
     let _ = writeln!(out, "scenario {}, {obj}, threshold {threshold}, seed {seed}", compiled.scenario);
-    let _ = writeln!(
-        out,
+    let policy = format!(
         "policy: {value} {:.6}, task probability {:.6}; the play is the first run of `opq simulate --seed {seed}`",
         r.value, r.task_probability
     );
+    out.push_str(&wrap::words(&policy, "", "  "));
     let n = sampled.play.moves.len() + 1;
     // Move 0 is the start marker's, listed but not counted (it is no decision of the robot).
     let _ = writeln!(
@@ -474,14 +475,19 @@ fn text(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
         checked.secret,
         outcome(sampled.secret)
     );
-    let _ = writeln!(out, "\nAs the observer saw it: {}", word_text(mdp, word, word.len() + 1));
+    out.push('\n');
+    let letters = word_letters(mdp, word, word.len() + 1);
+    wrap::fill(&mut out, letters.iter().map(String::as_str), " ", "As the observer saw it: ", "  ", wrap::WIDTH);
     match &e.verdict {
         Verdict::Opaque { witness } => {
-            let _ = writeln!(
-                out,
-                "\nOpaque: the observer cannot tell, because this play of the MDP shows the same word and {} the secret\n(a shortest one, by a breadth-first search over (state, secret DFA state) pairs along the word):",
+            let why = format!(
+                "Opaque: the observer cannot tell, because this play of the MDP shows the same word and {} the \
+                 secret (a shortest one, by a breadth-first search over (state, secret DFA state) pairs along the \
+                 word):",
                 if sampled.secret { "violates" } else { "satisfies" }
             );
+            out.push('\n');
+            out.push_str(&wrap::words(&why, "", ""));
             play_table(&mut out, compiled, witness);
             let _ = writeln!(out, "  secret {}: {}", checked.secret, outcome(!sampled.secret));
         }
@@ -492,17 +498,21 @@ fn text(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
                 k if k > word.len() => "only at ⋉, when the robot stops".to_string(),
                 k => format!("after observation {k} of {}, {}", word.len(), letter(mdp, word[k - 1])),
             };
-            let _ = writeln!(
-                out,
-                "\nTransparent: the observer knows that the secret is {} {when}.\nEvery play of the MDP whose word starts so has that outcome; before it, a play with the other\noutcome still fit (by the observer's estimate of (state, secret DFA state) pairs, closed under\nsilent moves, and the outcomes that can still follow from them; not by the opaque DFA).",
+            let why = format!(
+                "Transparent: the observer knows that the secret is {} {when}.\nEvery play of the MDP whose word \
+                 starts so has that outcome; before it, a play with the other outcome still fit (by the observer's \
+                 estimate of (state, secret DFA state) pairs, closed under silent moves, and the outcomes that can \
+                 still follow from them; not by the opaque DFA).",
                 outcome(sampled.secret)
             );
+            out.push('\n');
+            out.push_str(&wrap::words(&why, "", ""));
             if let Some(w) = still_fit {
-                let _ = writeln!(
-                    out,
+                let up_to = format!(
                     "Up to {}, this play with the other outcome still fit (a shortest one):",
                     if k == 1 { "⋊".to_string() } else { format!("observation {}", k - 1) }
                 );
+                out.push_str(&wrap::words(&up_to, "", ""));
                 play_table(&mut out, compiled, w);
                 let _ = writeln!(out, "  secret {}: {}", checked.secret, outcome(!sampled.secret));
             }
@@ -616,17 +626,15 @@ fn to_json(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
     s
 }
 
-/// `⋊ o1 … ⋉`, with the first `k` letters of `word` (and `⋉` when `k > word.len()`).
-fn word_text(mdp: &Mdp, word: &[u32], k: usize) -> String {
-    let mut s = "⋊".to_string();
-    for &o in &word[..k.min(word.len())] {
-        s.push(' ');
-        s.push_str(&letter(mdp, o));
-    }
+/// `⋊ o1 … ⋉` letter by letter, with the first `k` letters of `word` (and `⋉` when
+/// `k > word.len()`).
+fn word_letters(mdp: &Mdp, word: &[u32], k: usize) -> Vec<String> {
+    let mut v = vec!["⋊".to_string()];
+    v.extend(word[..k.min(word.len())].iter().map(|&o| letter(mdp, o)));
     if k > word.len() {
-        s.push_str(" ⋉");
+        v.push("⋉".into());
     }
-    s
+    v
 }
 
 /// An observation's name, in parentheses when it has spaces and no brackets of its own
@@ -645,16 +653,16 @@ fn play_table(out: &mut String, c: &Compiled, play: &Play) {
         vec![["move".into(), "state".into(), "action".into(), "to".into(), "observed".into()]];
     rows.extend(play_rows(c, play));
     let width: Vec<usize> = (0..5).map(|j| rows.iter().map(|r| r[j].chars().count()).max().unwrap_or(0)).collect();
+    // A row too wide for the terminal goes on under the state column.
+    let indent = " ".repeat(3 + width[0]);
+    let mut cells: Vec<String> = Vec::with_capacity(5);
     for r in &rows {
-        let mut line = String::from(" ");
+        cells.clear();
         for (j, cell) in r.iter().enumerate() {
-            line.push(' ');
-            line.push_str(cell);
-            if j < 4 {
-                line.extend(std::iter::repeat_n(' ', width[j] - cell.chars().count()));
-            }
+            let pad = if j < 4 { width[j] - cell.chars().count() } else { 0 };
+            cells.push(format!("{cell}{}", " ".repeat(pad)));
         }
-        let _ = writeln!(out, "{}", line.trim_end());
+        wrap::fill(out, cells.iter().map(String::as_str), " ", "  ", &indent, wrap::WIDTH);
     }
 }
 

@@ -69,54 +69,49 @@ pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64
     let mut s = String::new();
     let vn = value_name(objective);
     let reference = reports.first().map_or("LP", |r| r.reference);
-    let _ = writeln!(
-        s,
-        "scenario {scenario}: maximize {}; {runs} runs of each policy on the MDP, seed {seed}",
+    let head = format!(
+        "scenario {scenario}: maximize {}; {runs} runs of each policy on the MDP, seed {seed}\n(simulated values \
+         with 95% Wilson intervals; `!` marks a difference beyond 4 standard errors)",
         objective.as_str()
     );
-    let _ =
-        writeln!(s, "(simulated values with 95% Wilson intervals; `!` marks a difference beyond 4 standard errors)");
+    s.push_str(&crate::wrap::words(&head, "", ""));
     let _ = writeln!(s);
+    // Two lines per threshold, the objective's value and the task probability, so that
+    // the columns fit the width.
+    let quantity = [vn, "task"];
+    let qw = quantity.iter().map(|q| q.len()).max().unwrap_or(4);
     let _ = writeln!(
         s,
-        "{:>10}  {:>18}  {:>10}  {:>20}  {:>9}  {:>10}  {:>20}",
-        "threshold",
-        format!("{reference} {vn}"),
-        "simulated",
-        "95% CI",
-        format!("{reference} task"),
-        "simulated",
-        "95% CI"
+        "{:>10}  {:<qw$}  {:>9}  {:>10}  {:>21}",
+        "threshold", "quantity", reference, "simulated", "95% CI"
     );
     for r in reports {
-        let (vl, vh) = r.value.ci95();
-        let (tl, th) = r.task.ci95();
         let mark = |bad: bool| if bad { '!' } else { ' ' };
-        let _ = writeln!(
-            s,
-            "{:>10}  {:>18.6}  {:>10.6}{}{:>20}  {:>9.6}  {:>10.6}{}{:>20}",
-            r.label.clone().unwrap_or_else(|| threshold_text(r.threshold)),
-            r.lp_value,
-            r.value.value(),
-            mark(r.value.disagrees(r.lp_value)),
-            format!("[{vl:.6}, {vh:.6}]"),
-            r.lp_task_probability,
-            r.task.value(),
-            mark(r.task.disagrees(r.lp_task_probability)),
-            format!("[{tl:.6}, {th:.6}]"),
-        );
+        let label = r.label.clone().unwrap_or_else(|| threshold_text(r.threshold));
+        for (k, (est, exact)) in [(&r.value, r.lp_value), (&r.task, r.lp_task_probability)].into_iter().enumerate() {
+            let (lo, hi) = est.ci95();
+            let _ = writeln!(
+                s,
+                "{:>10}  {:<qw$}  {:>9.6}  {:>10.6}{}{:>21}",
+                if k == 0 { label.as_str() } else { "" },
+                quantity[k],
+                exact,
+                est.value(),
+                mark(est.disagrees(exact)),
+                format!("[{lo:.6}, {hi:.6}]"),
+            );
+        }
     }
     let _ = writeln!(s);
     let runs_total: u64 = reports.iter().map(|r| r.outcome.runs).sum();
     let steps: u64 = reports.iter().map(|r| r.outcome.steps).sum();
     let sum = |f: fn(&Report) -> u64| reports.iter().map(f).sum::<u64>();
-    let _ = writeln!(
-        s,
-        "judges: estimate vs opaque DFA {} mismatches, LTLf evaluation vs task DFA {} mismatches, estimate misses {}",
-        sum(|r| r.outcome.opacity_mismatches),
-        sum(|r| r.outcome.task_mismatches),
-        sum(|r| r.outcome.estimate_misses)
-    );
+    let judges = [
+        format!("estimate vs opaque DFA {} mismatches", sum(|r| r.outcome.opacity_mismatches)),
+        format!("LTLf evaluation vs task DFA {} mismatches", sum(|r| r.outcome.task_mismatches)),
+        format!("estimate misses {}", sum(|r| r.outcome.estimate_misses)),
+    ];
+    crate::wrap::fill(&mut s, judges.iter().map(String::as_str), ", ", "judges: ", "  ", crate::wrap::WIDTH);
     let _ = writeln!(s, "mean moves per run (stop included): {:.3}", steps as f64 / runs_total.max(1) as f64);
     s
 }
@@ -174,19 +169,19 @@ pub fn evaluate_table(scenario: &str, policy: &str, rows: &[Evaluated]) -> Strin
     let mut s = String::new();
     let what =
         if policy == "uniform" { "the uniform random policy".to_string() } else { format!("the policy of {policy}") };
-    let _ = writeln!(s, "scenario {scenario}: exact evaluation of {what}");
+    s.push_str(&crate::wrap::words(&format!("scenario {scenario}: exact evaluation of {what}"), "", "  "));
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "{:>10}  {:>12}  {:>15}  {:>16}  {:>14}  {:>13}",
-        "threshold", "opacity PH", "transparency PT", "task probability", "file's value", "file's task"
+        "{:>10}  {:>10}  {:>15}  {:>8}  {:>12}  {:>11}",
+        "threshold", "opacity PH", "transparency PT", "task", "file's value", "file's task"
     );
     let opt = |x: Option<f64>| x.map(|x| format!("{x:.6}")).unwrap_or_else(|| "-".into());
     for r in rows {
         let e = &r.evaluation;
         let _ = writeln!(
             s,
-            "{:>10}  {:>12.6}  {:>15.6}  {:>16.6}  {:>14}  {:>13}",
+            "{:>10}  {:>10.6}  {:>15.6}  {:>8.6}  {:>12}  {:>11}",
             r.label.clone().or_else(|| r.threshold.map(crate::check::fmt_num)).unwrap_or_else(|| "-".into()),
             e.opacity,
             e.transparency,
