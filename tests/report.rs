@@ -17,7 +17,8 @@ fn compact_view_sums_over_the_memory_and_marks_memory_dependent_choices() {
     assert_eq!(code, 0);
     // The threshold as written, in the summary and in the heading.
     assert!(out.contains("\n      0.60          0.600000          0.600000\n"), "{out}");
-    assert!(out.contains("policy for threshold 0.60 (opacity PH 0.600000, task 0.600000), by MDP state"), "{out}");
+    assert!(out.contains("\npolicy for threshold 0.60 (opacity PH 0.600000, task 0.600000):\n"), "{out}");
+    assert!(out.contains("Each policy has one line per MDP state it reaches"), "{out}");
     let rows: Vec<&str> = out.lines().skip_while(|l| !l.starts_with("  state")).skip(1).collect();
     let names: Vec<&str> = rows.iter().map(|l| l.split_whitespace().next().unwrap()).collect();
     // One line per MDP state; s5 and s7 play differently depending on what was observed.
@@ -35,7 +36,7 @@ fn full_view_lists_every_product_state_and_says_what_the_memory_means() {
     assert!(out.contains("  task states: 0 = not yet, 1 = task done\n"), "{out}");
     // After the observation [s2 s3] the observer knows the robot is in s2 or s3 and
     // cannot tell yet whether s6 will be visited.
-    assert!(out.lines().any(|l| l.trim() == "3  secret still open; robot in s2 s3"), "{out}");
+    assert!(out.lines().any(|l| l.trim() == "3  secret still open; robot in s2, s3"), "{out}");
     // The dead state of the opaque DFA: the observer will know.
     assert!(out.contains("(opacity lost: no continuation leaves the observer unsure)"), "{out}");
 }

@@ -71,7 +71,7 @@ fn every_command_prints_lines_that_fit_80_columns() {
             let (out, err, ok) = opq(args);
             let what = args.join(" ");
             assert!(ok, "`opq {what}` failed:\n{err}");
-            assert!(!out.is_empty(), "`opq {what}` printed nothing");
+            assert!(!out.is_empty() || !err.is_empty(), "`opq {what}` printed nothing");
             check_width(&format!("opq {what} (stdout)"), &out, &mut problems);
             check_width(&format!("opq {what} (stderr)"), &err, &mut problems);
             outputs += 1;

@@ -143,7 +143,11 @@ fn fmt_lambda(l: Option<f64>) -> String {
 pub fn table(c: &Curve) -> String {
     let mut s = String::new();
     let vn = value_name(c);
-    let _ = writeln!(s, "scenario {}: the largest {vn} for each task probability", c.scenario);
+    s.push_str(&crate::wrap::words(
+        &format!("scenario {}: the largest {vn} for each task probability", c.scenario),
+        "",
+        "  ",
+    ));
     let _ = writeln!(s, "largest achievable task probability: {:.6}", c.max_task_probability);
     let _ = writeln!(
         s,

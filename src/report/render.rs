@@ -475,11 +475,14 @@ fn eye(s: &mut Svg, x: f64, y: f64, share: f64) {
     ));
 }
 
-/// One line of the legend: a sample drawn in a box `width` wide and 16 high whose top
-/// left corner is the point it is given, and its text right of the box.
+/// Draws a legend sample with its box's top left corner at the point given.
+pub type DrawSample = Box<dyn Fn(&mut Svg, f64, f64)>;
+
+/// One line of the legend: a sample drawn in a box `width` wide and 16 high, and its
+/// text right of the box.
 pub struct Entry {
     pub width: f64,
-    pub draw: Box<dyn Fn(&mut Svg, f64, f64)>,
+    pub draw: DrawSample,
     pub text: String,
 }
 
