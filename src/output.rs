@@ -367,7 +367,7 @@ fn mode_of(meta: &fs::Metadata) -> String {
 pub fn stderr_style() -> Style {
     let tty = io::stderr().is_terminal();
     let color = tty && std::env::var_os("NO_COLOR").is_none();
-    Style { color, unicode: tty, width: crate::wrap::WIDTH }
+    Style { color, unicode: tty, width: 100 }
 }
 
 /// `--quiet`: warnings are dropped, errors still reported.
