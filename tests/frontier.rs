@@ -89,7 +89,10 @@ fn svg_of_the_curve_is_xml_with_curve_and_marks() {
     let by_id = |id: &str| doc.descendants().find(|n| n.attribute("id") == Some(id));
     let pts = by_id("curve").expect("the curve").attribute("points").unwrap().split(' ').count();
     assert_eq!(pts, curve.breakpoints.len() + 1, "the flat start and every breakpoint");
-    assert_eq!(by_id("breakpoints").unwrap().children().filter(|n| n.has_tag_name("circle")).count(), 26);
+    // 26 breakpoints, the close ones sharing markers.
+    let circles = by_id("breakpoints").unwrap().children().filter(|n| n.has_tag_name("circle")).count();
+    assert!((5..26).contains(&circles), "{circles} markers");
+    assert!(by_id("breakpoint-count").unwrap().text().unwrap().starts_with("26 breakpoints, "));
     let marks = by_id("thresholds").unwrap();
     assert_eq!(marks.children().filter(|n| n.has_tag_name("line")).count(), 5, "the file's five thresholds");
     let labels: Vec<&str> = marks.children().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).collect();

@@ -129,8 +129,8 @@ fn a_hand_written_policy_with_names_evaluates_and_simulates_like_the_compiled_on
     let (out, err, code) =
         opq(&["simulate", RUNNING, "--policy", hand.to_str().unwrap(), "--runs", "4000", "--format", "table"]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("exact opacity PH") && out.contains("0 mismatches"), "{out}");
-    assert!(out.contains("\n       0.6            0.600000"), "{out}");
+    assert!(out.contains(" exact ") && out.contains("0 mismatches"), "{out}");
+    assert!(out.contains("\n       0.6  opacity PH   0.600000"), "{out}");
 }
 
 /// Evaluates a one-row-changed copy of [`HAND_WRITTEN`] and returns stderr, after

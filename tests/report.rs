@@ -38,7 +38,8 @@ fn full_view_lists_every_product_state_and_says_what_the_memory_means() {
     // cannot tell yet whether s6 will be visited.
     assert!(out.lines().any(|l| l.trim() == "3  secret still open; robot in s2, s3"), "{out}");
     // The dead state of the opaque DFA: the observer will know.
-    assert!(out.contains("(opacity lost: no continuation leaves the observer unsure)"), "{out}");
+    let words = out.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(words.contains("(opacity lost: no continuation leaves the observer unsure)"), "{out}");
 }
 
 #[test]
@@ -117,7 +118,7 @@ fn simulate_and_evaluate_echo_thresholds_as_written() {
     std::fs::write(&f, json).unwrap();
     let (out, err, code) = opq(&["evaluate", RUNNING, "--policy", f.to_str().unwrap(), "--format", "table"]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("\n      0.60      0.600000"), "{out}");
+    assert!(out.contains("\n      0.60    0.600000"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

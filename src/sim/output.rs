@@ -69,10 +69,10 @@ pub fn simulate_table(scenario: &str, objective: Objective, runs: u64, seed: u64
     let mut s = String::new();
     let vn = value_name(objective);
     let reference = reports.first().map_or("LP", |r| r.reference);
+    let _ = writeln!(s, "scenario {scenario}: maximize {}", objective.as_str());
     let head = format!(
-        "scenario {scenario}: maximize {}; {runs} runs of each policy on the MDP, seed {seed}\n(simulated values \
-         with 95% Wilson intervals; `!` marks a difference beyond 4 standard errors)",
-        objective.as_str()
+        "{runs} runs of each policy on the MDP, seed {seed} (simulated values with 95% Wilson intervals; `!` \
+         marks a difference beyond 4 standard errors)"
     );
     s.push_str(&crate::wrap::words(&head, "", ""));
     let _ = writeln!(s);
