@@ -49,10 +49,8 @@ pub fn run(a: Args) -> i32 {
             s.push('\n');
             s
         }
-        (ReportFormat::Table, None) => codes.iter().map(|c| format!("{:<28} {}\n", c.as_str(), summary(*c))).collect(),
-        (ReportFormat::Table, Some(_)) => {
-            codes.iter().map(|c| format!("{}\n\n{}\n", c.as_str(), c.explain())).collect()
-        }
+        (ReportFormat::Table, None) => Code::list(),
+        (ReportFormat::Table, Some(_)) => codes.iter().map(|c| c.page()).collect(),
     };
     crate::output::emit(a.out.target(), text.as_bytes())
 }
