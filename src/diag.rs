@@ -135,6 +135,8 @@ codes! {
         "An export cannot be written as asked. A drawing (`--to dot`) is refused past its size cap (`--max-dot-states`), and the LP and the induced chain are written for exactly one threshold (`--threshold EPS`).";
     Render => "opq::render",
         "A picture could not be made. The output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
+    Cancelled => "opq::cancelled",
+        "A compile was stopped by its caller before it finished. The library API (and the Python package, on Ctrl-C) asks between the stages of the compiler whether to go on; once told to stop, it returns this error and nothing else. Compile again to get the result.";
 }
 
 impl fmt::Display for Code {

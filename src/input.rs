@@ -214,6 +214,37 @@ pub fn read_named(path: &Path, kind: Kind) -> Result<Vec<u8>, Refusal> {
     read_bytes(path, settings().limit(kind), false)
 }
 
+/// Reads a file of `kind` that the user named as UTF-8 text. A refusal or invalid UTF-8
+/// is a diagnostic (`opq::io` at the first bad byte, with its offset), returned with the
+/// text to render it against (the valid prefix exact, bad bytes as U+FFFD).
+pub fn read_text(path: &Path, kind: Kind) -> Result<String, (Diagnostic, String)> {
+    let name = path.display().to_string();
+    let bytes = read_named(path, kind).map_err(|r| (r.diagnostic(&name, kind), String::new()))?;
+    String::from_utf8(bytes).map_err(|e| invalid_utf8(&name, e.as_bytes(), e.utf8_error()))
+}
+
+/// The diagnostic for a file that is not UTF-8, and the text to show it against.
+fn invalid_utf8(name: &str, bytes: &[u8], e: std::str::Utf8Error) -> (Diagnostic, String) {
+    let at = e.valid_up_to();
+    let prefix = &bytes[..at];
+    let line = prefix.iter().filter(|&&b| b == b'\n').count() + 1;
+    let line_start = prefix.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+    // The prefix is valid UTF-8 by definition.
+    let column = std::str::from_utf8(&prefix[line_start..]).map_or(0, |s| s.chars().count()) + 1;
+    let shown = String::from_utf8_lossy(bytes).into_owned();
+    let d = Diagnostic::error(
+        Code::Io,
+        format!(
+            "{} is not valid UTF-8: byte 0x{:02X} at byte offset {at} (line {line}, column {column})",
+            crate::diag::escape_controls(name),
+            bytes[at]
+        ),
+    )
+    .at(crate::diag::Span::new(at, at + '\u{fffd}'.len_utf8()), "not UTF-8")
+    .help("opq reads scenarios as UTF-8: re-save the file as UTF-8 (e.g. `iconv -f latin1 -t utf-8`)");
+    (d, shown)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,5 +1,8 @@
 //! opq: planning with probabilistic opacity and transparency.
 //!
+//! Programs use [`api`]: load a scenario, compile it, read the values, the policy and
+//! the pictures; the modules below are the stages it is built on.
+//!
 //! The stages, in the order data flows through them: [`syntax`] → [`check`] →
 //! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
@@ -8,6 +11,7 @@
 //! stages: [`sparse`] (sparse LU and Markov-chain solves), [`limit`], [`output`],
 //! [`rng`], [`hash`], [`parallel`] and [`diag`].
 
+pub mod api;
 pub mod automata;
 pub mod check;
 pub mod cli;

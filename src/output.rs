@@ -25,7 +25,7 @@
 
 mod temp;
 
-pub use temp::{Keep, PartialCommit, Staged, commit_all};
+pub use temp::{Keep, PartialCommit, Staged, commit_all, leave_signals_alone};
 
 use crate::diag::{self, Code, Diagnostic, Style};
 use std::fs::{self, OpenOptions};

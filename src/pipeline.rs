@@ -36,9 +36,47 @@ impl Options {
     }
 }
 
-fn note(progress: Option<fn(&str)>, stage: impl FnOnce() -> String) {
-    if let Some(p) = progress {
-        p(&stage());
+/// What a library caller attaches to a compile besides [`Options`]: a progress hook
+/// that may hold state (a closure, where [`Options::progress`] is a plain function), and
+/// a question polled between stages, whose `true` stops the compile with
+/// `opq::cancelled`. A stage that has started runs to its end.
+#[derive(Clone, Copy, Default)]
+pub struct Control<'a> {
+    pub progress: Option<&'a (dyn Fn(&str) + Sync)>,
+    pub cancelled: Option<&'a (dyn Fn() -> bool + Sync)>,
+}
+
+/// The hooks a compile reports to: the options' function and the caller's [`Control`].
+#[derive(Clone, Copy)]
+struct Hooks<'a> {
+    progress: Option<fn(&str)>,
+    control: Control<'a>,
+}
+
+impl Hooks<'_> {
+    /// Tells the hooks the stage about to run, then stops if the caller asked to.
+    fn note(&self, stage: impl FnOnce() -> String) -> Result<(), Vec<Diagnostic>> {
+        if self.progress.is_some() || self.control.progress.is_some() {
+            let text = stage();
+            if let Some(p) = self.progress {
+                p(&text);
+            }
+            if let Some(p) = self.control.progress {
+                p(&text);
+            }
+        }
+        self.check()
+    }
+
+    /// `opq::cancelled` once the caller asked to stop.
+    fn check(&self) -> Result<(), Vec<Diagnostic>> {
+        match self.control.cancelled {
+            Some(c) if c() => Err(vec![
+                Diagnostic::error(Code::Cancelled, "the compile was cancelled")
+                    .help("the caller stopped the compile between two stages; nothing was computed"),
+            ]),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -260,7 +298,7 @@ pub fn build_with(
     let Some(checked) = checked else {
         return Err(warnings);
     };
-    build_checked(source, checked, warnings, limits, None, t0)
+    build_checked(source, checked, warnings, limits, Hooks { progress: None, control: Control::default() }, t0)
 }
 
 /// The declarations of `source` (top level) whose keyword is one of `keywords`, with a
@@ -317,7 +355,7 @@ fn build_checked(
     checked: Checked,
     warnings: Vec<Diagnostic>,
     limits: Limits,
-    progress: Option<fn(&str)>,
+    hooks: Hooks,
     t0: Instant,
 ) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
     // Drones multiply the grid: bound the states before lowering.
@@ -326,12 +364,12 @@ fn build_checked(
         let e = Exceeded::states("the model (grid cells × drone positions)", estimate, limits.max_states, true);
         return Err(refuse(source, e, &["grid", "drone", "states"], limits));
     }
-    note(progress, || format!("lowering the model (at most {} states)", crate::limit::group(estimate)));
+    hooks.note(|| format!("lowering the model (at most {} states)", crate::limit::group(estimate)))?;
     let mdp = model::lower(&checked);
     let mut timings = Timings { parse: ms(t0), ..Timings::default() };
 
     let t = Instant::now();
-    note(progress, || "compiling the task and secret to DFAs".into());
+    hooks.note(|| "compiling the task and secret to DFAs".into())?;
     let task = ltlf::compile_within(&checked.task, limits);
     let secret = ltlf::compile_within(&checked.secret, limits);
     let (task, secret) = match (task, secret) {
@@ -341,20 +379,20 @@ fn build_checked(
     timings.automata = ms(t);
 
     let t = Instant::now();
-    note(progress, || {
+    hooks.note(|| {
         let (n, o) = (crate::limit::group(mdp.n_states() as u64), mdp.n_obs());
         format!("building the opaque-observation DFA ({n} MDP states, {o} observations)")
-    });
+    })?;
     let opaque = opacity::build_within(&mdp, &secret, limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "observe", "secret"], limits))?;
     timings.opaque = ms(t);
     lp::trace_time(&format!("opaque DFA ({} states, MDP {})", opaque.dfa.n_states(), mdp.n_states()), t);
 
     let t = Instant::now();
-    note(progress, || {
+    hooks.note(|| {
         let (n, o) = (crate::limit::group(mdp.n_states() as u64), opaque.dfa.n_states());
         format!("building the product MDP ({n} MDP states × task DFA {} × opaque DFA {o})", task.dfa.n_states())
-    });
+    })?;
     let product = product::build_within(&mdp, &task, &opaque, limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], limits))?;
     timings.product = ms(t);
@@ -451,6 +489,18 @@ pub fn compile_with(
     opts: &Options,
     files: &Files,
 ) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    compile_controlled(source, opts, files, Control::default())
+}
+
+/// [`compile_with`] reporting to `control`'s progress hook and stopping between stages
+/// when it says so (what the library API runs).
+pub fn compile_controlled(
+    source: &str,
+    opts: &Options,
+    files: &Files,
+    control: Control,
+) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let hooks = Hooks { progress: opts.progress, control };
     let t0 = Instant::now();
     let given = given_threshold_errors(opts.thresholds.as_deref().unwrap_or(&[]));
     let (checked, warnings) = front_end_for(source, opts.variant.as_deref(), files, opts.supplied());
@@ -487,7 +537,7 @@ pub fn compile_with(
         ]);
     }
     let mut errors = Vec::new();
-    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, t0)?;
+    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, hooks, t0)?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
 
     let t = Instant::now();
@@ -507,9 +557,9 @@ pub fn compile_with(
     lp::trace_time(&format!("largest task probability ({} states)", task_only.n_states()), t);
     // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
     // its policy is lifted back and evaluated on the full product.
-    note(opts.progress, || {
+    hooks.note(|| {
         format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
-    });
+    })?;
     let t_q = Instant::now();
     let quotient = bisimulation(source, &product, opts.limits)?;
     timings.product += ms(t_q);
@@ -522,7 +572,7 @@ pub fn compile_with(
         e.unit = "variables";
         return Err(refuse(source, e, PRODUCT_DRIVERS, opts.limits));
     }
-    note(opts.progress, || format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)));
+    hooks.note(|| format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)))?;
     let t = Instant::now();
     let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits).with_progress(opts.progress);
     let (lp_variables, lp_constraints) = lp.size();
@@ -559,6 +609,7 @@ pub fn compile_with(
     // above allows 1e-9) is solved at the maximum.
     let capped: Vec<f64> = thresholds.iter().map(|&(eps, _)| eps.min(max_task)).collect();
     let occupancies = lp.sweep(goal, &capped);
+    hooks.check()?;
     for (&(eps, _), occ) in thresholds.iter().zip(&occupancies) {
         if let Ok(lp::Occupancy { fallback: Some(why), .. }) = occ {
             warnings.push(fallback_warning(&format!("threshold {}", check::fmt_num(eps)), why));
@@ -590,6 +641,7 @@ pub fn compile_with(
         Ok(lifted)
     };
     let lifted = crate::parallel::map(&distinct, lift_one);
+    hooks.check()?;
     let check_one = |eps: f64, occ: &Result<lp::Occupancy, LpError>, job: Option<usize>| {
         let occ = match occ {
             Ok(o) => o,

@@ -21,6 +21,7 @@ const NOT_FROM_A_SCENARIO: &[Code] = &[
     Code::SolverFallback,
     Code::Export,
     Code::Render,
+    Code::Cancelled,
 ];
 
 #[derive(Debug)]

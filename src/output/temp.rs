@@ -196,6 +196,18 @@ fn temporary_name(name: &str, pid: u32, n: u32) -> String {
     format!(".{}{hash}{suffix}", &name[..keep])
 }
 
+/// Whether making a temporary file installs the signal watcher (see `registry`).
+static WATCH_SIGNALS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+
+/// Makes opq leave the process's signal handlers alone: no watcher is installed to
+/// remove temporary files on SIGINT, SIGTERM or SIGHUP. For a host that handles its own
+/// signals (the Python package, where Ctrl-C must raise `KeyboardInterrupt` rather than
+/// end the interpreter); a temporary file an interrupted write leaves is then the
+/// host's to remove. Call it before the first file is written.
+pub fn leave_signals_alone() {
+    WATCH_SIGNALS.store(false, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// The live temporary files, and the signal watcher that removes them.
 mod registry {
     use super::*;
@@ -214,7 +226,9 @@ mod registry {
     /// Creates `path` as a new file and records it, in one step with respect to the
     /// signal watcher: a temporary file is never on disk unrecorded.
     pub(super) fn create(path: &Path) -> io::Result<(File, u64)> {
-        signals::install();
+        if WATCH_SIGNALS.load(std::sync::atomic::Ordering::Relaxed) {
+            signals::install();
+        }
         let mut live = live();
         let file = OpenOptions::new().write(true).create_new(true).open(path)?;
         let id = live.next;

@@ -324,22 +324,7 @@ fn full_policy(s: &mut String, view: &View, names: &Names, policy: &Policy) {
 
 /// One line per MDP state: occupancy and action mass summed over the memory.
 fn compact_policy(s: &mut String, names: &Names, policy: &Policy) {
-    let c = names.c;
-    let mut groups = by_mdp_state(names, policy);
-    // Actions in the model's order (start first, stop last), whatever row came first.
-    let rank = |k: u32| {
-        let a = names.key_name(k);
-        if a == c.start_name {
-            0
-        } else if a == c.stop_name {
-            usize::MAX
-        } else {
-            1 + c.mdp.action_names.iter().position(|b| b == a).unwrap_or(usize::MAX - 2)
-        }
-    };
-    for g in &mut groups {
-        g.actions.sort_by_key(|&(k, _)| rank(k));
-    }
+    let groups = sorted_by_mdp_state(names, policy);
     let state = |g: &Group| names.state(policy.row(g.first_row).state);
     let w = groups.iter().map(|g| state(g).chars().count() + 1).max().unwrap_or(5).max(5);
     let _ = writeln!(s, "  {:<w$}  {:>10}  actions", "state", "occupancy");
@@ -366,6 +351,27 @@ struct Group {
     actions: Vec<(u32, f64)>,
     /// The product states of this MDP state do not all play the same distribution.
     memory_dependent: bool,
+}
+
+/// [`by_mdp_state`] with each group's actions in the model's order (start first, stop
+/// last), whatever row came first.
+fn sorted_by_mdp_state(names: &Names, policy: &Policy) -> Vec<Group> {
+    let c = names.c;
+    let rank = |k: u32| {
+        let a = names.key_name(k);
+        if a == c.start_name {
+            0
+        } else if a == c.stop_name {
+            usize::MAX
+        } else {
+            1 + c.mdp.action_names.iter().position(|b| b == a).unwrap_or(usize::MAX - 2)
+        }
+    };
+    let mut groups = by_mdp_state(names, policy);
+    for g in &mut groups {
+        g.actions.sort_by_key(|&(k, _)| rank(k));
+    }
+    groups
 }
 
 fn by_mdp_state(names: &Names, policy: &Policy) -> Vec<Group> {
@@ -703,6 +709,78 @@ impl std::str::FromStr for GivenThreshold {
         let value: f64 = s.trim().parse().map_err(|e| format!("`{s}` is not a number: {e}"))?;
         Ok(GivenThreshold { value, text: s.trim().to_string() })
     }
+}
+
+/// One MDP state of a policy, summed over its memory: a line of the table, as values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateRow {
+    pub mdp_state: String,
+    /// The expected number of visits.
+    pub occupancy: f64,
+    /// Action name and the share of the visits that take it, in the model's order.
+    pub actions: Vec<(String, f64)>,
+    /// The product states of this MDP state do not all play the same distribution.
+    pub memory_dependent: bool,
+}
+
+/// One product state of a policy, its memory explained: a row of the JSON, as values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MemoryRow {
+    pub mdp_state: String,
+    pub task_state: u32,
+    pub opaque_state: u32,
+    pub occupancy: f64,
+    pub actions: Vec<(String, f64)>,
+    /// The task DFA state is accepting: the task holds if the play stops now.
+    pub task_done: bool,
+    /// The task state's name (`done` or `not yet`, as a policy file writes it).
+    pub task: String,
+    /// What the observer knows of the secret at `opaque_state`.
+    pub observer_secret: String,
+    /// The MDP states the observer considers possible there.
+    pub robot_in: Vec<String>,
+}
+
+/// The policy of threshold `i` by MDP state, as the table lists it.
+pub fn state_rows(view: &View, i: usize) -> Vec<StateRow> {
+    let c = view.c;
+    let names = Names::new(c);
+    let Some(r) = c.results.get(i) else { return Vec::new() };
+    sorted_by_mdp_state(&names, &r.policy)
+        .into_iter()
+        .map(|g| StateRow {
+            mdp_state: names.state(r.policy.row(g.first_row).state).to_string(),
+            occupancy: g.occupancy,
+            actions: g.actions.iter().map(|&(k, p)| (names.key_name(k).to_string(), p)).collect(),
+            memory_dependent: g.memory_dependent,
+        })
+        .collect()
+}
+
+/// The policy of threshold `i` by product state, as the JSON lists it.
+pub fn memory_rows(view: &View, i: usize) -> Vec<MemoryRow> {
+    let c = view.c;
+    let names = Names::new(c);
+    let Some(r) = c.results.get(i) else { return Vec::new() };
+    let memory = view.names();
+    r.policy
+        .rows()
+        .map(|row| {
+            let v = c.product.states[row.state as usize];
+            let k = &memory.knowledge[v.opaque as usize];
+            MemoryRow {
+                mdp_state: names.state(row.state).to_string(),
+                task_state: v.task,
+                opaque_state: v.opaque,
+                occupancy: row.occupancy,
+                actions: row.actions.iter().map(|&(ch, p)| (names.action_name(ch).to_string(), p)).collect(),
+                task_done: task_done(c, v.task),
+                task: memory.task_name(v.task).to_string(),
+                observer_secret: k.secret.describe(),
+                robot_in: k.state_names(&c.mdp, &c.start_name),
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -70,14 +70,24 @@ pub fn compute(
     objective: Option<Objective>,
     variant: Option<&str>,
 ) -> Result<(Curve, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (built, warnings) = pipeline::build(source, variant)?;
+    compute_with(source, objective, variant, &pipeline::Files::default(), crate::limit::Limits::default())
+}
+
+/// [`compute`] with the files the scenario imports, within `limits`.
+pub fn compute_with(
+    source: &str,
+    objective: Option<Objective>,
+    variant: Option<&str>,
+    files: &pipeline::Files,
+    limits: crate::limit::Limits,
+) -> Result<(Curve, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (built, warnings) = pipeline::build_with(source, variant, files, limits)?;
     let Some(objective) = objective.or(built.checked.objective) else {
         return Err(vec![
             Diagnostic::error(Code::Objective, "no objective: the file gives none and neither does the command line")
                 .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
         ]);
     };
-    let limits = crate::limit::Limits::default();
     let quotient = pipeline::bisimulation(source, &built.product, limits)?;
     let lp = Lp::new(&quotient.mdp, Solver::PolicyIteration, limits);
     let goal = match objective {

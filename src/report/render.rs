@@ -190,10 +190,16 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// The plan of the first threshold.
     pub fn of(c: &Compiled, g: &GridSpec, label: &str) -> Plan {
+        Plan::of_result(c, 0, g, label)
+    }
+
+    /// The plan of threshold `index` of `c` (it must exist).
+    pub fn of_result(c: &Compiled, index: usize, g: &GridSpec, label: &str) -> Plan {
         let n = g.cells() as usize;
         let (mut visits, mut seen, mut mass) = (vec![0.0; n], vec![0.0; n], vec![[0.0; 5]; n]);
-        let r = &c.results[0];
+        let r = &c.results[index];
         let cells: Vec<Option<(u32, Vec<u32>)>> = c.mdp.state_names.iter().map(|s| grid_state(s)).collect();
         let sensed: Vec<bool> = (0..n as u32).map(|x| g.sensors.iter().any(|s| s.cover.contains(&x))).collect();
         for row in r.policy.rows() {
@@ -521,6 +527,19 @@ pub fn explicit_dot(
     plan: Option<&Compiled>,
     label: &str,
 ) -> String {
+    explicit_dot_at(name, mdp, start_name, stop_name, plan.map(|c| (c, 0)), label)
+}
+
+/// [`explicit_dot`] with the plan of threshold `index` of the compiled scenario (it must
+/// exist).
+pub fn explicit_dot_at(
+    name: &str,
+    mdp: &Mdp,
+    start_name: &str,
+    stop_name: &str,
+    plan: Option<(&Compiled, usize)>,
+    label: &str,
+) -> String {
     let n = mdp.n_states();
     let mut obs_of = vec![u32::MAX; n];
     // The class of a state is the observation of entering it (the start move's is `⋊`).
@@ -535,8 +554,8 @@ pub fn explicit_dot(
     let mut visits = vec![0.0; n];
     let mut mass: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
     let mut title = name.to_string();
-    if let Some(c) = plan {
-        let r = &c.results[0];
+    if let Some((c, index)) = plan {
+        let r = &c.results[index];
         let vn = if c.objective == Objective::Opacity { "PH" } else { "PT" };
         title = format!(
             "{name}: maximize {} with Pr(task) ≥ {label}: {vn} {:.6}, task {:.6}",
@@ -643,7 +662,7 @@ fn fmt_p(p: f64) -> String {
 }
 
 /// DOT to SVG with Graphviz's `dot`, or a clear error without it.
-fn run_dot(dot: &str) -> Result<String, Vec<Diagnostic>> {
+pub fn run_dot(dot: &str) -> Result<String, Vec<Diagnostic>> {
     use std::io::Write as _;
     use std::process::{Command, Stdio};
     let child =
