@@ -69,7 +69,7 @@ impl Scenario {
         let path = path.as_ref();
         let name = path.display().to_string();
         let source = crate::input::read_text(path, crate::input::Kind::Scenario)
-            .map_err(|(d, shown)| Error::new(vec![d], &name, &shown))?;
+            .map_err(|e| Error::new(vec![e.0], &name, &e.1))?;
         let files = crate::import::read_imports(&source, path);
         Ok(Scenario { source: Arc::from(source), name, files: Arc::new(files) })
     }
@@ -142,6 +142,11 @@ impl Error {
         Some(line_column(&self.source, span.start))
     }
 
+    /// The text the diagnostics point into.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
     /// The name of the file the diagnostics are about.
     pub fn file_name(&self) -> &str {
         &self.name
@@ -178,6 +183,9 @@ pub fn line_column(source: &str, at: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// A progress hook: told each stage of a compile as it starts.
+pub type ProgressHook = Arc<dyn Fn(&str) + Send + Sync>;
+
 /// What a compile may add to, or replace in, what the file says.
 #[derive(Clone, Default)]
 pub struct Options {
@@ -187,7 +195,7 @@ pub struct Options {
     pub solver: Solver,
     pub limits: Limits,
     /// Told each stage as it starts, with its size.
-    pub progress: Option<Arc<dyn Fn(&str) + Send + Sync>>,
+    pub progress: Option<ProgressHook>,
     /// Set to stop the compile: it is read between stages, and the compile then fails
     /// with `opq::cancelled`.
     pub cancel: Option<Arc<AtomicBool>>,
@@ -302,6 +310,16 @@ pub struct Compilation {
     options: Options,
     warnings: Vec<Diagnostic>,
     labels: Vec<String>,
+}
+
+impl std::fmt::Debug for Compilation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Compilation")
+            .field("scenario", &self.compiled.scenario)
+            .field("thresholds", &self.thresholds())
+            .field("values", &self.values())
+            .finish_non_exhaustive()
+    }
 }
 
 impl Compilation {
@@ -485,14 +503,7 @@ impl Compilation {
             ));
         }
         let (name, label) = (&c.checked.name, self.labels[index].as_str());
-        Ok(crate::report::render::explicit_dot_at(
-            name,
-            &c.mdp,
-            &c.start_name,
-            &c.stop_name,
-            Some((c, index)),
-            label,
-        ))
+        Ok(crate::report::render::explicit_dot_at(name, &c.mdp, &c.start_name, &c.stop_name, Some((c, index)), label))
     }
 
     /// Simulates every threshold's policy for `runs` runs from `seed` (each threshold
@@ -501,8 +512,8 @@ impl Compilation {
     pub fn simulate(&self, runs: u64, seed: u64) -> Result<Vec<Simulation>, Error> {
         let c = &self.compiled;
         crate::sim::check_runs(runs, c.results.len(), crate::sim::DEFAULT_MAX_RUNS).map_err(|d| self.error(d))?;
-        let mut reports = crate::sim::simulate_all(c, runs, seed)
-            .map_err(|m| self.error(Diagnostic::error(Code::Simulation, m)))?;
+        let mut reports =
+            crate::sim::simulate_all(c, runs, seed).map_err(|m| self.error(Diagnostic::error(Code::Simulation, m)))?;
         for (r, l) in reports.iter_mut().zip(&self.labels) {
             r.label = Some(l.clone());
         }

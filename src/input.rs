@@ -217,10 +217,10 @@ pub fn read_named(path: &Path, kind: Kind) -> Result<Vec<u8>, Refusal> {
 /// Reads a file of `kind` that the user named as UTF-8 text. A refusal or invalid UTF-8
 /// is a diagnostic (`opq::io` at the first bad byte, with its offset), returned with the
 /// text to render it against (the valid prefix exact, bad bytes as U+FFFD).
-pub fn read_text(path: &Path, kind: Kind) -> Result<String, (Diagnostic, String)> {
+pub fn read_text(path: &Path, kind: Kind) -> Result<String, Box<(Diagnostic, String)>> {
     let name = path.display().to_string();
-    let bytes = read_named(path, kind).map_err(|r| (r.diagnostic(&name, kind), String::new()))?;
-    String::from_utf8(bytes).map_err(|e| invalid_utf8(&name, e.as_bytes(), e.utf8_error()))
+    let bytes = read_named(path, kind).map_err(|r| Box::new((r.diagnostic(&name, kind), String::new())))?;
+    String::from_utf8(bytes).map_err(|e| Box::new(invalid_utf8(&name, e.as_bytes(), e.utf8_error())))
 }
 
 /// The diagnostic for a file that is not UTF-8, and the text to show it against.

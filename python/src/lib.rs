@@ -41,7 +41,7 @@ fn error(py: Python<'_>, e: &api::Error) -> PyErr {
         value.setattr("file", e.file_name())?;
         let all = PyList::empty(py);
         for d in e.diagnostics() {
-            all.append(diagnostic(py, d, None)?)?;
+            all.append(diagnostic(py, d, Some(e.source()))?)?;
         }
         value.setattr("diagnostics", all)?;
         Ok(())
@@ -128,9 +128,8 @@ fn objective_of(name: Option<&str>) -> PyResult<Option<api::Objective>> {
 }
 
 fn solver_of(name: &str) -> PyResult<api::Solver> {
-    api::solver_named(name).ok_or_else(|| {
-        PyValueError::new_err(format!("solver must be 'policy-iteration' or 'clarabel', not {name:?}"))
-    })
+    api::solver_named(name)
+        .ok_or_else(|| PyValueError::new_err(format!("solver must be 'policy-iteration' or 'clarabel', not {name:?}")))
 }
 
 fn options(

@@ -90,9 +90,14 @@ def test_a_diagnostic_has_its_code_and_place(cli, monkeypatch):
     with pytest.raises(opq.OpqError) as e:
         s.check()
     err = e.value
-    assert err.code == "opq::unknown-proposition"
-    assert (err.line, err.column) == (12, 10)
-    assert "bb" in err.message and err.file == name
+    # The file also lacks an objective and thresholds, which `opq check` requires; the
+    # first error is the first in the file.
+    codes = [d["code"] for d in err.diagnostics]
+    assert codes[0] == err.code and "opq::objective" in codes
+    unknown = [d for d in err.diagnostics if d["code"] == "opq::unknown-proposition"]
+    assert len(unknown) == 1 and (unknown[0]["line"], unknown[0]["column"]) == (12, 10)
+    assert "bb" in unknown[0]["message"] and unknown[0]["help"] == "did you mean `b`?"
+    assert err.file == name and err.line == 2
     # The report is the command line's, character for character.
     cli_run = subprocess.run([cli, "check", name], capture_output=True, text=True, env={**os.environ, "NO_COLOR": "1"})
     assert cli_run.returncode == 1
