@@ -625,7 +625,7 @@ mod tests {
     fn a_cancelled_compile_stops_with_its_code() {
         let flag = Arc::new(AtomicBool::new(true));
         let s = Scenario::from_source(POWER, "power_plant.opq");
-        let e = compile(&s, &Options::new().cancel(flag.clone())).err().expect("cancelled");
+        let e = compile(&s, &Options::new().cancel(flag.clone())).expect_err("cancelled");
         assert!(e.is_cancelled(), "{e}");
         flag.store(false, Ordering::Relaxed);
         assert!(compile(&s, &Options::new().cancel(flag)).is_ok());
