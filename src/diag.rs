@@ -117,6 +117,10 @@ codes! {
         "Warning: a silent observation class that changes nothing. Under `observer changes` a move into a state of the same class emits nothing already; when every move into the class comes from the class itself, declaring it `silent` changes no observation word. Remove `silent`, or use `observer clock` if the class should be silent only there.";
     TrivialObserver => "opq::trivial-observer",
         "Warning: every play is opaque, or every play is transparent, whatever the policy. So every policy has the same value under this observer and the objective decides nothing. The message gives the reason: for example no move is ever observed, or the secret has one outcome on every play, or the observer tells the outcome from every observation word. Choose another observer (`observer clock | changes | events`), other sensors or another secret.";
+    Noise => "opq::noise",
+        "A noisy sensor, camera or observation is declared wrongly (semantics.md §3c). `miss P` gives the probability that a covered robot goes unseen, `false P` (binary sensors only) that a binary sensor reads `on` where the robot is not; each is given at most once, and a precise sensor or a camera has no false alarms (it would have to invent a cell). A miss of 1 makes the sensor blind: remove it instead. Noise cannot be combined with `observer changes`, whose memory would have to include the last reading drawn: use `observer clock` or `observer events`. In an explicit scenario, `noise { s -> t: P, ... }` gives each state at most one row, and lists each observation class at most once (a state stands for its class).";
+    UninformativeNoise => "opq::uninformative-noise",
+        "Warning: a noisy reading that tells the observer nothing. The observer knows which readings are possible, not only the truth (semantics.md §3c): a binary sensor that both misses and raises false alarms can read `on` and `off` wherever the robot is, so none of its readings rules anything out, whatever the rates; likewise an observation class that every state may emit. Keep only one kind of noise (a sensor that only misses still proves presence when it reads `on`; one that only raises false alarms proves absence when it reads `off`), or remove the sensor.";
     Io => "opq::io",
         "A file could not be read or written. The message gives the path and the operating system's reason; check the path and its permissions.";
     ImportOutside => "opq::import-outside",
@@ -137,6 +141,28 @@ codes! {
         "The defender's design problem (`opq design`) is wrong or trivial. A scenario marks sensors and drones it may deploy with `candidate`, each with a whole-number `cost` (1 when left out), and gives a `budget`: every set of candidates whose costs sum to at most the budget is a design. Errors: candidates but no budget (write `budget 3` or pass `--budget 3`), a budget that no candidate fits, a design named on the command line that names no candidate or is over the budget, candidates in an explicit scenario. Warnings: a candidate that costs more than the whole budget, a candidate that can never change what the observer sees, a budget without candidates. `opq compile` ignores candidates (it deploys the fixed sensors and drones only) and says so.";
     Render => "opq::render",
         "A picture could not be made. The output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
+    Cancelled => "opq::cancelled",
+        "A compile was stopped by its caller before it finished. The library API (and the Python package, on Ctrl-C) asks between the stages of the compiler whether to go on; once told to stop, it returns this error and nothing else. Compile again to get the result.";
+}
+
+impl Code {
+    /// What `opq explain CODE` prints: the code, then its explanation filled to
+    /// [`crate::wrap::WIDTH`] columns.
+    pub fn page(self) -> String {
+        format!("{}\n\n{}", self.as_str(), crate::wrap::words(self.explain(), "", ""))
+    }
+
+    /// What `opq explain` prints: each code with the first sentence of its explanation,
+    /// a longer sentence going on under the first.
+    pub fn list() -> String {
+        let w = Code::ALL.iter().map(|c| c.as_str().len()).max().unwrap_or(0) + 1;
+        let mut s = String::new();
+        for c in Code::ALL {
+            let first = c.explain().split(". ").next().unwrap_or("");
+            s.push_str(&crate::wrap::words(first, &format!("{:<w$}", c.as_str()), &" ".repeat(w)));
+        }
+        s
+    }
 }
 
 impl fmt::Display for Code {
@@ -437,6 +463,68 @@ fn edit_distance(a: &[char], b: &str) -> usize {
     prev[b.len()]
 }
 
+// ------------------------------------------------------------------ JSON for programs
+
+/// A diagnostic as one line of JSON (no newline), for programs (`opq check --format
+/// json`, and any command's diagnostics under `--format json`), in the manner of rustc's
+/// `--error-format=json`: one object per diagnostic, one per line.
+///
+/// `{"code", "severity" ("error" | "warning"), "message", "file", "spans": [{"start",
+/// "end" (byte offsets, end exclusive), "line", "column", "end_line", "end_column"
+/// (1-based; columns count characters), "label", "primary"}], "help" (string or null)}`.
+/// The primary span comes first; a diagnostic with no place in the file has no spans.
+/// A span past the end of `source` is clamped to it. Strings are JSON-escaped, so
+/// control characters cannot reach a terminal through it.
+pub fn json(d: &Diagnostic, file: &str, source: &str) -> String {
+    let spans: Vec<serde_json::Value> = d
+        .primary
+        .iter()
+        .map(|p| (p, true))
+        .chain(d.secondary.iter().map(|s| (s, false)))
+        .map(|((span, label), primary)| {
+            let start = floor_char_boundary(source, span.start);
+            let end = floor_char_boundary(source, span.end.max(start));
+            let (line, column) = line_column(source, start);
+            let (end_line, end_column) = line_column(source, end);
+            serde_json::json!({
+                "start": start,
+                "end": end,
+                "line": line,
+                "column": column,
+                "end_line": end_line,
+                "end_column": end_column,
+                "label": label,
+                "primary": primary,
+            })
+        })
+        .collect();
+    let v = serde_json::json!({
+        "code": d.code.as_str(),
+        "severity": match d.severity { Severity::Error => "error", Severity::Warning => "warning" },
+        "message": d.message,
+        "file": file,
+        "spans": spans,
+        "help": d.help,
+    });
+    v.to_string()
+}
+
+/// The largest char boundary of `s` at or before `i` (clamped to `s.len()`).
+fn floor_char_boundary(s: &str, i: usize) -> usize {
+    let mut i = i.min(s.len());
+    while !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// The 1-based line and column (in characters) of byte offset `at`, a char boundary.
+fn line_column(source: &str, at: usize) -> (usize, usize) {
+    let before = &source[..at];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (before.bytes().filter(|&b| b == b'\n').count() + 1, before[line_start..].chars().count() + 1)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -514,5 +602,33 @@ mod tests {
             assert!(first.chars().next().is_some_and(char::is_uppercase), "{c}: {first}");
             assert!(!first.contains('\n'), "{c}");
         }
+    }
+
+    #[test]
+    fn json_gives_offsets_lines_and_columns() {
+        let src = "a\nbé cd\n";
+        // `cd` is bytes 6..8: line 2, columns 4..6 (é is one character, two bytes).
+        let d = Diagnostic::error(Code::Syntax, "bad")
+            .at(Span::new(6, 8), "here")
+            .also(Span::new(0, 1), "first")
+            .help("fix it");
+        let v: serde_json::Value = serde_json::from_str(&json(&d, "f.opq", src)).unwrap();
+        assert_eq!(v["code"], "opq::syntax");
+        assert_eq!(v["severity"], "error");
+        assert_eq!(v["file"], "f.opq");
+        assert_eq!(v["help"], "fix it");
+        let s = &v["spans"][0];
+        assert_eq!((s["start"].as_u64(), s["end"].as_u64()), (Some(6), Some(8)));
+        assert_eq!((s["line"].as_u64(), s["column"].as_u64()), (Some(2), Some(4)));
+        assert_eq!((s["end_line"].as_u64(), s["end_column"].as_u64()), (Some(2), Some(6)));
+        assert_eq!(s["primary"], true);
+        assert_eq!(v["spans"][1]["primary"], false);
+        assert_eq!(v["spans"][1]["line"], 1);
+        // A span inside a character or past the end is moved to a boundary, never a panic.
+        let d = Diagnostic::warning(Code::Syntax, "w").at(Span::new(4, 100), "x");
+        let v: serde_json::Value = serde_json::from_str(&json(&d, "f", src)).unwrap();
+        assert_eq!(v["spans"][0]["start"], 3);
+        assert_eq!(v["spans"][0]["end"].as_u64(), Some(src.len() as u64));
+        assert_eq!(v["help"], serde_json::Value::Null);
     }
 }

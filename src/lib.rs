@@ -1,18 +1,21 @@
 //! opq: planning with probabilistic opacity and transparency.
 //!
+//! Programs use [`api`]: load a scenario, compile it, read the values, the policy and
+//! the pictures; the modules below are the stages it is built on.
+//!
 //! The stages, in the order data flows through them: [`syntax`] → [`check`] →
 //! [`model`] → [`ltlf`] → [`automata`] (used by [`ltlf`] and [`opacity`]) →
 //! [`opacity`] → [`product`] → [`lp`] → [`policy`]. [`pipeline`] drives them;
 //! [`cli`], [`report`], [`export`], [`import`] (over [`input`]), [`formatter`], [`lsp`]
 //! and [`sim`] sit on top. Each stage has its own data type and one entry function. Shared by the
 //! stages: [`sparse`] (sparse LU and Markov-chain solves), [`limit`], [`output`],
-//! [`rng`], [`hash`], [`parallel`] and [`diag`].
+//! [`rng`], [`hash`], [`parallel`], [`wrap`] and [`diag`].
 
+pub mod api;
 pub mod automata;
 pub mod check;
 pub mod cli;
 pub mod design;
-pub mod design_cli;
 pub mod diag;
 pub mod export;
 pub mod formatter;
@@ -36,3 +39,4 @@ pub mod rng;
 pub mod sim;
 pub mod sparse;
 pub mod syntax;
+pub mod wrap;

@@ -36,9 +36,47 @@ impl Options {
     }
 }
 
-fn note(progress: Option<fn(&str)>, stage: impl FnOnce() -> String) {
-    if let Some(p) = progress {
-        p(&stage());
+/// What a library caller attaches to a compile besides [`Options`]: a progress hook
+/// that may hold state (a closure, where [`Options::progress`] is a plain function), and
+/// a question polled between stages, whose `true` stops the compile with
+/// `opq::cancelled`. A stage that has started runs to its end.
+#[derive(Clone, Copy, Default)]
+pub struct Control<'a> {
+    pub progress: Option<&'a (dyn Fn(&str) + Sync)>,
+    pub cancelled: Option<&'a (dyn Fn() -> bool + Sync)>,
+}
+
+/// The hooks a compile reports to: the options' function and the caller's [`Control`].
+#[derive(Clone, Copy)]
+struct Hooks<'a> {
+    progress: Option<fn(&str)>,
+    control: Control<'a>,
+}
+
+impl Hooks<'_> {
+    /// Tells the hooks the stage about to run, then stops if the caller asked to.
+    fn note(&self, stage: impl FnOnce() -> String) -> Result<(), Vec<Diagnostic>> {
+        if self.progress.is_some() || self.control.progress.is_some() {
+            let text = stage();
+            if let Some(p) = self.progress {
+                p(&text);
+            }
+            if let Some(p) = self.control.progress {
+                p(&text);
+            }
+        }
+        self.check()
+    }
+
+    /// `opq::cancelled` once the caller asked to stop.
+    fn check(&self) -> Result<(), Vec<Diagnostic>> {
+        match self.control.cancelled {
+            Some(c) if c() => Err(vec![
+                Diagnostic::error(Code::Cancelled, "the compile was cancelled")
+                    .help("the caller stopped the compile between two stages; nothing was computed"),
+            ]),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -260,7 +298,7 @@ pub fn build_with(
     let Some(checked) = checked else {
         return Err(warnings);
     };
-    build_checked(source, checked, warnings, limits, None, None, t0)
+    build_checked(source, checked, warnings, limits, Hooks { progress: None, control: Control::default() }, None, t0)
 }
 
 /// The declarations of `source` (top level) whose keyword is one of `keywords`, with a
@@ -317,7 +355,7 @@ fn build_checked(
     checked: Checked,
     warnings: Vec<Diagnostic>,
     limits: Limits,
-    progress: Option<fn(&str)>,
+    hooks: Hooks,
     shared: Option<&Shared>,
     t0: Instant,
 ) -> Result<(Built, Vec<Diagnostic>), Vec<Diagnostic>> {
@@ -327,12 +365,12 @@ fn build_checked(
         let e = Exceeded::states("the model (grid cells × drone positions)", estimate, limits.max_states, true);
         return Err(refuse(source, e, &["grid", "drone", "states"], limits));
     }
-    note(progress, || format!("lowering the model (at most {} states)", crate::limit::group(estimate)));
+    hooks.note(|| format!("lowering the model (at most {} states)", crate::limit::group(estimate)))?;
     let mdp = model::lower(&checked);
     let mut timings = Timings { parse: ms(t0), ..Timings::default() };
 
     let t = Instant::now();
-    note(progress, || "compiling the task and secret to DFAs".into());
+    hooks.note(|| "compiling the task and secret to DFAs".into())?;
     let (task, secret) = match shared.and_then(|s| s.dfas.get()) {
         Some((a, b)) => (a.clone(), b.clone()),
         None => {
@@ -352,20 +390,20 @@ fn build_checked(
     timings.automata = ms(t);
 
     let t = Instant::now();
-    note(progress, || {
+    hooks.note(|| {
         let (n, o) = (crate::limit::group(mdp.n_states() as u64), mdp.n_obs());
         format!("building the opaque-observation DFA ({n} MDP states, {o} observations)")
-    });
+    })?;
     let opaque = opacity::build_within(&mdp, &secret, limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "observe", "secret"], limits))?;
     timings.opaque = ms(t);
     lp::trace_time(&format!("opaque DFA ({} states, MDP {})", opaque.dfa.n_states(), mdp.n_states()), t);
 
     let t = Instant::now();
-    note(progress, || {
+    hooks.note(|| {
         let (n, o) = (crate::limit::group(mdp.n_states() as u64), opaque.dfa.n_states());
         format!("building the product MDP ({n} MDP states × task DFA {} × opaque DFA {o})", task.dfa.n_states())
-    });
+    })?;
     let product = product::build_within(&mdp, &task, &opaque, limits)
         .map_err(|e| refuse(source, e, &["grid", "states", "sensor", "drone", "task", "secret"], limits))?;
     timings.product = ms(t);
@@ -456,24 +494,129 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
     compile_with(source, opts, &Files::default())
 }
 
-/// [`compile`] with the files the scenario imports.
+/// [`compile`] with the files the scenario imports. The stages, in the paper's order:
+/// the request checked ([`request`]), the model, automata and product built
+/// ([`build_checked`]), the largest task probability ([`largest_task_probability`]), the
+/// bisimulation quotient ([`bisimulation`]), the occupancy LP at every threshold
+/// ([`solve`]), and each policy lifted to the product and verified there
+/// ([`lift_and_verify`]).
 pub fn compile_with(
     source: &str,
     opts: &Options,
     files: &Files,
 ) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    compile_controlled(source, opts, files, Control::default())
+}
+
+/// [`compile_with`] reporting to `control`'s progress hook and stopping between stages
+/// when it says so (what the library API runs).
+pub fn compile_controlled(
+    source: &str,
+    opts: &Options,
+    files: &Files,
+    control: Control,
+) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
-    let given = given_threshold_errors(opts.thresholds.as_deref().unwrap_or(&[]));
-    let (checked, warnings) = front_end_for(source, opts.variant.as_deref(), files, opts.supplied());
-    let checked = match checked {
-        Some(c) if given.is_empty() => c,
-        _ => return Err(given.into_iter().chain(warnings).collect()),
-    };
-    let mut warnings = warnings;
+    let (checked, mut warnings) = checked_request(source, opts, files)?;
     if let Some(design) = &checked.design {
         warnings.push(undeployed_candidates(design));
     }
-    compile_checked(source, checked, warnings, opts, &Shared::default(), t0)
+    let hooks = Hooks { progress: opts.progress, control };
+    stages(source, checked, warnings, opts, &Shared::default(), hooks, t0)
+}
+
+/// Everything of [`compile_with`] after the checker: the checked scenario to verified
+/// policies. `shared` carries what an earlier compilation of the same scenario with
+/// another observer already computed (empty for a single compilation).
+pub fn compile_checked(
+    source: &str,
+    checked: Checked,
+    warnings: Vec<Diagnostic>,
+    opts: &Options,
+    shared: &Shared,
+    t0: Instant,
+) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    stages(source, checked, warnings, opts, shared, Hooks { progress: opts.progress, control: Control::default() }, t0)
+}
+
+/// The paper's stages, one call each, from the checked scenario to verified policies.
+fn stages(
+    source: &str,
+    checked: Checked,
+    warnings: Vec<Diagnostic>,
+    opts: &Options,
+    shared: &Shared,
+    hooks: Hooks,
+    t0: Instant,
+) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (Request { checked, objective, thresholds }, warnings) = request(checked, warnings, opts)?;
+    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, hooks, Some(shared), t0)?;
+    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
+
+    let t = Instant::now();
+    let max_task = largest_task_probability(source, &checked, &mdp, &task, opts, shared, &mut warnings)?;
+    let max_task_ms = ms(t);
+
+    // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
+    // its policy is lifted back and evaluated on the full product.
+    hooks.note(|| {
+        format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
+    })?;
+    let t_q = Instant::now();
+    let quotient = bisimulation(source, &product, opts.limits)?;
+    timings.product += ms(t_q);
+    lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
+
+    let t = Instant::now();
+    let solved = solve(source, &quotient, &thresholds, objective, max_task, opts, hooks, &mut warnings)?;
+    let results =
+        lift_and_verify(source, &product, &quotient, &thresholds, &solved.occupancies, objective, max_task, opts)?;
+    timings.lp = max_task_ms + ms(t);
+    timings.total = timings.parse + timings.automata + timings.opaque + timings.product + timings.lp;
+
+    let stats = Stats {
+        mdp_states: mdp.n_states(),
+        task_dfa_states: task.dfa.n_states(),
+        secret_dfa_states: secret.dfa.n_states(),
+        opaque_dfa_states: opaque.dfa.n_states(),
+        product_states: product.n_states(),
+        lp_variables: solved.lp_variables,
+        lp_constraints: solved.lp_constraints,
+        solver: opts.solver.name(),
+    };
+    Ok((
+        Compiled {
+            scenario: match &opts.variant {
+                Some(v) => format!("{}/{v}", checked.name),
+                None => checked.name.clone(),
+            },
+            objective,
+            stats,
+            timings,
+            max_task_probability: max_task,
+            results,
+            mdp,
+            task,
+            secret,
+            opaque,
+            product,
+            start_name: checked.start_name.clone(),
+            stop_name: checked.stop_name.clone(),
+            quotient_states: quotient.mdp.n_states(),
+            checked,
+        },
+        warnings,
+    ))
+}
+
+/// The front end, with the command line's thresholds checked beside the file's errors.
+fn checked_request(source: &str, opts: &Options, files: &Files) -> Result<(Checked, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let given = given_threshold_errors(opts.thresholds.as_deref().unwrap_or(&[]));
+    let (checked, warnings) = front_end_for(source, opts.variant.as_deref(), files, opts.supplied());
+    match checked {
+        Some(c) if given.is_empty() => Ok((c, warnings)),
+        _ => Err(given.into_iter().chain(warnings).collect()),
+    }
 }
 
 /// The warning of `opq compile` on a file with candidates: it deploys none of them.
@@ -516,32 +659,23 @@ fn drone_names(checked: &Checked) -> Vec<String> {
     }
 }
 
-/// Everything of [`compile_with`] after the checker: the checked scenario to verified
-/// policies. `shared` carries what an earlier compilation of the same scenario with
-/// another observer already computed (empty for a single compilation).
-pub fn compile_checked(
-    source: &str,
+/// A checked scenario with what the compile asks of it: the objective and the
+/// thresholds, each with the span it was written at (none when given on the command line).
+struct Request {
     checked: Checked,
-    warnings: Vec<Diagnostic>,
-    opts: &Options,
-    shared: &Shared,
-    t0: Instant,
-) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    // The cheap errors (no objective, no threshold, a threshold out of range) come
-    // before any building: the checker reported the missing ones with the others.
-    let objective = match opts.objective.or(checked.objective) {
-        Some(o) => o,
-        None => {
-            return Err(vec![
-                Diagnostic::error(
-                    Code::Objective,
-                    "no objective: the file gives none and neither does the command line",
-                )
+    objective: Objective,
+    thresholds: Vec<(f64, Option<Span>)>,
+}
+
+/// The front end, and the cheap errors (no objective, no threshold, a threshold out of
+/// range) before anything is built: the checker reported the missing ones with the others.
+fn request(checked: Checked, warnings: Vec<Diagnostic>, opts: &Options) -> Result<(Request, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let Some(objective) = opts.objective.or(checked.objective) else {
+        return Err(vec![
+            Diagnostic::error(Code::Objective, "no objective: the file gives none and neither does the command line")
                 .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
-            ]);
-        }
+        ]);
     };
-    // Thresholds with the spans they were written at (none when given on the command line).
     let thresholds: Vec<(f64, Option<Span>)> = match &opts.thresholds {
         Some(ts) => ts.iter().map(|&t| (t, None)).collect(),
         None => checked.thresholds.iter().zip(&checked.threshold_spans).map(|(&t, &s)| (t, Some(s))).collect(),
@@ -555,19 +689,28 @@ pub fn compile_checked(
             .help("add `thresholds 0.5` to the file, or pass `--threshold 0.5`"),
         ]);
     }
-    let mut errors = Vec::new();
-    let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, opts.progress, Some(shared), t0)?;
-    let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
+    Ok((Request { checked, objective, thresholds }, warnings))
+}
 
-    let t = Instant::now();
-    // The largest task probability does not depend on the observer: solve it on the much
-    // smaller product with the task DFA alone (once per set of drones).
-    let drones = drone_names(&checked);
+/// The largest task probability any policy reaches. It does not depend on the observer:
+/// it is solved on the much smaller product with the task DFA alone.
+/// Computed once per set of drones when `shared` is shared between designs.
+fn largest_task_probability(
+    source: &str,
+    checked: &Checked,
+    mdp: &Mdp,
+    task: &LtlfDfa,
+    opts: &Options,
+    shared: &Shared,
+    warnings: &mut Vec<Diagnostic>,
+) -> Result<f64, Vec<Diagnostic>> {
+    let drones = drone_names(checked);
     let known = shared.max_task.lock().ok().and_then(|m| m.iter().find(|e| e.0 == drones).map(|e| (e.1, e.2.clone())));
     let (max_task, fallback) = match known {
         Some(k) => k,
         None => {
-            let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
+            let t = Instant::now();
+            let task_only = product::build_within(mdp, task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
                 .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
             let best = Lp::new(&task_only, opts.solver, opts.limits)
                 .with_progress(opts.progress)
@@ -584,16 +727,29 @@ pub fn compile_checked(
     if let Some(why) = &fallback {
         warnings.push(fallback_warning("computing the largest task probability", why));
     }
-    let max_task_ms = ms(t);
-    // The LP is solved on the bisimulation quotient (same optimum, often far smaller);
-    // its policy is lifted back and evaluated on the full product.
-    note(opts.progress, || {
-        format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
-    });
-    let t_q = Instant::now();
-    let quotient = bisimulation(source, &product, opts.limits)?;
-    timings.product += ms(t_q);
-    lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
+    Ok(max_task)
+}
+
+/// The occupancy LP's solutions, one per threshold, and its size.
+struct Solved {
+    occupancies: Vec<Result<lp::Occupancy, LpError>>,
+    lp_variables: usize,
+    lp_constraints: usize,
+}
+
+/// The occupancy LP on the quotient at every threshold (semantics.md §4), after its size
+/// is bounded and every threshold is found feasible.
+#[allow(clippy::too_many_arguments)]
+fn solve(
+    source: &str,
+    quotient: &product::bisim::Quotient,
+    thresholds: &[(f64, Option<Span>)],
+    objective: Objective,
+    max_task: f64,
+    opts: &Options,
+    hooks: Hooks,
+    warnings: &mut Vec<Diagnostic>,
+) -> Result<Solved, Vec<Diagnostic>> {
     // The LP has a variable per choice of the quotient: bound it before assembling.
     let choices = quotient.mdp.n_choices();
     let max_choices = opts.limits.max_states.saturating_mul(4);
@@ -602,8 +758,7 @@ pub fn compile_checked(
         e.unit = "variables";
         return Err(refuse(source, e, PRODUCT_DRIVERS, opts.limits));
     }
-    note(opts.progress, || format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)));
-    let t = Instant::now();
+    hooks.note(|| format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)))?;
     let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits).with_progress(opts.progress);
     let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
@@ -621,32 +776,44 @@ pub fn compile_checked(
         }
         d
     };
-    for &(t, sp) in &thresholds {
-        if t > max_task + 1e-9 {
-            errors.push(infeasible(t, sp));
-        }
-    }
+    let errors: Vec<Diagnostic> =
+        thresholds.iter().filter(|&&(t, _)| t > max_task + 1e-9).map(|&(t, sp)| infeasible(t, sp)).collect();
     if !errors.is_empty() {
         return Err(errors);
     }
-
     let goal = match objective {
         Objective::Opacity => Goal::MaxOpacity,
         Objective::Transparency => Goal::MinOpacity,
     };
-    // The LP for every threshold, then each policy lifted and checked on its own Markov
-    // chain, on all cores. A threshold equal to the maximum up to rounding (the check
-    // above allows 1e-9) is solved at the maximum.
+    // A threshold equal to the maximum up to rounding (the check above allows 1e-9) is
+    // solved at the maximum.
     let capped: Vec<f64> = thresholds.iter().map(|&(eps, _)| eps.min(max_task)).collect();
     let occupancies = lp.sweep(goal, &capped);
+    hooks.check()?;
     for (&(eps, _), occ) in thresholds.iter().zip(&occupancies) {
         if let Ok(lp::Occupancy { fallback: Some(why), .. }) = occ {
             warnings.push(fallback_warning(&format!("threshold {}", check::fmt_num(eps)), why));
         }
     }
-    // Lifting and evaluating on the full product costs more than solving: thresholds
-    // with the same occupancy (bit for bit) share one, and the distinct ones run on all
-    // cores. Every threshold's own checks follow.
+    Ok(Solved { occupancies, lp_variables, lp_constraints })
+}
+
+/// Each threshold's policy extracted from its occupancy, lifted to the full product and
+/// evaluated on the Markov chain it induces there: numbers are checked, not trusted, so
+/// a policy whose evaluation differs from the LP's values, or misses its threshold, is an
+/// error. Lifting and evaluating cost more than solving: thresholds with the same
+/// occupancy (bit for bit) share one, and the distinct ones run on all cores.
+#[allow(clippy::too_many_arguments)]
+fn lift_and_verify(
+    source: &str,
+    product: &ProductMdp,
+    quotient: &product::bisim::Quotient,
+    thresholds: &[(f64, Option<Span>)],
+    occupancies: &[Result<lp::Occupancy, LpError>],
+    objective: Objective,
+    max_task: f64,
+    opts: &Options,
+) -> Result<Vec<ThresholdResult>, Vec<Diagnostic>> {
     let mut distinct: Vec<&lp::Occupancy> = Vec::new();
     let mut seen = crate::hash::FirstEqual::default();
     let job_of: Vec<Option<usize>> = occupancies
@@ -663,9 +830,7 @@ pub fn compile_checked(
         .collect();
     let lift_one = |occ: &&lp::Occupancy| -> Result<(Policy, policy::evaluate::Evaluation), String> {
         let t = Instant::now();
-        // Numbers are checked, not trusted: the lift evaluates the lifted policy on the
-        // full product (on the Markov chain that also gives its visits).
-        let lifted = policy::extract(&quotient.mdp, occ).and_then(|qp| policy::lift(&product, &quotient, &qp))?;
+        let lifted = policy::extract(&quotient.mdp, occ).and_then(|qp| policy::lift(product, quotient, &qp))?;
         lp::trace_time("extract and lift the policy, evaluate it on the product", t);
         Ok(lifted)
     };
@@ -709,43 +874,8 @@ pub fn compile_checked(
         Ok(ThresholdResult { threshold: eps, value, task_probability: ev.task_probability, policy: pol })
     };
     let mut results = Vec::new();
-    for ((&(eps, _), occ), &job) in thresholds.iter().zip(&occupancies).zip(&job_of) {
+    for ((&(eps, _), occ), &job) in thresholds.iter().zip(occupancies).zip(&job_of) {
         results.push(check_one(eps, occ, job)?);
     }
-    timings.lp = max_task_ms + ms(t);
-    timings.total = timings.parse + timings.automata + timings.opaque + timings.product + timings.lp;
-
-    let stats = Stats {
-        mdp_states: mdp.n_states(),
-        task_dfa_states: task.dfa.n_states(),
-        secret_dfa_states: secret.dfa.n_states(),
-        opaque_dfa_states: opaque.dfa.n_states(),
-        product_states: product.n_states(),
-        lp_variables,
-        lp_constraints,
-        solver: opts.solver.name(),
-    };
-    Ok((
-        Compiled {
-            scenario: match &opts.variant {
-                Some(v) => format!("{}/{v}", checked.name),
-                None => checked.name.clone(),
-            },
-            objective,
-            stats,
-            timings,
-            max_task_probability: max_task,
-            results,
-            mdp,
-            task,
-            secret,
-            opaque,
-            product,
-            start_name: checked.start_name.clone(),
-            stop_name: checked.stop_name.clone(),
-            quotient_states: quotient.mdp.n_states(),
-            checked,
-        },
-        warnings,
-    ))
+    Ok(results)
 }

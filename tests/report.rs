@@ -17,7 +17,8 @@ fn compact_view_sums_over_the_memory_and_marks_memory_dependent_choices() {
     assert_eq!(code, 0);
     // The threshold as written, in the summary and in the heading.
     assert!(out.contains("\n      0.60          0.600000          0.600000\n"), "{out}");
-    assert!(out.contains("policy for threshold 0.60 (opacity PH 0.600000, task 0.600000), by MDP state"), "{out}");
+    assert!(out.contains("\npolicy for threshold 0.60 (opacity PH 0.600000, task 0.600000):\n"), "{out}");
+    assert!(out.contains("Each policy has one line per MDP state it reaches"), "{out}");
     let rows: Vec<&str> = out.lines().skip_while(|l| !l.starts_with("  state")).skip(1).collect();
     let names: Vec<&str> = rows.iter().map(|l| l.split_whitespace().next().unwrap()).collect();
     // One line per MDP state; s5 and s7 play differently depending on what was observed.
@@ -35,9 +36,10 @@ fn full_view_lists_every_product_state_and_says_what_the_memory_means() {
     assert!(out.contains("  task states: 0 = not yet, 1 = task done\n"), "{out}");
     // After the observation [s2 s3] the observer knows the robot is in s2 or s3 and
     // cannot tell yet whether s6 will be visited.
-    assert!(out.lines().any(|l| l.trim() == "3  secret still open; robot in s2 s3"), "{out}");
+    assert!(out.lines().any(|l| l.trim() == "3  secret still open; robot in s2, s3"), "{out}");
     // The dead state of the opaque DFA: the observer will know.
-    assert!(out.contains("(opacity lost: no continuation leaves the observer unsure)"), "{out}");
+    let words = out.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(words.contains("(opacity lost: no continuation leaves the observer unsure)"), "{out}");
 }
 
 #[test]
@@ -52,9 +54,13 @@ fn json_keeps_every_row_and_adds_the_descriptions() {
     for row in rows {
         let done = row["task_done"].as_bool().unwrap();
         assert_eq!(done, row["mdp_state"] == "s4", "the task F s4 is done exactly at s4: {row}");
-        assert!(row["observer_secret"].is_string());
+        assert!(row["task"].is_string());
     }
+    // The observer's knowledge is named once per opaque-DFA state, and every row's is there.
     let obs = j["observer"].as_array().unwrap();
+    for row in rows {
+        assert!(obs.iter().any(|o| o["opaque_state"] == row["opaque_state"]), "{row}");
+    }
     let three = obs.iter().find(|o| o["opaque_state"] == 3).unwrap();
     assert_eq!(three["robot_in"], serde_json::json!(["s2", "s3"]));
     assert_eq!(three["secret"], "still open");
@@ -116,7 +122,7 @@ fn simulate_and_evaluate_echo_thresholds_as_written() {
     std::fs::write(&f, json).unwrap();
     let (out, err, code) = opq(&["evaluate", RUNNING, "--policy", f.to_str().unwrap(), "--format", "table"]);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("\n      0.60      0.600000"), "{out}");
+    assert!(out.contains("\n      0.60    0.600000"), "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

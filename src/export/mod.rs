@@ -7,7 +7,6 @@
 //! Like the pipeline, this module does no IO: [`export`] turns a source into named file
 //! contents; the command line writes them with [`write_files`]. One file per format.
 
-pub mod cli;
 pub mod dot;
 pub mod drn;
 pub mod explicit;
@@ -140,6 +139,13 @@ impl std::fmt::Write for Sink<'_> {
 pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFile>, Vec<Diagnostic>), Vec<Diagnostic>> {
     let (built, mut warnings) = pipeline::build_with(source, req.variant.as_deref(), &req.files, req.limits)?;
     let per_state = || {
+        if built.mdp.noisy {
+            return Diagnostic::error(
+                Code::Export,
+                "the observations are noisy: entering a state emits one of several symbols, and the model files hold one class per state",
+            )
+            .help("the product files carry the noise in their probabilities (`--to prism`, `--to storm`); `--to prism-model` writes the MDP with the noise of each state as comments");
+        }
         Diagnostic::error(
             Code::Export,
             "this observer's observation of a move is not the class of the state it enters, which the model files need",
@@ -177,7 +183,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
         Target::Dot => dot::all(&built, req.max_dot_states.max(1))?,
         Target::Mps | Target::Lp => {
             let objective = objective(&built, req)?;
-            let eps = one_threshold(&built, req)?;
+            let eps = one_threshold(&built, req, &mut warnings)?;
             let bq = pipeline::bisimulation(source, &built.product, req.limits)?;
             let lp = mps::QuotientLp::new(&built, &bq, objective, eps);
             if target == Target::Mps {
@@ -188,7 +194,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
         }
         Target::PrismDtmc => {
             let objective = objective(&built, req)?;
-            let eps = one_threshold(&built, req)?;
+            let eps = one_threshold(&built, req, &mut warnings)?;
             drop(built);
             let opts = Options {
                 objective: Some(objective),
@@ -236,10 +242,27 @@ fn thresholds(built: &Built, req: &Request) -> Result<Vec<f64>, Vec<Diagnostic>>
     Ok(ts)
 }
 
-/// The LP and the induced chain are written for one threshold.
-fn one_threshold(built: &Built, req: &Request) -> Result<f64, Vec<Diagnostic>> {
+/// The LP and the induced chain are written for one threshold: the one given, or the
+/// file's first, which a warning then names.
+fn one_threshold(built: &Built, req: &Request, warnings: &mut Vec<Diagnostic>) -> Result<f64, Vec<Diagnostic>> {
     match thresholds(built, req)?.as_slice() {
         [one] => Ok(*one),
+        [first, rest @ ..] if req.thresholds.is_none() => {
+            let mut d = Diagnostic::warning(
+                Code::Export,
+                format!(
+                    "this export is for one threshold: it uses the file's first, {}, of {}",
+                    crate::check::fmt_num(*first),
+                    rest.len() + 1
+                ),
+            )
+            .help("pick another with `--threshold EPS`");
+            if let Some(sp) = built.checked.threshold_spans.first() {
+                d = d.at(*sp, "this threshold");
+            }
+            warnings.push(d);
+            Ok(*first)
+        }
         many => Err(vec![
             Diagnostic::error(Code::Export, format!("this export is for one threshold, and {} are given", many.len()))
                 .help("pick one with `--threshold EPS`"),

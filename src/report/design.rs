@@ -1,7 +1,7 @@
 //! The picture of a design (`opq design -o design.svg`): the gridworld with the fixed
 //! sensors and drones and the design's candidates, drawn as `opq render` draws them.
 
-use crate::design::Answer;
+use crate::design::{Answer, Ranked};
 use crate::report::render;
 use crate::report::svg::{Svg, esc, num};
 
@@ -113,4 +113,161 @@ pub fn budget_svg(answers: &[Answer]) -> String {
         g.close_group();
     }
     g.finish()
+}
+
+/// The budget sweep as a table: per budget, the cheapest best design and its value at
+/// each threshold.
+pub fn budget_table(answers: &[Answer]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let Some(first) = answers.first() else { return s };
+    let v = value_name(first);
+    let _ = writeln!(s, "design {}: objective {}, the best design by budget", first.scenario, first.objective);
+    let _ = write!(s, "{:>8}", "budget");
+    for t in &first.thresholds {
+        let _ = write!(s, "  {:>10}", format!("{v} at {}", crate::check::fmt_num(t.threshold)));
+    }
+    let _ = writeln!(s, "  best design (first threshold)");
+    for a in answers {
+        let _ = write!(s, "{:>8}", a.budget);
+        for t in &a.thresholds {
+            let _ = write!(s, "  {:>10.6}", t.value);
+        }
+        let best = a.thresholds.first().and_then(|t| t.best.first()).map(design_name).unwrap_or_default();
+        let _ = writeln!(s, "  {best}");
+    }
+    s
+}
+
+/// One row per budget and threshold: `budget,threshold,value,design,cost`.
+pub fn budget_csv(answers: &[Answer]) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("budget,threshold,value,design,cost\n");
+    for a in answers {
+        for t in &a.thresholds {
+            let (d, c) = t.best.first().map_or((String::new(), 0), |r| (r.candidates.join(" "), r.cost));
+            let _ = writeln!(s, "{},{},{},{d},{c}", a.budget, crate::check::fmt_num(t.threshold), t.value);
+        }
+    }
+    s
+}
+
+/// The picture of the best design (the cheapest of the tying ones) at the first
+/// threshold; `None` when no threshold has a design.
+pub fn best_svg(answer: &Answer) -> Option<String> {
+    let t = answer.thresholds.first()?;
+    let best = t.best.first()?;
+    Some(svg(answer, best.mask, t.threshold))
+}
+
+fn value_name(a: &Answer) -> &'static str {
+    if a.objective == "opacity" { "PH" } else { "PT" }
+}
+
+fn design_name(r: &Ranked) -> String {
+    if r.candidates.is_empty() { "(none)".into() } else { r.candidates.join(" + ") }
+}
+
+/// The answer as a table for people.
+pub fn table(a: &Answer) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let v = value_name(a);
+    let goal = if a.objective == "opacity" { "least" } else { "most" };
+    let _ = writeln!(s, "design {}: objective {}, budget {}", a.scenario, a.objective, a.budget);
+    let cands: Vec<String> =
+        a.candidates.iter().map(|c| format!("{} ({}, cost {})", c.name, serde_plain(&c.kind), c.cost)).collect();
+    let _ = writeln!(s, "candidates: {}", cands.join(", "));
+    let c = &a.counts;
+    let _ = writeln!(
+        s,
+        "designs: {} affordable, {} maximal; solved {}, pruned by bounds {}, not solved {} (bound observers solved: {})",
+        c.designs, c.maximal, c.solved, c.pruned_by_bound, c.not_solved, c.bounds
+    );
+    for t in &a.thresholds {
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "threshold {}: the {goal} {v} any design leaves is {:.6}",
+            crate::check::fmt_num(t.threshold),
+            t.value
+        );
+        let _ = writeln!(
+            s,
+            "  best designs ({}{}):",
+            t.best.len(),
+            if t.ties_complete { "" } else { ", search for ties incomplete" }
+        );
+        for r in &t.best {
+            let _ = writeln!(
+                s,
+                "    {:<28} cost {:<4} {v} {:.6}  task {:.6}{}",
+                design_name(r),
+                r.cost,
+                r.value,
+                r.task_probability,
+                if r.maximal { "" } else { "  (not maximal)" }
+            );
+        }
+        if t.ranking.len() > 1 {
+            let _ = writeln!(s, "  the best maximal designs (--top {}):", t.ranking.len());
+        }
+        for (i, r) in t.ranking.iter().enumerate().filter(|_| t.ranking.len() > 1) {
+            let _ = writeln!(
+                s,
+                "    {}. {:<25} cost {:<4} {v} {:.6}  task {:.6}",
+                i + 1,
+                design_name(r),
+                r.cost,
+                r.value,
+                r.task_probability
+            );
+        }
+    }
+    s
+}
+
+fn serde_plain(k: &crate::check::design::CandidateKind) -> &'static str {
+    match k {
+        crate::check::design::CandidateKind::Sensor => "sensor",
+        crate::check::design::CandidateKind::Drone => "drone",
+    }
+}
+
+/// The budget sweep as JSON.
+pub fn budget_json(answers: &[Answer]) -> String {
+    let mut s = serde_json::to_string_pretty(answers).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    s.push('\n');
+    s
+}
+
+/// The answer as JSON (no timings: the same input gives the same bytes).
+pub fn json(a: &Answer) -> String {
+    let mut s = serde_json::to_string_pretty(a).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    s.push('\n');
+    s
+}
+
+/// One row per listed design: `threshold,list,rank,design,cost,value,task_probability,maximal`.
+pub fn csv(a: &Answer) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("threshold,list,rank,design,cost,value,task_probability,maximal\n");
+    for t in &a.thresholds {
+        for (list, rows) in [("best", &t.best), ("ranking", &t.ranking)] {
+            for (i, r) in rows.iter().enumerate() {
+                let _ = writeln!(
+                    s,
+                    "{},{list},{},{},{},{},{},{}",
+                    crate::check::fmt_num(t.threshold),
+                    i + 1,
+                    r.candidates.join(" "),
+                    r.cost,
+                    r.value,
+                    r.task_probability,
+                    r.maximal
+                );
+            }
+        }
+    }
+    s
 }
