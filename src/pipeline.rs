@@ -667,9 +667,13 @@ struct Request {
     thresholds: Vec<(f64, Option<Span>)>,
 }
 
-/// The front end, and the cheap errors (no objective, no threshold, a threshold out of
-/// range) before anything is built: the checker reported the missing ones with the others.
-fn request(checked: Checked, warnings: Vec<Diagnostic>, opts: &Options) -> Result<(Request, Vec<Diagnostic>), Vec<Diagnostic>> {
+/// What the compile asks of the checked scenario, and the cheap errors (no objective, no
+/// threshold) before anything is built.
+fn request(
+    checked: Checked,
+    warnings: Vec<Diagnostic>,
+    opts: &Options,
+) -> Result<(Request, Vec<Diagnostic>), Vec<Diagnostic>> {
     let Some(objective) = opts.objective.or(checked.objective) else {
         return Err(vec![
             Diagnostic::error(Code::Objective, "no objective: the file gives none and neither does the command line")
