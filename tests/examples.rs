@@ -8,6 +8,8 @@
 //! After a deliberate change of a value, regenerate the stored values with
 //! `OPQ_BLESS=1 cargo test --test examples` and review the diff.
 
+#[path = "support/shipped.rs"]
+mod shipped;
 use opq::lp::Solver;
 use opq::pipeline::{Compiled, Options, compile_with, front_end};
 use opq::sim::simulate_all;
@@ -25,26 +27,6 @@ const SEED: u64 = 7;
 /// clarabel runs where the product has at most this many states (seconds in a test
 /// build; the largest shipped variants take minutes).
 const CLARABEL_STATES: usize = 40_000;
-
-/// The shipped scenarios, relative to the repository, in a stable order.
-fn scenarios() -> Vec<PathBuf> {
-    let mut found = Vec::new();
-    let mut folders = vec![PathBuf::from("examples"), PathBuf::from("docs")];
-    while let Some(dir) = folders.pop() {
-        let Ok(entries) = std::fs::read_dir(Path::new(ROOT).join(&dir)) else { continue };
-        for e in entries.flatten() {
-            let rel = dir.join(e.file_name());
-            match e.file_type() {
-                Ok(t) if t.is_dir() => folders.push(rel),
-                Ok(t) if t.is_file() && rel.extension().is_some_and(|x| x == "opq") => found.push(rel),
-                _ => {}
-            }
-        }
-    }
-    found.sort();
-    assert!(found.len() >= 3, "the shipped examples were not found: {found:?}");
-    found
-}
 
 /// One line of the stored values.
 #[derive(Clone, Debug, PartialEq)]
@@ -121,7 +103,7 @@ fn rows_of(file: &Path, variant: Option<&str>, c: &Compiled) -> Vec<Row> {
 /// candidates written in is tests/design.rs's concern.)
 fn design_rows() -> Vec<Row> {
     let mut rows = Vec::new();
-    for file in scenarios() {
+    for file in shipped::scenarios() {
         let src = std::fs::read_to_string(Path::new(ROOT).join(&file)).unwrap();
         let has_candidates = front_end(&src, None).0.is_some_and(|c| c.design.is_some());
         if !has_candidates {
@@ -148,7 +130,7 @@ fn design_rows() -> Vec<Row> {
 /// Every scenario and variant: `(file, variant, source)`.
 fn cases() -> Vec<(PathBuf, Option<String>, String)> {
     let mut out = Vec::new();
-    for file in scenarios() {
+    for file in shipped::scenarios() {
         let src = std::fs::read_to_string(Path::new(ROOT).join(&file)).unwrap();
         let (checked, diags) = front_end(&src, None);
         let checked = checked.unwrap_or_else(|| panic!("{} does not check: {diags:#?}", file.display()));

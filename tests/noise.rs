@@ -14,6 +14,8 @@
 //! - the simulation, which draws the symbols and follows the observer's estimate with the
 //!   support, agrees with the exact values.
 
+#[path = "support/shipped.rs"]
+mod shipped;
 use opq::diag::{Code, Severity};
 use opq::pipeline::{Built, Options, build, compile};
 use opq::policy::evaluate::{evaluate, uniform};
@@ -21,28 +23,9 @@ use opq::product::{ProductState, STOP};
 use opq::sim::Rng;
 use opq::syntax::ast::{DeclKind, Objective, SensorKind, VariantItem};
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-/// The shipped scenarios: `examples/*.opq` and every `.opq` under `docs/`.
-fn shipped() -> Vec<PathBuf> {
-    let mut found = Vec::new();
-    let mut folders = vec![PathBuf::from("examples"), PathBuf::from("docs")];
-    while let Some(dir) = folders.pop() {
-        let Ok(entries) = std::fs::read_dir(Path::new(ROOT).join(&dir)) else { continue };
-        for e in entries.flatten() {
-            let rel = dir.join(e.file_name());
-            match e.file_type() {
-                Ok(t) if t.is_dir() => folders.push(rel),
-                Ok(t) if t.is_file() && rel.extension().is_some_and(|x| x == "opq") => found.push(rel),
-                _ => {}
-            }
-        }
-    }
-    found.sort();
-    found
-}
 
 /// `src` with `clause(kind)` written after every sensor and drone declaration (those in
 /// variants too); `kind` is `None` for a drone. An explicit scenario gets a `noise` row
@@ -111,7 +94,7 @@ fn sizes(b: &Built) -> [usize; 6] {
 #[test]
 fn noise_zero_is_the_noiseless_scenario_exactly() {
     let mut compared = 0;
-    for path in shipped() {
+    for path in shipped::scenarios() {
         let src = std::fs::read_to_string(Path::new(ROOT).join(&path)).unwrap();
         let zero = with_noise(&src, |k| match k {
             Some(SensorKind::Binary) => "miss 0 false 0".into(),

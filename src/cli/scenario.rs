@@ -3,7 +3,7 @@
 //! and [`report`], which clears the progress line first and writes the diagnostics as
 //! text or, under `--format json`, as JSON Lines (see [`crate::output::report`]).
 
-use crate::diag::{self, Code, Diagnostic, Span};
+use crate::diag::Diagnostic;
 use crate::pipeline::Files;
 use std::path::Path;
 
@@ -58,40 +58,12 @@ pub fn read_policy(path: &Path) -> Result<PolicyText, i32> {
     Ok(PolicyText { name: path.display().to_string(), text: read_as(path, crate::input::Kind::Policy)? })
 }
 
-/// Reads a file as UTF-8, within its size limit (see [`crate::input`]). Invalid UTF-8 is
-/// an `opq::io` error at the first bad byte, with its offset.
+/// Reads a file as UTF-8, within its size limit (see [`crate::input::read_text`]); a
+/// failure is reported and gives exit code 1.
 fn read_as(path: &Path, kind: crate::input::Kind) -> Result<String, i32> {
-    let name = path.display().to_string();
-    let bytes = crate::input::read_named(path, kind).map_err(|r| {
-        report(&[r.diagnostic(&name, kind)], &name, "");
-        1
-    })?;
-    String::from_utf8(bytes).map_err(|e| {
-        let (d, shown) = invalid_utf8(&name, e.as_bytes(), e.utf8_error());
-        report(&[d], &name, &shown);
+    crate::input::read_text(path, kind).map_err(|e| {
+        let (d, shown) = *e;
+        report(&[d], &path.display().to_string(), &shown);
         1
     })
-}
-
-/// The diagnostic for a file that is not UTF-8, and the text to show it against (the
-/// valid prefix is exact; bad bytes are shown as U+FFFD).
-fn invalid_utf8(name: &str, bytes: &[u8], e: std::str::Utf8Error) -> (Diagnostic, String) {
-    let at = e.valid_up_to();
-    let prefix = &bytes[..at];
-    let line = prefix.iter().filter(|&&b| b == b'\n').count() + 1;
-    let line_start = prefix.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-    // The prefix is valid UTF-8 by definition.
-    let column = std::str::from_utf8(&prefix[line_start..]).map_or(0, |s| s.chars().count()) + 1;
-    let shown = String::from_utf8_lossy(bytes).into_owned();
-    let d = Diagnostic::error(
-        Code::Io,
-        format!(
-            "{} is not valid UTF-8: byte 0x{:02X} at byte offset {at} (line {line}, column {column})",
-            diag::escape_controls(name),
-            bytes[at]
-        ),
-    )
-    .at(Span::new(at, at + '\u{fffd}'.len_utf8()), "not UTF-8")
-    .help("opq reads scenarios as UTF-8: re-save the file as UTF-8 (e.g. `iconv -f latin1 -t utf-8`)");
-    (d, shown)
 }
