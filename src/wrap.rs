@@ -17,7 +17,9 @@ pub fn columns(s: &str) -> usize {
 /// Appends `units`, joined by `sep`, to `out` as lines of at most `width` columns, each
 /// ending in a newline: the first line starts with `first`, every later one with
 /// `indent`. Where a line breaks, the separator ends it without its trailing spaces
-/// (`", "` leaves `,`, `" | "` leaves ` |`, `" "` nothing). Empty units are kept.
+/// (`", "` leaves `,`, `" | "` leaves ` |`, `" "` nothing), within the width: a unit
+/// that a further one follows joins a line only with room for that ending too. Empty
+/// units are kept.
 pub fn fill<'a>(
     out: &mut String,
     units: impl IntoIterator<Item = &'a str>,
@@ -31,9 +33,12 @@ pub fn fill<'a>(
     let mut len = columns(first);
     // The line has no unit yet (its prefix only).
     let mut bare = true;
-    for unit in units {
+    let mut units = units.into_iter().peekable();
+    while let Some(unit) = units.next() {
+        // A line that breaks after this unit ends in `tail`.
+        let ending = if units.peek().is_some() { columns(tail) } else { 0 };
         let n = columns(unit);
-        if !bare && len + columns(sep) + n > width {
+        if !bare && len + columns(sep) + n + ending > width {
             line.push_str(tail);
             out.push_str(line.trim_end());
             out.push('\n');
@@ -109,8 +114,34 @@ mod tests {
     #[test]
     fn a_separator_ends_a_broken_line_without_its_spaces() {
         let mut out = String::new();
-        fill(&mut out, ["one", "two", "three"], " | ", "s: ", "   ", 12);
+        fill(&mut out, ["one", "two", "three"], " | ", "s: ", "   ", 14);
         assert_eq!(out, "s: one | two |\n   three\n");
+        // The ending counts: `s: one | two |` would pass 13 columns, so `two` goes on.
+        let mut out = String::new();
+        fill(&mut out, ["one", "two", "six"], " | ", "s: ", "   ", 13);
+        assert_eq!(out, "s: one |\n   two | six\n");
+        // The last unit needs no room for an ending.
+        let mut out = String::new();
+        fill(&mut out, ["one", "two"], " | ", "s: ", "   ", 12);
+        assert_eq!(out, "s: one | two\n");
+    }
+
+    #[test]
+    fn no_line_passes_the_width_but_a_lone_unit() {
+        let units = ["a", "bb", "ccc", "dddd", "eeeee", "ff", "g", "hhhhhh", "ii"];
+        for sep in [" ", ", ", " | "] {
+            for width in 4..30 {
+                let mut out = String::new();
+                fill(&mut out, units, sep, "x: ", "   ", width);
+                for line in out.lines() {
+                    let lone = line.trim_start().trim_start_matches("x: ").trim_end_matches(sep.trim_end());
+                    assert!(columns(line) <= width || units.contains(&lone), "{sep:?} {width}: {out}");
+                }
+                let back: Vec<&str> = out.split(|c: char| c == ' ' || c == ',' || c == '|' || c == '\n').collect();
+                let back: Vec<&str> = back.into_iter().filter(|w| !w.is_empty() && *w != "x:").collect();
+                assert_eq!(back, units, "{sep:?} {width}: {out}");
+            }
+        }
     }
 
     #[test]
