@@ -2,11 +2,11 @@
 //!
 //! Load a [`Scenario`] from text or from a file, choose [`Options`] (variant, objective,
 //! thresholds, solver, limits, a progress hook and a cancel flag), [`compile`] it, and
-//! read the [`Compilation`]: the value and task probability per threshold, the sizes
-//! and timings, the policy by MDP state or by product state with its memory explained,
-//! the trade-off curve, pictures, simulations, the exact evaluation of a policy file,
-//! and exports. Whatever goes wrong is an [`Error`] holding the diagnostics, rendered
-//! exactly as the command line renders them.
+//! read the [`Compilation`]: the value and task probability per threshold, the noise of
+//! its sensors, the sizes and timings, the policy by MDP state or by product state with
+//! its memory explained, the trade-off curve, pictures, simulations, the exact
+//! evaluation of a policy file, and exports. Whatever goes wrong is an [`Error`] holding
+//! the diagnostics, rendered exactly as the command line renders them.
 //!
 //! ```
 //! use opq::api::{Options, Scenario, compile};
@@ -33,6 +33,7 @@ pub use crate::diag::{Code, Diagnostic, Severity, Span, Style};
 pub use crate::export::Target as ExportTarget;
 pub use crate::limit::Limits;
 pub use crate::lp::Solver;
+pub use crate::model::{Emission, NoiseSource};
 pub use crate::pipeline::{Stats, Timings};
 pub use crate::policy::evaluate::Evaluation;
 pub use crate::report::compile::{MemoryRow, StateRow};
@@ -353,6 +354,24 @@ impl Compilation {
 
     pub fn max_task_probability(&self) -> f64 {
         self.compiled.max_task_probability
+    }
+
+    /// The noisy sensors and cameras (gridworlds) or states (explicit scenarios) of the
+    /// compiled scenario, with their probabilities (semantics.md §3c); empty when every
+    /// observation is exact. The `noise` of the JSON.
+    ///
+    /// ```
+    /// # use opq::api::{NoiseSource, Options, Scenario, compile};
+    /// let s = Scenario::from_file("examples/power_plant_noisy.opq")?;
+    /// let r = compile(&s, &Options::new().variant("s3_only").thresholds([0.6]))?;
+    /// assert_eq!(
+    ///     r.noise(),
+    ///     [NoiseSource::Sensor { name: "s3".into(), miss: 0.1, false_alarm: 0.0 }]
+    /// );
+    /// # Ok::<(), opq::api::Error>(())
+    /// ```
+    pub fn noise(&self) -> Vec<NoiseSource> {
+        crate::model::noise_sources(&self.compiled.checked.model)
     }
 
     /// The sizes of the automata, the product and the LP.

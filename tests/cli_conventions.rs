@@ -14,6 +14,8 @@ use std::process::{Command, Output};
 
 const RUNNING: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/running_example.opq");
 const SMALL_DESIGN: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/support/small_design.opq");
+const NOISY_GRID: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/support/small_noisy.opq");
+const NOISY_EXPLICIT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/support/noisy_explicit.opq");
 
 fn opq(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_opq")).args(args).output().expect("running opq")
@@ -49,12 +51,17 @@ fn commands(policy: &str) -> Vec<(&'static str, Vec<String>, &'static str)> {
         ("compile", v(&["compile", RUNNING, "--no-timings"]), "compile"),
         ("compile --policy none", v(&["compile", RUNNING, "--no-timings", "--policy", "none"]), "compile"),
         ("compile --all-variants", v(&["compile", RUNNING, "--no-timings", "--all-variants"]), "compile"),
+        ("compile noisy", v(&["compile", NOISY_GRID, "--no-timings"]), "compile"),
+        ("compile noisy --policy none", v(&["compile", NOISY_GRID, "--no-timings", "--policy", "none"]), "compile"),
+        ("compile noisy explicit", v(&["compile", NOISY_EXPLICIT, "--no-timings"]), "compile"),
         ("frontier", v(&["frontier", RUNNING]), "frontier"),
         ("explain-play", v(&["explain-play", RUNNING, "--threshold", "0.6"]), "explain_play"),
         ("simulate", v(&["simulate", RUNNING, "--runs", "300"]), "simulate"),
         ("simulate --policy", v(&["simulate", RUNNING, "--runs", "300", "--policy", policy]), "simulate"),
+        ("simulate noisy", v(&["simulate", NOISY_GRID, "--runs", "300"]), "simulate"),
         ("evaluate --policy", v(&["evaluate", RUNNING, "--policy", policy]), "evaluate"),
         ("evaluate --uniform", v(&["evaluate", RUNNING, "--uniform"]), "evaluate"),
+        ("evaluate noisy", v(&["evaluate", NOISY_EXPLICIT, "--uniform"]), "evaluate"),
         ("design", v(&["design", SMALL_DESIGN, "--top", "2"]), "design"),
         ("design --by-budget", v(&["design", SMALL_DESIGN, "--by-budget"]), "design_by_budget"),
         ("ltlf", v(&["ltlf", "F a & G !b"]), "ltlf"),

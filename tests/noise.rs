@@ -14,6 +14,8 @@
 //! - the simulation, which draws the symbols and follows the observer's estimate with the
 //!   support, agrees with the exact values.
 
+#[path = "support/schema.rs"]
+mod schema;
 #[path = "support/shipped.rs"]
 mod shipped;
 use opq::diag::{Code, Severity};
@@ -813,4 +815,211 @@ fn the_example_is_formatted_and_every_variant_compiles() {
     let (base, _) = opq::pipeline::front_end(PLANT, None);
     let variants = base.unwrap().variants;
     assert!(variants.len() >= 4);
+}
+
+/// Runs the built `opq` with `args` from the repository; its stdout (it must succeed).
+fn opq_out(args: &[&str]) -> String {
+    let o =
+        std::process::Command::new(env!("CARGO_BIN_EXE_opq")).current_dir(ROOT).args(args).output().expect("opq runs");
+    assert!(o.status.success(), "opq {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8(o.stdout).expect("UTF-8")
+}
+
+/// `(kind, name, miss, false_alarm)` of each entry of a JSON `noise`; `None` when the key
+/// is absent.
+fn readings(doc: &serde_json::Value) -> Option<Vec<(String, String, f64, f64)>> {
+    let entries = doc.get("noise")?.as_array().expect("`noise` is a list");
+    Some(
+        entries
+            .iter()
+            .map(|e| {
+                let s = |k: &str| e[k].as_str().unwrap_or_else(|| panic!("{e}: no {k}")).to_string();
+                let x = |k: &str| e[k].as_f64().unwrap_or_else(|| panic!("{e}: no {k}"));
+                (s("kind"), s("name"), x("miss"), x("false_alarm"))
+            })
+            .collect(),
+    )
+}
+
+fn reading(kind: &str, name: &str, miss: f64, false_alarm: f64) -> (String, String, f64, f64) {
+    (kind.to_string(), name.to_string(), miss, false_alarm)
+}
+
+/// The rates `examples/power_plant_noisy.opq` declares, per variant (`None`: the base).
+fn declared(variant: Option<&str>) -> Vec<(String, String, f64, f64)> {
+    let every = |m: f64| {
+        let mut v: Vec<_> = ["s1", "s2", "s3", "s4", "s5"].iter().map(|s| reading("sensor", s, m, 0.0)).collect();
+        v.push(reading("drone", "d1", m, 0.0));
+        v
+    };
+    match variant {
+        None | Some("events") => vec![
+            reading("sensor", "s1", 0.1, 0.0),
+            reading("sensor", "s2", 0.1, 0.0),
+            reading("sensor", "s3", 0.1, 0.0),
+            reading("sensor", "s4", 0.1, 0.0),
+            reading("sensor", "s5", 0.05, 0.0),
+            reading("drone", "d1", 0.2, 0.0),
+        ],
+        Some("miss_0_05") => every(0.05),
+        Some("miss_0_1") => every(0.1),
+        Some("miss_0_3") => every(0.3),
+        Some("s3_only") => vec![reading("sensor", "s3", 0.1, 0.0)],
+        Some(other) => panic!("the example has a variant `{other}` this test does not know"),
+    }
+}
+
+#[test]
+fn the_json_states_exactly_the_declared_noise() {
+    let (base, _) = opq::pipeline::front_end(PLANT, None);
+    let variants = base.unwrap().variants;
+    // Every variant, also under `--policy none` (the values only): one threshold is
+    // enough, the noise does not depend on it.
+    let all = opq_out(&[
+        "compile",
+        "examples/power_plant_noisy.opq",
+        "--all-variants",
+        "--policy",
+        "none",
+        "--no-timings",
+        "--threshold",
+        "0.4",
+        "--format",
+        "json",
+    ]);
+    let all: serde_json::Value = serde_json::from_str(&all).unwrap();
+    let docs = all.as_array().expect("--all-variants writes a list");
+    assert_eq!(docs.len(), 1 + variants.len());
+    for doc in docs {
+        let variant = doc["variant"].as_str();
+        assert_eq!(readings(doc), Some(declared(variant)), "{variant:?}");
+    }
+    // The library says the same, as typed values.
+    let api = |variant: Option<&str>| {
+        let s = opq::api::Scenario::from_source(PLANT, "power_plant_noisy.opq");
+        let opts = opq::api::Options::new().thresholds([0.4]);
+        let opts = match variant {
+            Some(v) => opts.variant(v),
+            None => opts,
+        };
+        opq::api::compile(&s, &opts).unwrap()
+    };
+    let typed = api(Some("s3_only")).noise();
+    assert_eq!(typed, [opq::api::NoiseSource::Sensor { name: "s3".into(), miss: 0.1, false_alarm: 0.0 }]);
+    let r = api(None);
+    let from_json: serde_json::Value = serde_json::from_str(&r.json(false)).unwrap();
+    assert_eq!(readings(&from_json), Some(declared(None)));
+    assert_eq!(serde_json::to_value(r.noise()).unwrap(), from_json["noise"]);
+    // The table says it in its header, after the scenario's line, within 80 columns.
+    let table = r.table(false);
+    let header: Vec<&str> = table.lines().take_while(|l| !l.starts_with("sizes:")).collect();
+    assert!(header[1].starts_with("noise: s1: miss 0.1 | s2: miss 0.1 |"), "{table}");
+    let said = header[1..].join(" ");
+    for note in ["s3: miss 0.1", "s4: miss 0.1", "s5: miss 0.05", "d1 camera: miss 0.2"] {
+        assert!(said.contains(note), "{note}: {table}");
+    }
+    assert!(header.iter().all(|l| l.chars().count() <= opq::wrap::WIDTH), "{table}");
+}
+
+#[test]
+fn an_exact_scenario_states_no_noise() {
+    for args in [
+        &["compile", "examples/power_plant.opq", "--policy", "none", "--no-timings", "--threshold", "0.4"][..],
+        &["evaluate", "examples/power_plant.opq", "--uniform", "--objective", "opacity"],
+        &["simulate", "examples/running_example.opq", "--runs", "200"],
+        // Noise 0 is no noise.
+        &["compile", "tests/support/small_grid.opq", "--policy", "none"],
+    ] {
+        let mut a = args.to_vec();
+        a.extend(["--format", "json"]);
+        let doc: serde_json::Value = serde_json::from_str(&opq_out(&a)).unwrap();
+        assert_eq!(readings(&doc), None, "{args:?}");
+        let mut t = args.to_vec();
+        t.extend(["--format", "table"]);
+        let table = opq_out(&t);
+        assert!(!table.contains("noise"), "{args:?}: {table}");
+    }
+    let zero = include_str!("support/small_grid.opq").replace("covers 9 10", "covers 9 10 miss 0 false 0");
+    let s = opq::api::Scenario::from_source(zero, "zero.opq");
+    let r = opq::api::compile(&s, &opq::api::Options::new()).unwrap();
+    assert!(r.noise().is_empty());
+    assert!(!r.json(false).contains("\"noise\""));
+}
+
+#[test]
+fn simulate_and_evaluate_state_the_noise_as_compile_does() {
+    let file = "tests/support/small_noisy.opq";
+    let want = vec![
+        reading("sensor", "s", 0.1, 0.0),
+        reading("sensor", "p", 0.05, 0.0),
+        reading("sensor", "f", 0.0, 0.02),
+        reading("drone", "d", 0.25, 0.0),
+    ];
+    for args in [
+        &["compile", file, "--policy", "none"][..],
+        &["simulate", file, "--runs", "300"],
+        &["evaluate", file, "--uniform"],
+    ] {
+        let mut a = args.to_vec();
+        a.extend(["--format", "json"]);
+        let doc: serde_json::Value = serde_json::from_str(&opq_out(&a)).unwrap();
+        assert_eq!(readings(&doc), Some(want.clone()), "{args:?}");
+    }
+    let table = opq_out(&["compile", file, "--policy", "none", "--format", "table"]);
+    assert!(table.contains("\nnoise: s: miss 0.1 | p: miss 0.05 | f: false 0.02 | d camera: miss 0.25\n"), "{table}");
+}
+
+#[test]
+fn an_explicit_scenario_states_each_noisy_state_and_its_classes() {
+    let file = "tests/support/noisy_explicit.opq";
+    let doc: serde_json::Value =
+        serde_json::from_str(&opq_out(&["compile", file, "--policy", "none", "--format", "json"])).unwrap();
+    let want = serde_json::json!([
+        {
+            "kind": "state",
+            "name": "b",
+            "emits": [
+                { "class": "[b]", "states": ["b"], "silent": false, "probability": 0.75 },
+                { "class": "[c]", "states": ["c"], "silent": false, "probability": 0.25 }
+            ]
+        },
+        {
+            "kind": "state",
+            "name": "c",
+            "emits": [
+                { "class": "[c]", "states": ["c"], "silent": false, "probability": 0.9 },
+                { "class": "[d]", "states": ["d"], "silent": true, "probability": 0.1 }
+            ]
+        }
+    ]);
+    assert_eq!(doc["noise"], want);
+    // Each row is a distribution.
+    for s in doc["noise"].as_array().unwrap() {
+        let total: f64 = s["emits"].as_array().unwrap().iter().map(|e| e["probability"].as_f64().unwrap()).sum();
+        assert!((total - 1.0).abs() < 1e-12, "{s}");
+    }
+    let table = opq_out(&["compile", file, "--policy", "none", "--format", "table"]);
+    assert!(table.contains("\nnoise: b: [b] 0.75, [c] 0.25 | c: [c] 0.9, [d] 0.1\n"), "{table}");
+}
+
+#[test]
+fn the_schema_takes_the_noise_as_written_and_no_other() {
+    let root = schema::opq_schema();
+    let file = "tests/support/noisy_explicit.opq";
+    let good: serde_json::Value =
+        serde_json::from_str(&opq_out(&["compile", file, "--policy", "none", "--format", "json"])).unwrap();
+    schema::validate(&root, "compile", &good).unwrap_or_else(|e| panic!("{e:?}"));
+    let refused = |change: &dyn Fn(&mut serde_json::Value)| {
+        let mut doc = good.clone();
+        change(&mut doc);
+        assert!(schema::validate(&root, "compile", &doc).is_err(), "the schema takes {}", doc["noise"]);
+    };
+    // Exact observations leave the key out rather than write an empty list.
+    refused(&|d| d["noise"] = serde_json::json!([]));
+    refused(&|d| d["noise"][0]["kind"] = "sensor".into());
+    refused(&|d| d["noise"][0]["emits"][0]["probability"] = 1.5.into());
+    refused(&|d| d["noise"][0]["miss"] = 0.1.into());
+    refused(&|d| {
+        d["noise"] = serde_json::json!([{ "kind": "drone", "name": "d", "miss": 0.1 }]);
+    });
 }

@@ -123,6 +123,7 @@ pub fn run(a: Args) -> i32 {
         }
     }
     let sc_name = built.checked.name.as_str();
+    let noise = crate::model::noise_sources(&built.checked.model);
     let out = match (format, objective) {
         (ResultFormat::Table, _) => output::evaluate_table(sc_name, &policy_name, &rows),
         (_, None) => {
@@ -134,12 +135,12 @@ pub fn run(a: Args) -> i32 {
             return sc.fail(&[d]);
         }
         (ResultFormat::Json, Some(objective)) => output::evaluate_json(
-            &output::Header { scenario: sc_name, variant: pick.variant.as_deref(), objective },
+            &output::Header { scenario: sc_name, variant: pick.variant.as_deref(), objective, noise: &noise },
             &policy_name,
             &rows,
         ),
         (ResultFormat::Csv, Some(objective)) => output::evaluate_csv(
-            &output::Header { scenario: sc_name, variant: pick.variant.as_deref(), objective },
+            &output::Header { scenario: sc_name, variant: pick.variant.as_deref(), objective, noise: &noise },
             &policy_name,
             &rows,
         ),

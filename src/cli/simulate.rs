@@ -60,7 +60,8 @@ pub fn run(a: Args) -> i32 {
             Err(code) => return code,
         },
     };
-    let h = output::Header { scenario: &reports.1, variant: a.scenario.pick.variant.as_deref(), objective };
+    let variant = a.scenario.pick.variant.as_deref();
+    let h = output::Header { scenario: &reports.1, variant, objective, noise: &reports.2 };
     let (runs, seed, reports) = (a.runs, a.seed, &reports.0);
     let text = match format {
         ResultFormat::Table => output::simulate_table(h.scenario, objective, runs, seed, reports),
@@ -73,8 +74,8 @@ pub fn run(a: Args) -> i32 {
     if problems.is_empty() { code } else { 1 }
 }
 
-/// The reports and the scenario's name.
-type Reports = (Vec<Report>, String);
+/// The reports, the scenario's name and its noisy sensors, cameras or states.
+type Reports = (Vec<Report>, String, Vec<crate::model::NoiseSource>);
 
 /// Compiles, then simulates every threshold's policy.
 fn compiled(a: &Args, sc: &Scenario) -> Result<(Objective, Reports), i32> {
@@ -93,7 +94,8 @@ fn compiled(a: &Args, sc: &Scenario) -> Result<(Objective, Reports), i32> {
     let mut reports = crate::sim::simulate_all_with(&compiled, a.runs, a.seed, super::progress())
         .map_err(|m| sc.fail(&[Diagnostic::error(Code::Simulation, m)]))?;
     reports.iter_mut().zip(labels).for_each(|(r, l)| r.label = Some(l));
-    Ok((compiled.objective, (reports, compiled.scenario)))
+    let noise = crate::model::noise_sources(&compiled.checked.model);
+    Ok((compiled.objective, (reports, compiled.scenario, noise)))
 }
 
 /// Simulates the policies of a policy file beside their exact evaluation.
@@ -141,5 +143,6 @@ fn of_policy_file(a: &Args, sc: &Scenario, policy: &std::path::Path) -> Result<(
             .map_err(|m| fail(&[p.error(&m)]))?;
         reports.push(r);
     }
-    Ok((objective, (reports, built.checked.name.clone())))
+    let noise = crate::model::noise_sources(&built.checked.model);
+    Ok((objective, (reports, built.checked.name.clone(), noise)))
 }

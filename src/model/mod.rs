@@ -145,40 +145,105 @@ pub fn lower(checked: &Checked) -> Mdp {
     m
 }
 
-/// One line per noisy sensor, camera (gridworlds) or state (explicit scenarios).
-pub fn noise_notes(model: &ModelSpec) -> Vec<String> {
-    use crate::check::fmt_num;
+/// A noisy sensor, drone camera or state of a scenario (semantics.md §3c), as the JSON,
+/// the library and the legends state it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum NoiseSource {
+    /// A static sensor of a gridworld: where it covers the robot it reads as if it did
+    /// not with probability `miss`; a binary sensor reads `on` where it does not cover
+    /// the robot with probability `false_alarm` (0 for a precise sensor).
+    Sensor { name: String, miss: f64, false_alarm: f64 },
+    /// The camera of drone `name`: it misses the robot it covers with probability
+    /// `miss`; `false_alarm` is 0 (a camera never reports a cell the robot is not in).
+    Drone { name: String, miss: f64, false_alarm: f64 },
+    /// A state of an explicit scenario and `E(· | s)`: the classes entering it may emit,
+    /// its own first, with their probabilities (positive, summing to 1).
+    State { name: String, emits: Vec<Emission> },
+}
+
+/// One observation class a noisy state may emit.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Emission {
+    /// The class's name, as observation words name it (`[b c]`).
+    pub class: String,
+    /// The states of the class, in the order of `states`.
+    pub states: Vec<String>,
+    /// The class is declared `silent`: emitting it emits nothing.
+    pub silent: bool,
+    pub probability: f64,
+}
+
+impl NoiseSource {
+    /// One line for legends, exports and tables (`s1: miss 0.1, false 0.02`).
+    pub fn note(&self) -> String {
+        use crate::check::fmt_num;
+        match self {
+            NoiseSource::Sensor { name, miss, false_alarm } | NoiseSource::Drone { name, miss, false_alarm } => {
+                let mut parts = Vec::new();
+                if *miss > 0.0 {
+                    parts.push(format!("miss {}", fmt_num(*miss)));
+                }
+                if *false_alarm > 0.0 {
+                    parts.push(format!("false {}", fmt_num(*false_alarm)));
+                }
+                let camera = if matches!(self, NoiseSource::Drone { .. }) { " camera" } else { "" };
+                format!("{name}{camera}: {}", parts.join(", "))
+            }
+            NoiseSource::State { name, emits } => {
+                let parts: Vec<String> =
+                    emits.iter().map(|e| format!("{} {}", e.class, fmt_num(e.probability))).collect();
+                format!("{name}: {}", parts.join(", "))
+            }
+        }
+    }
+}
+
+/// Every noisy sensor and camera (gridworlds: sensors, then drones, as declared) or state
+/// (explicit scenarios, in the order of `states`); empty for an exact scenario.
+pub fn noise_sources(model: &ModelSpec) -> Vec<NoiseSource> {
     match model {
         ModelSpec::Grid(g) => {
-            let sensors = g.sensors.iter().filter(|s| s.is_noisy()).map(|s| {
-                let mut parts = Vec::new();
-                if s.miss > 0.0 {
-                    parts.push(format!("miss {}", fmt_num(s.miss)));
-                }
-                if s.false_alarm > 0.0 {
-                    parts.push(format!("false {}", fmt_num(s.false_alarm)));
-                }
-                format!("{}: {}", s.name, parts.join(", "))
+            let sensors = g.sensors.iter().filter(|s| s.is_noisy()).map(|s| NoiseSource::Sensor {
+                name: s.name.clone(),
+                miss: s.miss,
+                false_alarm: s.false_alarm,
             });
-            let drones = g
-                .drones
-                .iter()
-                .filter(|d| d.miss > 0.0)
-                .map(|d| format!("{} camera: miss {}", d.name, fmt_num(d.miss)));
+            let drones = g.drones.iter().filter(|d| d.miss > 0.0).map(|d| NoiseSource::Drone {
+                name: d.name.clone(),
+                miss: d.miss,
+                false_alarm: 0.0,
+            });
             sensors.chain(drones).collect()
         }
-        ModelSpec::Explicit(e) => e
-            .noise
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| !n.is_empty())
-            .map(|(s, n)| {
-                let parts: Vec<String> =
-                    n.iter().map(|&(c, q)| format!("{} {}", e.class_names[c as usize], fmt_num(q))).collect();
-                format!("{}: {}", e.states[s], parts.join(", "))
-            })
-            .collect(),
+        ModelSpec::Explicit(e) => {
+            let members = |c: u32| -> Vec<String> {
+                (0..e.states.len()).filter(|&s| e.class_of[s] == c).map(|s| e.states[s].clone()).collect()
+            };
+            e.noise
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| !n.is_empty())
+                .map(|(s, n)| NoiseSource::State {
+                    name: e.states[s].clone(),
+                    emits: n
+                        .iter()
+                        .map(|&(c, q)| Emission {
+                            class: e.class_names[c as usize].clone(),
+                            states: members(c),
+                            silent: e.class_silent[c as usize],
+                            probability: q,
+                        })
+                        .collect(),
+                })
+                .collect()
+        }
     }
+}
+
+/// One line per noisy sensor, camera (gridworlds) or state (explicit scenarios).
+pub fn noise_notes(model: &ModelSpec) -> Vec<String> {
+    noise_sources(model).iter().map(NoiseSource::note).collect()
 }
 
 /// An upper bound on the states [`lower`] builds, computed before building: an explicit

@@ -11,6 +11,7 @@
 //! user wrote them, so equal inputs give byte-identical output.
 
 use super::knowledge::{MemoryNames, letter_name};
+use crate::model::NoiseSource;
 use crate::pipeline::Compiled;
 use crate::policy::Policy;
 use crate::product::{START, STOP, TOP};
@@ -211,6 +212,10 @@ pub fn table(view: &View, opts: TableOptions) -> String {
     let mut s = String::new();
     let st = &c.stats;
     let _ = writeln!(s, "scenario {}: maximize {}", c.scenario, c.objective.as_str());
+    if !c.mdp.noise_notes.is_empty() {
+        let notes = c.mdp.noise_notes.iter().map(String::as_str);
+        wrap::fill(&mut s, notes, " | ", "noise: ", "       ", wrap::WIDTH);
+    }
     let sizes = [
         format!("MDP {} states", st.mdp_states),
         format!("task DFA {}", st.task_dfa_states),
@@ -700,6 +705,9 @@ struct Json<'a> {
     scenario: &'a str,
     variant: Option<&'a str>,
     objective: &'a str,
+    /// The noisy sensors, cameras or states; absent when every observation is exact.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    noise: Vec<NoiseSource>,
     sizes: Sizes<'a>,
     timings_ms: crate::pipeline::Timings,
     max_task_probability: f64,
@@ -776,6 +784,7 @@ pub fn write_json<W: std::io::Write>(view: &View, opts: JsonOptions, mut out: W)
         scenario: &c.scenario,
         variant: view.variant.as_deref(),
         objective: c.objective.as_str(),
+        noise: crate::model::noise_sources(&c.checked.model),
         sizes: Sizes { stats: &c.stats, quotient_states: c.quotient_states },
         timings_ms,
         max_task_probability: c.max_task_probability,

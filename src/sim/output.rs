@@ -4,6 +4,7 @@
 //! give byte-identical output.
 
 use super::Report;
+use crate::model::NoiseSource;
 use crate::policy::evaluate::Evaluation;
 use crate::syntax::ast::Objective;
 use serde::Serialize;
@@ -24,6 +25,8 @@ pub struct Header<'a> {
     pub variant: Option<&'a str>,
     /// What `value` is: PH for opacity, PT for transparency.
     pub objective: Objective,
+    /// The noisy sensors, cameras or states (empty when every observation is exact).
+    pub noise: &'a [NoiseSource],
 }
 
 #[derive(Serialize)]
@@ -44,6 +47,8 @@ struct SimJson<'a> {
     scenario: &'a str,
     variant: Option<&'a str>,
     objective: &'a str,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    noise: &'a [NoiseSource],
     /// Where `value` and `task_probability` come from: `LP` or `exact`.
     reference: &'a str,
     runs: u64,
@@ -79,6 +84,7 @@ pub fn simulate_json(h: &Header, runs: u64, seed: u64, reports: &[Report]) -> St
         scenario: h.scenario,
         variant: h.variant,
         objective: h.objective.as_str(),
+        noise: h.noise,
         reference,
         runs,
         seed,
@@ -202,6 +208,8 @@ struct EvalJson<'a> {
     scenario: &'a str,
     variant: Option<&'a str>,
     objective: &'a str,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    noise: &'a [NoiseSource],
     policy: &'a str,
     results: Vec<EvalResultJson>,
 }
@@ -227,7 +235,14 @@ pub fn evaluate_json(h: &Header, policy: &str, rows: &[Evaluated]) -> String {
             recorded_task_probability: r.recorded_task_probability,
         })
         .collect();
-    let j = EvalJson { scenario: h.scenario, variant: h.variant, objective: h.objective.as_str(), policy, results };
+    let j = EvalJson {
+        scenario: h.scenario,
+        variant: h.variant,
+        objective: h.objective.as_str(),
+        noise: h.noise,
+        policy,
+        results,
+    };
     let mut s = serde_json::to_string_pretty(&j).expect("serializing plain data cannot fail");
     s.push('\n');
     s
