@@ -405,7 +405,9 @@ impl Compilation {
     }
 
     fn view(&self) -> View<'_> {
-        View::new(&self.compiled, &self.scenario.source, None)
+        let mut view = View::new(&self.compiled, &self.scenario.source, None);
+        view.variant = self.options.variant.clone();
+        view
     }
 
     fn result(&self, index: usize) -> Result<&pipeline::ThresholdResult, Error> {
@@ -672,6 +674,16 @@ mod tests {
         assert_eq!(e.code(), Code::Syntax);
         assert_eq!(e.location(), Some((3, 3)));
         assert_eq!(line_column("ab\ncé d", 7), (2, 4));
+    }
+
+    #[test]
+    fn the_json_names_the_variant_compiled() {
+        let s = Scenario::from_source(POWER, "power_plant.opq");
+        let json = |o: &Options| -> serde_json::Value {
+            serde_json::from_str(&compile(&s, o).unwrap().json(false)).unwrap()
+        };
+        assert_eq!(json(&Options::new().thresholds([0.6]))["variant"], serde_json::Value::Null);
+        assert_eq!(json(&Options::new().variant("no_drone").thresholds([0.6]))["variant"], "no_drone");
     }
 
     #[test]
