@@ -207,6 +207,20 @@ class Result:
         return self._inner.max_task_probability
 
     @property
+    def noise(self) -> Rows:
+        """The noisy sensors and cameras (gridworlds) or states (explicit scenarios).
+
+        One row per noisy one, as the JSON's ``noise`` lists them: ``kind``
+        (``"sensor"``, ``"drone"`` for a drone's camera, or ``"state"``) and ``name``;
+        a sensor or camera has ``miss`` (the probability that it overlooks the robot it
+        covers) and ``false_alarm`` (that a binary sensor reads ``on`` where the robot
+        is not; 0 for precise sensors and cameras); a state has ``emits``, the classes
+        entering it may emit (``class``, ``states``, ``silent``, ``probability``), its
+        own first. Empty when every observation is exact.
+        """
+        return Rows(self._inner.noise)
+
+    @property
     def sizes(self) -> Dict[str, Any]:
         """States of the MDP, the automata, the product and its quotient; LP size."""
         return self._inner.sizes

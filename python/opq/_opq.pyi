@@ -47,6 +47,13 @@ class Compilation:
     @property
     def max_task_probability(self) -> float: ...
     @property
+    def noise(self) -> List[Dict[str, Any]]:
+        """Each noisy sensor, drone camera or state: ``kind`` (``sensor``, ``drone`` or
+        ``state``) and ``name``; ``miss`` and ``false_alarm`` for a sensor or camera,
+        ``emits`` (``class``, ``states``, ``silent``, ``probability``) for a state.
+        Empty when every observation is exact."""
+        ...
+    @property
     def sizes(self) -> Dict[str, Any]: ...
     @property
     def timings(self) -> Dict[str, float]: ...

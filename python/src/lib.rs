@@ -296,6 +296,11 @@ impl Compilation {
     }
 
     #[getter]
+    fn noise<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.inner.noise().iter().map(|n| noise_source(py, n)).collect()
+    }
+
+    #[getter]
     fn sizes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.inner.stats();
         let d = PyDict::new(py);
@@ -467,6 +472,35 @@ impl Compilation {
     fn __repr__(&self) -> String {
         format!("<opq.Result {} ({} thresholds)>", self.inner.scenario(), self.inner.thresholds().len())
     }
+}
+
+/// A noisy sensor, camera or state as a dict with the keys of the JSON's `noise`.
+fn noise_source<'py>(py: Python<'py>, n: &api::NoiseSource) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    match n {
+        api::NoiseSource::Sensor { name, miss, false_alarm } | api::NoiseSource::Drone { name, miss, false_alarm } => {
+            let kind = if matches!(n, api::NoiseSource::Sensor { .. }) { "sensor" } else { "drone" };
+            d.set_item("kind", kind)?;
+            d.set_item("name", name)?;
+            d.set_item("miss", miss)?;
+            d.set_item("false_alarm", false_alarm)?;
+        }
+        api::NoiseSource::State { name, emits } => {
+            d.set_item("kind", "state")?;
+            d.set_item("name", name)?;
+            let list = PyList::empty(py);
+            for e in emits {
+                let x = PyDict::new(py);
+                x.set_item("class", &e.class)?;
+                x.set_item("states", &e.states)?;
+                x.set_item("silent", e.silent)?;
+                x.set_item("probability", e.probability)?;
+                list.append(x)?;
+            }
+            d.set_item("emits", list)?;
+        }
+    }
+    Ok(d)
 }
 
 fn evaluation<'py>(py: Python<'py>, e: &api::Evaluation) -> PyResult<Bound<'py, PyDict>> {

@@ -79,7 +79,7 @@ def test_values_equal_the_cli_json_bit_for_bit(cli):
         assert r.thresholds == [x["threshold"] for x in want["results"]]
         # The same JSON, byte for byte, from the same serializer.
         assert r.to_json() == out
-        for k, v in want["stats"].items():
+        for k, v in want["sizes"].items():
             assert r.sizes[k] == v, k
 
 
@@ -227,6 +227,49 @@ def test_simulate_agrees_and_evaluate_reproduces_the_values():
     assert e.value.code == "opq::policy"
 
 
+NOISY = EXAMPLES / "power_plant_noisy.opq"
+
+
+def test_noise_lists_the_declared_rates(cli):
+    # The rates examples/power_plant_noisy.opq declares.
+    declared = [("sensor", "s1", 0.1), ("sensor", "s2", 0.1), ("sensor", "s3", 0.1), ("sensor", "s4", 0.1)]
+    declared += [("sensor", "s5", 0.05), ("drone", "d1", 0.2)]
+    r = opq.compile(NOISY, thresholds=[0.4])
+    assert [(n["kind"], n["name"], n["miss"]) for n in r.noise] == declared
+    assert all(n["false_alarm"] == 0.0 for n in r.noise)
+    only = opq.compile(NOISY, thresholds=[0.4], variant="s3_only")
+    assert only.noise == [{"kind": "sensor", "name": "s3", "miss": 0.1, "false_alarm": 0.0}]
+    # The JSON's `noise`, from the package and from the command line.
+    assert r.noise == json.loads(r.to_json())["noise"]
+    out = subprocess.run(
+        [cli, "compile", str(NOISY), "--threshold", "0.4", "--policy", "none", "--format", "json"],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    assert r.noise == json.loads(out)["noise"]
+    # Exact sensors: no noise, and no `noise` in the JSON.
+    exact = opq.compile(POWER, thresholds=[0.4])
+    assert exact.noise == [] and "noise" not in json.loads(exact.to_json())
+
+
+def test_noise_of_an_explicit_state_is_its_row():
+    src = COIN.replace("observe { a | b | c }", "observe { a | b | silent c }\nnoise { b -> c: 1/4, b }")
+    assert src != COIN
+    r = opq.compile(opq.load(src, name="coin.opq"), thresholds=[0.5])
+    assert r.noise == [
+        {
+            "kind": "state",
+            "name": "b",
+            "emits": [
+                {"class": "[b]", "states": ["b"], "silent": False, "probability": 0.75},
+                {"class": "[c]", "states": ["c"], "silent": True, "probability": 0.25},
+            ],
+        }
+    ]
+    assert "noise: b: [b] 0.75, [c] 0.25" in r.table()
+
+
 def test_progress_hears_the_stages():
     heard = []
     opq.compile(POWER, thresholds=[0.6], progress=heard.append)
@@ -248,8 +291,12 @@ def test_export_writes_the_files(tmp_path):
     assert "product.props" in names and all(os.path.exists(p) for p in paths)
     with pytest.raises(ValueError):
         opq.export(POWER, "nonsense", tmp_path)
+    # An LP export is for one threshold: the file's first when none is given, refused
+    # when several are.
+    lp = opq.export(POWER, "mps", tmp_path / "lp")
+    assert [os.path.basename(p) for p in lp] == ["occupancy.mps"]
     with pytest.raises(opq.OpqError) as e:
-        opq.export(POWER, "mps", tmp_path / "lp")
+        opq.export(POWER, "mps", tmp_path / "lp2", thresholds=[0.4, 0.6])
     assert e.value.code == "opq::export"
 
 
