@@ -679,9 +679,8 @@ mod tests {
     #[test]
     fn the_json_names_the_variant_compiled() {
         let s = Scenario::from_source(POWER, "power_plant.opq");
-        let json = |o: &Options| -> serde_json::Value {
-            serde_json::from_str(&compile(&s, o).unwrap().json(false)).unwrap()
-        };
+        let json =
+            |o: &Options| -> serde_json::Value { serde_json::from_str(&compile(&s, o).unwrap().json(false)).unwrap() };
         assert_eq!(json(&Options::new().thresholds([0.6]))["variant"], serde_json::Value::Null);
         assert_eq!(json(&Options::new().variant("no_drone").thresholds([0.6]))["variant"], "no_drone");
     }

@@ -137,7 +137,7 @@ mod tests {
                     let lone = line.trim_start().trim_start_matches("x: ").trim_end_matches(sep.trim_end());
                     assert!(columns(line) <= width || units.contains(&lone), "{sep:?} {width}: {out}");
                 }
-                let back: Vec<&str> = out.split(|c: char| c == ' ' || c == ',' || c == '|' || c == '\n').collect();
+                let back: Vec<&str> = out.split([' ', ',', '|', '\n']).collect();
                 let back: Vec<&str> = back.into_iter().filter(|w| !w.is_empty() && *w != "x:").collect();
                 assert_eq!(back, units, "{sep:?} {width}: {out}");
             }
