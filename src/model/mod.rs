@@ -165,7 +165,7 @@ pub enum NoiseSource {
 /// One observation class a noisy state may emit.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Emission {
-    /// The class's name, as observation words name it (`[b c]`).
+    /// The class's name (`[b c]`: its states in brackets).
     pub class: String,
     /// The states of the class, in the order of `states`.
     pub states: Vec<String>,
