@@ -8,6 +8,12 @@
 //! and exports. Whatever goes wrong is an [`Error`] holding the diagnostics, rendered
 //! exactly as the command line renders them.
 //!
+//! Besides [`compile`]: [`Scenario::check_with`] and [`Scenario::diagnostics`] (what
+//! `opq check` and an editor report), [`build`] (the product without solving, for
+//! evaluating given policies), [`frontier`], [`design`] and [`design_by_budget`],
+//! [`render`] and [`export_files`]. The command line and the language server are
+//! written on these; [`Compilation::view`] is what the report formatters take.
+//!
 //! ```
 //! use opq::api::{Options, Scenario, compile};
 //!
@@ -23,17 +29,22 @@
 //! The stages' own modules ([`crate::pipeline`], [`crate::report`], ...) stay public
 //! for tests and advanced use; this module is the surface meant to stay stable.
 
-use crate::pipeline::{self, Compiled, Control, Files};
+use crate::pipeline::{self, Files};
 use crate::report::compile::View;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 pub use crate::diag::{Code, Diagnostic, Severity, Span, Style};
 pub use crate::export::Target as ExportTarget;
 pub use crate::limit::Limits;
 pub use crate::lp::Solver;
-pub use crate::pipeline::{Stats, Timings};
+pub use crate::control::Progress;
+pub use crate::design::{Answer as DesignAnswer, DEFAULT_MAX_DESIGNS};
+pub use crate::export::OutFile as ExportFile;
+pub use crate::pipeline::{Built, Compiled, Stats, Timings};
+pub use crate::policy::load::{LoadedPolicy, PolicyFile};
+pub use crate::report::render::Output;
 pub use crate::policy::evaluate::Evaluation;
 pub use crate::report::compile::{MemoryRow, StateRow};
 pub use crate::report::frontier::{Curve, Mark, Point};
@@ -74,6 +85,22 @@ impl Scenario {
         Ok(Scenario { source: Arc::from(source), name, files: Arc::new(files) })
     }
 
+    /// A scenario given as text that stands for the file `path` (an editor's unsaved
+    /// buffer): the files it imports are read from beside `path`, as
+    /// [`Scenario::from_file`] reads them, and diagnostics call it by `path`.
+    ///
+    /// ```
+    /// let text = std::fs::read_to_string("examples/running_example.opq").unwrap();
+    /// let s = opq::api::Scenario::from_source_at(text, "examples/running_example.opq");
+    /// assert_eq!(s.name(), "examples/running_example.opq");
+    /// assert!(s.check(None).is_ok());
+    /// ```
+    pub fn from_source_at(source: impl Into<String>, path: impl AsRef<Path>) -> Scenario {
+        let (source, path) = (source.into(), path.as_ref());
+        let files = crate::import::read_imports(&source, path);
+        Scenario { source: Arc::from(source), name: path.display().to_string(), files: Arc::new(files) }
+    }
+
     pub fn source(&self) -> &str {
         &self.source
     }
@@ -85,10 +112,89 @@ impl Scenario {
     /// Parses and checks the scenario (a variant of it) as `opq check` does: an
     /// objective and thresholds are required of the file. Its warnings, or an error.
     pub fn check(&self, variant: Option<&str>) -> Result<Vec<Diagnostic>, Error> {
-        match pipeline::front_end_for(&self.source, variant, &self.files, pipeline::Supplied::NONE) {
-            (Some(_), warnings) => Ok(warnings),
-            (None, diags) => Err(self.error(diags)),
+        self.check_with(&Options { variant: variant.map(str::to_string), ..Options::default() })
+    }
+
+    /// [`Scenario::check`] of `options.variant` as `opq check` runs it with the objective
+    /// and thresholds of `options`: what they supply is not required of the file, and a
+    /// given threshold outside `[0, 1]` is an error (listed first). The warnings, or an
+    /// error holding every diagnostic.
+    ///
+    /// ```
+    /// use opq::api::{Code, Options, Scenario};
+    /// // A file without thresholds: an error unless the caller gives some.
+    /// let s = Scenario::from_source("scenario s\nstates a\nstart a\nstop a\ntask F a\nsecret F a\nobjective opacity\n", "s.opq");
+    /// assert_eq!(s.check(None).unwrap_err().code(), Code::Threshold);
+    /// assert!(s.check_with(&Options::new().thresholds([0.5])).is_ok());
+    /// assert_eq!(s.check_with(&Options::new().thresholds([1.5])).unwrap_err().code(), Code::ProbabilityRange);
+    /// ```
+    pub fn check_with(&self, options: &Options) -> Result<Vec<Diagnostic>, Error> {
+        let given = pipeline::given_threshold_errors(options.thresholds.as_deref().unwrap_or_default());
+        let supplied = pipeline::Supplied { objective: options.objective.is_some(), thresholds: options.thresholds.is_some() };
+        let (checked, mut diags) = pipeline::front_end_for(&self.source, options.variant.as_deref(), &self.files, supplied);
+        let ok = checked.is_some() && given.is_empty();
+        diags.splice(0..0, given);
+        if ok { Ok(diags) } else { Err(self.error(diags)) }
+    }
+
+    /// What an editor shows for the scenario: every diagnostic of [`Scenario::check`] of
+    /// the base scenario, then each variant's own (those the base does not have, their
+    /// message prefixed with ``in variant `NAME`: ``). `stop` is asked before each
+    /// variant; the second number is how many variants were left unchecked when it
+    /// said so.
+    ///
+    /// ```
+    /// let s = opq::api::Scenario::from_file("examples/power_plant.opq")?;
+    /// let (diagnostics, unchecked) = s.diagnostics(&|| false);
+    /// assert!(diagnostics.iter().all(|d| !d.is_error()) && unchecked == 0);
+    /// let (_, unchecked) = s.diagnostics(&|| true);
+    /// assert_eq!(unchecked, s.variants()?.len());
+    /// # Ok::<(), opq::api::Error>(())
+    /// ```
+    pub fn diagnostics(&self, stop: &dyn Fn() -> bool) -> (Vec<Diagnostic>, usize) {
+        let none = pipeline::Supplied::NONE;
+        let (_, mut diags) = pipeline::front_end_for(&self.source, None, &self.files, none);
+        let mut seen = diags.clone();
+        let variants = self.declared_variants();
+        for (i, v) in variants.iter().enumerate() {
+            if stop() {
+                return (diags, variants.len() - i);
+            }
+            for mut d in pipeline::front_end_for(&self.source, Some(v), &self.files, none).1 {
+                if !seen.contains(&d) {
+                    seen.push(d.clone());
+                    d.message = format!("in variant `{v}`: {}", d.message);
+                    diags.push(d);
+                }
+            }
         }
+        (diags, 0)
+    }
+
+    /// The variants the text declares, whether or not the scenario checks.
+    fn declared_variants(&self) -> Vec<String> {
+        let Ok(ast) = crate::syntax::parse(&self.source) else { return Vec::new() };
+        ast.decls
+            .iter()
+            .filter_map(|d| match &d.kind {
+                crate::syntax::ast::DeclKind::Variant { name, .. } => Some(name.name.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The largest probability with which any policy meets the task (of the variant),
+    /// within the default size limits. The objective and thresholds are not needed.
+    ///
+    /// ```
+    /// let s = opq::api::Scenario::from_file("examples/running_example.opq")?;
+    /// assert!((s.largest_task_probability(None)? - 1.0).abs() < 1e-9);
+    /// # Ok::<(), opq::api::Error>(())
+    /// ```
+    pub fn largest_task_probability(&self, variant: Option<&str>) -> Result<f64, Error> {
+        let (checked, diags) = pipeline::front_end_with(&self.source, variant, &self.files);
+        let Some(checked) = checked else { return Err(self.error(diags)) };
+        pipeline::largest_task_probability_of(&self.source, &checked, Limits::default()).map_err(|d| self.error(d))
     }
 
     /// The names of the scenario's variants, in the order declared.
@@ -183,36 +289,24 @@ pub fn line_column(source: &str, at: usize) -> (usize, usize) {
     (line, column)
 }
 
-/// A progress hook: told each stage of a compile as it starts.
-pub type ProgressHook = Arc<dyn Fn(&str) + Send + Sync>;
-
 /// What a compile may add to, or replace in, what the file says.
-#[derive(Clone, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Options {
     pub variant: Option<String>,
     pub objective: Option<Objective>,
     pub thresholds: Option<Vec<f64>>,
+    /// Each of [`Options::thresholds`] as the user wrote it (`0.60`), for the labels of
+    /// the output; a text that does not parse to its threshold is shown as the number.
+    pub threshold_texts: Option<Vec<String>>,
     pub solver: Solver,
     pub limits: Limits,
-    /// Told each stage as it starts, with its size.
-    pub progress: Option<ProgressHook>,
-    /// Set to stop the compile: it is read between stages, and the compile then fails
-    /// with `opq::cancelled`.
+    /// Told each stage as it starts, with its size, and how far a long solve or a
+    /// simulation is.
+    pub progress: Option<Progress>,
+    /// Set to stop the compile: it is read between stages and inside the LP (each round
+    /// of policy iteration, each clarabel iteration, each split of the trade-off curve),
+    /// and the compile then fails with `opq::cancelled`.
     pub cancel: Option<Arc<AtomicBool>>,
-}
-
-impl std::fmt::Debug for Options {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Options")
-            .field("variant", &self.variant)
-            .field("objective", &self.objective)
-            .field("thresholds", &self.thresholds)
-            .field("solver", &self.solver)
-            .field("limits", &self.limits)
-            .field("progress", &self.progress.is_some())
-            .field("cancel", &self.cancel)
-            .finish()
-    }
 }
 
 impl Options {
@@ -248,7 +342,7 @@ impl Options {
     }
 
     pub fn progress(mut self, hook: impl Fn(&str) + Send + Sync + 'static) -> Options {
-        self.progress = Some(Arc::new(hook));
+        self.progress = Some(Progress::new(hook));
         self
     }
 
@@ -264,7 +358,8 @@ impl Options {
             variant: self.variant.clone(),
             solver: self.solver,
             limits: self.limits,
-            progress: None,
+            progress: self.progress.clone(),
+            cancel: self.cancel.clone().map(crate::control::Cancel::flag).unwrap_or_default(),
         }
     }
 }
@@ -283,15 +378,10 @@ impl Options {
 /// # Ok::<(), opq::api::Error>(())
 /// ```
 pub fn compile(scenario: &Scenario, options: &Options) -> Result<Compilation, Error> {
-    let progress = options.progress.clone();
-    let progress = progress.as_deref().map(|p| p as &(dyn Fn(&str) + Sync));
-    let cancel = options.cancel.clone();
-    let cancelled = move || cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
-    let control = Control { progress, cancelled: Some(&cancelled) };
-    let (compiled, warnings) =
-        pipeline::compile_controlled(&scenario.source, &options.pipeline(), &scenario.files, control)
-            .map_err(|d| scenario.error(d))?;
-    let labels = crate::report::compile::threshold_labels(&compiled, &scenario.source, None);
+    let (compiled, warnings) = pipeline::compile_with(&scenario.source, &options.pipeline(), &scenario.files)
+        .map_err(|d| scenario.error(d))?;
+    let labels =
+        crate::report::compile::threshold_labels(&compiled, &scenario.source, options.threshold_texts.as_deref());
     Ok(Compilation { compiled, scenario: scenario.clone(), options: options.clone(), warnings, labels })
 }
 
@@ -385,8 +475,12 @@ impl Compilation {
         self.compiled.results.iter().position(|r| r.threshold == threshold)
     }
 
-    fn view(&self) -> View<'_> {
-        View::new(&self.compiled, &self.scenario.source, None)
+    /// The compile as the report formatters take it: the thresholds labelled as
+    /// [`Compilation::threshold_labels`], the variant named (what `opq compile` prints).
+    pub fn view(&self) -> View<'_> {
+        let mut view = View::new(&self.compiled, &self.scenario.source, self.options.threshold_texts.as_deref());
+        view.variant = self.options.variant.clone();
+        view
     }
 
     fn result(&self, index: usize) -> Result<&pipeline::ThresholdResult, Error> {
@@ -442,15 +536,8 @@ impl Compilation {
     /// The exact trade-off curve between the task probability and the objective (what
     /// `opq frontier` prints), with the compiled thresholds marked on it.
     pub fn frontier(&self) -> Result<Curve, Error> {
-        let s = &self.scenario;
-        let (mut curve, _) = crate::report::frontier::compute_with(
-            &s.source,
-            Some(self.compiled.objective),
-            self.options.variant.as_deref(),
-            &s.files,
-            self.options.limits,
-        )
-        .map_err(|d| s.error(d))?;
+        let options = Options { objective: Some(self.compiled.objective), ..self.options.clone() };
+        let (mut curve, _) = frontier(&self.scenario, &options)?;
         curve.thresholds = (self.compiled.results.iter().zip(&self.labels))
             .map(|(r, l)| Mark { threshold: r.threshold, text: l.clone(), value: curve.value_at(r.threshold) })
             .collect();
@@ -510,16 +597,34 @@ impl Compilation {
     /// from the same seed) and compares the frequencies with the computed values: a
     /// disagreement beyond 4 standard errors is an `opq::simulation` error.
     pub fn simulate(&self, runs: u64, seed: u64) -> Result<Vec<Simulation>, Error> {
-        let c = &self.compiled;
-        crate::sim::check_runs(runs, c.results.len(), crate::sim::DEFAULT_MAX_RUNS).map_err(|d| self.error(d))?;
-        let mut reports =
-            crate::sim::simulate_all(c, runs, seed).map_err(|m| self.error(Diagnostic::error(Code::Simulation, m)))?;
-        for (r, l) in reports.iter_mut().zip(&self.labels) {
-            r.label = Some(l.clone());
-        }
+        let reports = self.simulations(runs, seed, crate::sim::DEFAULT_MAX_RUNS)?;
         let problems: Vec<Diagnostic> = reports.iter().flat_map(|r| r.disagreements()).collect();
         if !problems.is_empty() {
             return Err(Error::new(problems, &self.scenario.name, &self.scenario.source));
+        }
+        Ok(reports)
+    }
+
+    /// The simulations of [`Compilation::simulate`], not yet judged (each report's
+    /// [`Simulation::disagreements`] says where its frequencies and the computed values
+    /// part), refused with `opq::limit` past `max_runs` runs in all; the progress
+    /// hook of the options hears how far they are.
+    ///
+    /// ```
+    /// # use opq::api::{Options, Scenario, compile};
+    /// let r = compile(&Scenario::from_file("examples/running_example.opq")?, &Options::new().thresholds([0.6]))?;
+    /// let reports = r.simulations(2000, 7, 10_000)?;
+    /// assert_eq!(reports[0].label.as_deref(), Some("0.6"));
+    /// assert!(r.simulations(2000, 7, 1000).is_err());
+    /// # Ok::<(), opq::api::Error>(())
+    /// ```
+    pub fn simulations(&self, runs: u64, seed: u64, max_runs: u64) -> Result<Vec<Simulation>, Error> {
+        let c = &self.compiled;
+        crate::sim::check_runs(runs, c.results.len(), max_runs).map_err(|d| self.error(d))?;
+        let mut reports = crate::sim::simulate_all_with(c, runs, seed, self.options.progress.clone())
+            .map_err(|m| self.error(Diagnostic::error(Code::Simulation, m)))?;
+        for (r, l) in reports.iter_mut().zip(&self.labels) {
+            r.label = Some(l.clone());
         }
         Ok(reports)
     }
@@ -571,28 +676,263 @@ impl Compilation {
     }
 }
 
-/// Writes what `opq export --to TARGET` writes into the folder `dir` (created if
-/// missing), for the scenario with `options`; returns the paths written. Files are
-/// written as the command line writes them (each to a temporary name, then renamed);
-/// a program that handles SIGINT itself calls [`crate::output::leave_signals_alone`]
-/// first, or opq's clean-up of the temporary files ends the process on a signal.
-pub fn export(scenario: &Scenario, options: &Options, target: ExportTarget, dir: &Path) -> Result<Vec<PathBuf>, Error> {
+/// The exact trade-off curve of the scenario (what `opq frontier` prints), with the
+/// file's thresholds marked on it, and the warnings of the scenario. The objective is
+/// the options' or the file's; [`Options::cancel`] stops it between the curve's splits.
+///
+/// ```
+/// use opq::api::{Options, Scenario, frontier};
+/// let (curve, _) = frontier(&Scenario::from_file("examples/running_example.opq")?, &Options::new())?;
+/// // Table I's values lie on the curve.
+/// assert!((curve.value_at(0.4).unwrap() - 0.7).abs() < 1e-9);
+/// assert!((curve.value_at(0.8).unwrap() - 0.4).abs() < 1e-9);
+/// # Ok::<(), opq::api::Error>(())
+/// ```
+pub fn frontier(scenario: &Scenario, options: &Options) -> Result<(Curve, Vec<Diagnostic>), Error> {
+    let o = options.pipeline();
+    crate::report::frontier::compute_with(&scenario.source, &scenario.files, &o).map_err(|d| scenario.error(d))
+}
+
+/// A scenario built up to its product MDP, without solving anything: what a policy
+/// file is read against and evaluated on ([`build`]).
+pub struct Model {
+    built: Built,
+    scenario: Scenario,
+    warnings: Vec<Diagnostic>,
+}
+
+/// Builds the scenario (`options.variant` of it) up to the product MDP within
+/// `options.limits`, solving nothing: for evaluating and simulating given policies.
+///
+/// ```
+/// use opq::api::{Options, Scenario, build, compile};
+/// let s = Scenario::from_file("examples/running_example.opq")?;
+/// let model = build(&s, &Options::new())?;
+/// let uniform = model.evaluate(&model.uniform()).unwrap();
+/// assert!((0.0..=1.0).contains(&uniform.opacity));
+/// // A policy file read against the model is evaluated exactly, as it was compiled.
+/// let r = compile(&s, &Options::new().thresholds([0.6]))?;
+/// let (file, _) = model.load_policies(&r.json(false), "policy.json")?;
+/// let e = model.evaluate(&file.policies[0]).unwrap();
+/// assert!((e.opacity - r.values()[0]).abs() < 1e-9);
+/// # Ok::<(), opq::api::Error>(())
+/// ```
+pub fn build(scenario: &Scenario, options: &Options) -> Result<Model, Error> {
+    let (built, warnings) =
+        pipeline::build_with(&scenario.source, options.variant.as_deref(), &scenario.files, options.limits)
+            .map_err(|d| scenario.error(d))?;
+    Ok(Model { built, scenario: scenario.clone(), warnings })
+}
+
+impl Model {
+    /// The stages built (the MDP, the automata, the product).
+    pub fn built(&self) -> &Built {
+        &self.built
+    }
+
+    /// The warnings of the scenario.
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
+    }
+
+    /// The scenario's own name (without the variant).
+    pub fn name(&self) -> &str {
+        &self.built.checked.name
+    }
+
+    /// The objective the file declares, if it does.
+    pub fn objective(&self) -> Option<Objective> {
+        self.built.checked.objective
+    }
+
+    /// Reads a policy file (`policy_json`, called `name` in its diagnostics) against
+    /// the product: its policies, and its warnings.
+    pub fn load_policies(&self, policy_json: &str, name: &str) -> Result<(PolicyFile, Vec<Diagnostic>), Error> {
+        crate::policy::load::load(policy_json, &crate::sim::Model::of_built(&self.built))
+            .map_err(|d| Error::new(d, name, policy_json))
+    }
+
+    /// The uniform random policy (every enabled choice alike, stop included).
+    pub fn uniform(&self) -> LoadedPolicy {
+        LoadedPolicy {
+            threshold: None,
+            threshold_text: None,
+            recorded_value: None,
+            recorded_task_probability: None,
+            dist: crate::policy::load::Rows::from_dense(crate::policy::evaluate::uniform(&self.built.product)),
+        }
+    }
+
+    /// Evaluates a policy exactly on the product; a failure is an `opq::policy`
+    /// diagnostic about that policy.
+    pub fn evaluate(&self, policy: &LoadedPolicy) -> Result<Evaluation, Diagnostic> {
+        crate::policy::evaluate::evaluate(&self.built.product, &policy.dist).map_err(|m| policy.error(&m))
+    }
+
+    /// The scenario built.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+}
+
+/// The files of `opq export --to TARGET`, made but not written ([`export_files`]).
+pub struct Export {
+    files: Vec<ExportFile>,
+    warnings: Vec<Diagnostic>,
+    scenario: Scenario,
+}
+
+/// Makes what `opq export --to TARGET` writes, for the scenario with `options`; a
+/// `dot` export draws at most `max_dot_states` states ([`crate::export::MAX_DOT_STATES`]
+/// by default).
+///
+/// ```
+/// use opq::api::{ExportTarget, Options, Scenario, export_files};
+/// let s = Scenario::from_file("examples/running_example.opq")?;
+/// let e = export_files(&s, &Options::new(), ExportTarget::Prism, opq::export::MAX_DOT_STATES)?;
+/// assert!(e.names().iter().any(|n| n.ends_with(".tra")), "{:?}", e.names());
+/// # Ok::<(), opq::api::Error>(())
+/// ```
+pub fn export_files(
+    scenario: &Scenario,
+    options: &Options,
+    target: ExportTarget,
+    max_dot_states: usize,
+) -> Result<Export, Error> {
     let req = crate::export::Request {
         objective: options.objective,
         thresholds: options.thresholds.clone(),
         variant: options.variant.clone(),
         files: (*scenario.files).clone(),
-        max_dot_states: crate::export::MAX_DOT_STATES,
+        max_dot_states,
         limits: options.limits,
     };
-    let (files, _) = crate::export::export(&scenario.source, target, &req).map_err(|d| scenario.error(d))?;
-    std::fs::create_dir_all(dir).map_err(|e| {
-        let d = Diagnostic::error(Code::Io, format!("cannot create {}: {e}", dir.display()))
-            .help("check the path and its permissions");
-        Error::new(vec![d], &scenario.name, "")
-    })?;
-    crate::export::write_files(dir, &files).map_err(|d| scenario.error(vec![d]))?;
-    Ok(files.iter().map(|f| dir.join(&f.name)).collect())
+    let (files, warnings) = crate::export::export(&scenario.source, target, &req).map_err(|d| scenario.error(d))?;
+    Ok(Export { files, warnings, scenario: scenario.clone() })
+}
+
+impl Export {
+    /// The names of the files, in the order they are written.
+    pub fn names(&self) -> Vec<&str> {
+        self.files.iter().map(|f| f.name.as_str()).collect()
+    }
+
+    /// The warnings of the scenario.
+    pub fn warnings(&self) -> &[Diagnostic] {
+        &self.warnings
+    }
+
+    /// Writes the files into the folder `dir` (created if missing), all of them or none,
+    /// each to a temporary name, then renamed; returns the paths written. A program that
+    /// handles SIGINT itself calls [`crate::output::leave_signals_alone`] first, or
+    /// opq's clean-up of the temporary files ends the process on a signal.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>, Error> {
+        let sc = &self.scenario;
+        std::fs::create_dir_all(dir).map_err(|e| {
+            let shown = crate::diag::escape_controls(&dir.display().to_string()).into_owned();
+            let d =
+                Diagnostic::error(Code::Io, format!("cannot create {shown}: {e}")).help("check the path and its permissions");
+            sc.error(vec![d])
+        })?;
+        crate::export::write_files(dir, &self.files).map_err(|d| sc.error(vec![d]))?;
+        Ok(self.files.iter().map(|f| dir.join(&f.name)).collect())
+    }
+}
+
+/// Writes what `opq export --to TARGET` writes into the folder `dir` (created if
+/// missing), for the scenario with `options`; returns the paths written (see
+/// [`Export::write`]).
+pub fn export(scenario: &Scenario, options: &Options, target: ExportTarget, dir: &Path) -> Result<Vec<PathBuf>, Error> {
+    export_files(scenario, options, target, crate::export::MAX_DOT_STATES)?.write(dir)
+}
+
+/// How `opq design` searches, besides the compile's [`Options`].
+#[derive(Clone, Debug)]
+pub struct DesignSearch {
+    /// Overrides the file's `budget` (ignored by [`design_by_budget`]).
+    pub budget: Option<u64>,
+    /// How many of the best maximal designs to rank at each threshold.
+    pub top: usize,
+    /// Prune with monotonicity and bounds (`false`: solve every affordable design).
+    pub prune: bool,
+    /// The most designs to solve (refused with `opq::limit` before solving any).
+    pub max_designs: usize,
+}
+
+impl Default for DesignSearch {
+    fn default() -> Self {
+        let d = crate::design::DesignOptions::default();
+        DesignSearch { budget: d.budget, top: d.top, prune: d.prune, max_designs: d.max_designs }
+    }
+}
+
+impl DesignSearch {
+    fn with(&self, options: &Options) -> crate::design::DesignOptions {
+        crate::design::DesignOptions {
+            compile: options.pipeline(),
+            budget: self.budget,
+            top: self.top,
+            prune: self.prune,
+            max_designs: self.max_designs,
+        }
+    }
+}
+
+/// The defender's best design within the budget (semantics.md §7; what `opq design`
+/// prints), and the warnings.
+///
+/// ```
+/// use opq::api::{DesignSearch, Options, Scenario, design};
+/// let s = Scenario::from_file("examples/power_plant_design.opq")?;
+/// let (answer, _) = design(&s, &Options::new(), &DesignSearch::default())?;
+/// assert!(!answer.thresholds.is_empty());
+/// # Ok::<(), opq::api::Error>(())
+/// ```
+pub fn design(
+    scenario: &Scenario,
+    options: &Options,
+    search: &DesignSearch,
+) -> Result<(DesignAnswer, Vec<Diagnostic>), Error> {
+    crate::design::design(&scenario.source, &scenario.files, &search.with(options)).map_err(|d| scenario.error(d))
+}
+
+/// The best design at every budget from the cheapest candidate to all of them (what
+/// `opq design --by-budget` prints), and the warnings.
+pub fn design_by_budget(
+    scenario: &Scenario,
+    options: &Options,
+    search: &DesignSearch,
+) -> Result<(Vec<DesignAnswer>, Vec<Diagnostic>), Error> {
+    crate::design::by_budget(&scenario.source, &scenario.files, &search.with(options)).map_err(|d| scenario.error(d))
+}
+
+/// A picture of the scenario (what `opq render` draws): a gridworld as SVG or PNG, an
+/// explicit scenario as DOT (SVG and PNG through Graphviz's `dot`); `format` is `svg`,
+/// `png` or `dot`. With one threshold in `options` the scenario is compiled at it and
+/// the plan drawn on top. The warnings are the scenario's.
+///
+/// ```
+/// use opq::api::{Options, Output, Scenario, render};
+/// let s = Scenario::from_file("examples/power_plant.opq")?;
+/// let (picture, _) = render(&s, &Options::new().thresholds([0.8]), "svg")?;
+/// let Output::Text(svg) = picture else { panic!("SVG is text") };
+/// assert!(svg.starts_with("<svg"));
+/// assert_eq!(render(&s, &Options::new(), "jpg").unwrap_err().code(), opq::api::Code::Render);
+/// # Ok::<(), opq::api::Error>(())
+/// ```
+pub fn render(scenario: &Scenario, options: &Options, format: &str) -> Result<(Output, Vec<Diagnostic>), Error> {
+    use crate::report::render;
+    let ext = format.to_ascii_lowercase();
+    render::picture_format(&ext).map_err(|d| scenario.error(vec![d]))?;
+    let (checked, warnings) = pipeline::front_end_with(&scenario.source, options.variant.as_deref(), &scenario.files);
+    let Some(checked) = checked else { return Err(scenario.error(warnings)) };
+    let compiled = match &options.thresholds {
+        Some(_) => Some(compile(scenario, options)?),
+        None => None,
+    };
+    let plan = compiled.as_ref().map(|c| (c.compiled(), c.threshold_labels()[0].as_str()));
+    let out = render::picture(&checked, options.variant.as_deref(), plan, &ext).map_err(|d| scenario.error(d))?;
+    Ok((out, warnings))
 }
 
 /// An export target by its command-line name (`prism`, `prism-model`, `storm`,
@@ -618,8 +958,10 @@ pub fn solver_named(name: &str) -> Option<Solver> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::sync::atomic::Ordering;
 
     const POWER: &str = include_str!("../examples/power_plant.opq");
+    const BIG: &str = include_str!("../examples/power_plant_transparency.opq");
 
     #[test]
     fn a_cancelled_compile_stops_with_its_code() {
@@ -629,6 +971,60 @@ mod tests {
         assert!(e.is_cancelled(), "{e}");
         flag.store(false, Ordering::Relaxed);
         assert!(compile(&s, &Options::new().cancel(flag)).is_ok());
+    }
+
+    /// Compiles `source` with `solver`, and sets the cancel flag from another thread
+    /// once the progress hook has said something `trigger` picks (after `delay`): the
+    /// compile's error, and whether the flag was set.
+    fn cancelled_once(
+        source: &str,
+        solver: Solver,
+        trigger: fn(&str) -> bool,
+        delay: std::time::Duration,
+    ) -> (Result<Compilation, Error>, bool) {
+        let flag = Arc::new(AtomicBool::new(false));
+        let (tx, rx) = std::sync::mpsc::channel::<String>();
+        let tx = std::sync::Mutex::new(tx);
+        let opts = Options::new().solver(solver).cancel(flag.clone()).progress(move |m| {
+            let _ = tx.lock().map(|t| t.send(m.to_string()));
+        });
+        let setter = std::thread::spawn(move || {
+            for m in rx {
+                if trigger(&m) {
+                    std::thread::sleep(delay);
+                    flag.store(true, Ordering::Relaxed);
+                    return true;
+                }
+            }
+            false
+        });
+        let r = compile(&Scenario::from_source(source, "big.opq"), &opts);
+        // The hook's sender goes with the options: the setter then hears the end.
+        drop(opts);
+        let r = r.map(|mut c| {
+            c.options.progress = None;
+            c
+        });
+        (r, setter.join().expect("the setter does not panic"))
+    }
+
+    /// The LP alone takes seconds here (the transparency variant of the power plant
+    /// with a long patrol): a flag set while it runs stops it, and the error says so.
+    #[test]
+    fn a_long_lp_stops_when_cancelled_from_another_thread() {
+        let lp_started = |m: &str| m.starts_with("solving the occupancy LP");
+        let (r, set) =
+            cancelled_once(BIG, Solver::PolicyIteration, lp_started, std::time::Duration::from_millis(100));
+        let e = r.expect_err("cancelled");
+        assert!(set, "the LP started");
+        assert_eq!(e.code(), Code::Cancelled, "{e}");
+        assert_eq!(e.message(), "the compile was cancelled while solving the occupancy LP");
+        // clarabel asks after every iteration: cancelled at its second on a threshold.
+        let second = |m: &str| m.contains("threshold") && m.contains(": iteration 2,");
+        let (r, set) = cancelled_once(BIG, Solver::Clarabel, second, std::time::Duration::ZERO);
+        let e = r.expect_err("cancelled");
+        assert!(set, "clarabel iterated");
+        assert_eq!(e.message(), "the compile was cancelled while solving the occupancy LP", "{e}");
     }
 
     #[test]

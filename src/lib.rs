@@ -9,12 +9,14 @@
 //! [`cli`], [`report`], [`export`], [`import`] (over [`input`]), [`formatter`], [`lsp`]
 //! and [`sim`] sit on top. Each stage has its own data type and one entry function. Shared by the
 //! stages: [`sparse`] (sparse LU and Markov-chain solves), [`limit`], [`output`],
-//! [`rng`], [`hash`], [`parallel`], [`wrap`] and [`diag`].
+//! [`rng`], [`hash`], [`parallel`], [`wrap`], [`control`] (progress and cancellation) and
+//! [`diag`].
 
 pub mod api;
 pub mod automata;
 pub mod check;
 pub mod cli;
+pub mod control;
 pub mod design;
 pub mod diag;
 pub mod export;

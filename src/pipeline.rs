@@ -3,6 +3,7 @@
 //! and the language server do the reading and printing.
 
 use crate::check::{self, Checked};
+use crate::control::{Cancel, Progress};
 use crate::diag::{Code, Diagnostic, Span};
 use crate::limit::{Exceeded, Limits};
 use crate::lp::{self, Goal, Lp, LpError, Solver, TOLERANCE};
@@ -14,7 +15,7 @@ use crate::product::{self, ProductMdp};
 use crate::syntax::{self, ast::Objective};
 use std::time::Instant;
 
-/// Command-line overrides of what the file says.
+/// Command-line overrides of what the file says, and what the caller attaches.
 #[derive(Clone, Debug, Default)]
 pub struct Options {
     pub objective: Option<Objective>,
@@ -24,9 +25,12 @@ pub struct Options {
     pub solver: Solver,
     /// The size limits (`--max-states`).
     pub limits: Limits,
-    /// Told the stage about to run and its size (the CLI shows it on a terminal); the
-    /// core itself prints nothing.
-    pub progress: Option<fn(&str)>,
+    /// Told the stage about to run and its size, and how far a long solve is (the CLI
+    /// shows it on a terminal); the core itself prints nothing.
+    pub progress: Option<Progress>,
+    /// Asked between stages and inside the LP's loops: once it says so the compile
+    /// stops with `opq::cancelled`.
+    pub cancel: Cancel,
 }
 
 impl Options {
@@ -36,47 +40,46 @@ impl Options {
     }
 }
 
-/// What a library caller attaches to a compile besides [`Options`]: a progress hook
-/// that may hold state (a closure, where [`Options::progress`] is a plain function), and
-/// a question polled between stages, whose `true` stops the compile with
-/// `opq::cancelled`. A stage that has started runs to its end.
-#[derive(Clone, Copy, Default)]
-pub struct Control<'a> {
-    pub progress: Option<&'a (dyn Fn(&str) + Sync)>,
-    pub cancelled: Option<&'a (dyn Fn() -> bool + Sync)>,
+/// The `opq::cancelled` error of a compile stopped between two stages.
+pub fn cancelled() -> Vec<Diagnostic> {
+    vec![
+        Diagnostic::error(Code::Cancelled, "the compile was cancelled")
+            .help("the caller stopped the compile before it finished; nothing was returned"),
+    ]
 }
 
-/// The hooks a compile reports to: the options' function and the caller's [`Control`].
+/// The `opq::cancelled` error of a compile stopped inside a stage: `while` says which
+/// (`solving the occupancy LP`).
+pub fn cancelled_while(what: &str) -> Vec<Diagnostic> {
+    vec![
+        Diagnostic::error(Code::Cancelled, format!("the compile was cancelled while {what}"))
+            .help("the caller stopped the compile before it finished; nothing was returned"),
+    ]
+}
+
+/// The hooks a compile reports to.
 #[derive(Clone, Copy)]
 struct Hooks<'a> {
-    progress: Option<fn(&str)>,
-    control: Control<'a>,
+    progress: Option<&'a Progress>,
+    cancel: &'a Cancel,
 }
 
-impl Hooks<'_> {
-    /// Tells the hooks the stage about to run, then stops if the caller asked to.
+impl<'a> Hooks<'a> {
+    fn of(opts: &'a Options) -> Hooks<'a> {
+        Hooks { progress: opts.progress.as_ref(), cancel: &opts.cancel }
+    }
+
+    /// Tells the hook the stage about to run, then stops if the caller asked to.
     fn note(&self, stage: impl FnOnce() -> String) -> Result<(), Vec<Diagnostic>> {
-        if self.progress.is_some() || self.control.progress.is_some() {
-            let text = stage();
-            if let Some(p) = self.progress {
-                p(&text);
-            }
-            if let Some(p) = self.control.progress {
-                p(&text);
-            }
+        if let Some(p) = self.progress {
+            p.tell(&stage());
         }
         self.check()
     }
 
     /// `opq::cancelled` once the caller asked to stop.
     fn check(&self) -> Result<(), Vec<Diagnostic>> {
-        match self.control.cancelled {
-            Some(c) if c() => Err(vec![
-                Diagnostic::error(Code::Cancelled, "the compile was cancelled")
-                    .help("the caller stopped the compile between two stages; nothing was computed"),
-            ]),
-            _ => Ok(()),
-        }
+        if self.cancel.requested() { Err(cancelled()) } else { Ok(()) }
     }
 }
 
@@ -298,7 +301,7 @@ pub fn build_with(
     let Some(checked) = checked else {
         return Err(warnings);
     };
-    build_checked(source, checked, warnings, limits, Hooks { progress: None, control: Control::default() }, None, t0)
+    build_checked(source, checked, warnings, limits, Hooks { progress: None, cancel: &Cancel::never() }, None, t0)
 }
 
 /// The declarations of `source` (top level) whose keyword is one of `keywords`, with a
@@ -347,6 +350,7 @@ pub fn lp_error(source: &str, context: &str, e: LpError, limits: Limits) -> Vec<
         LpError::Limit(e) => refuse(source, e, PRODUCT_DRIVERS, limits),
         LpError::Infeasible => vec![solver_error(format!("{context}: no policy meets the task threshold"))],
         LpError::Solver(m) => vec![solver_error(format!("{context}: {m}"))],
+        LpError::Cancelled => cancelled_while(context),
     }
 }
 
@@ -499,30 +503,19 @@ pub fn compile(source: &str, opts: &Options) -> Result<(Compiled, Vec<Diagnostic
 /// ([`build_checked`]), the largest task probability ([`largest_task_probability`]), the
 /// bisimulation quotient ([`bisimulation`]), the occupancy LP at every threshold
 /// ([`solve`]), and each policy lifted to the product and verified there
-/// ([`lift_and_verify`]).
+/// ([`lift_and_verify`]). Each stage is told to [`Options::progress`] as it starts, and
+/// [`Options::cancel`] is asked between stages and inside the LP.
 pub fn compile_with(
     source: &str,
     opts: &Options,
     files: &Files,
-) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    compile_controlled(source, opts, files, Control::default())
-}
-
-/// [`compile_with`] reporting to `control`'s progress hook and stopping between stages
-/// when it says so (what the library API runs).
-pub fn compile_controlled(
-    source: &str,
-    opts: &Options,
-    files: &Files,
-    control: Control,
 ) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
     let t0 = Instant::now();
     let (checked, mut warnings) = checked_request(source, opts, files)?;
     if let Some(design) = &checked.design {
         warnings.push(undeployed_candidates(design));
     }
-    let hooks = Hooks { progress: opts.progress, control };
-    stages(source, checked, warnings, opts, &Shared::default(), hooks, t0)
+    stages(source, checked, warnings, opts, &Shared::default(), t0)
 }
 
 /// Everything of [`compile_with`] after the checker: the checked scenario to verified
@@ -536,7 +529,7 @@ pub fn compile_checked(
     shared: &Shared,
     t0: Instant,
 ) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    stages(source, checked, warnings, opts, shared, Hooks { progress: opts.progress, control: Control::default() }, t0)
+    stages(source, checked, warnings, opts, shared, t0)
 }
 
 /// The paper's stages, one call each, from the checked scenario to verified policies.
@@ -546,9 +539,9 @@ fn stages(
     warnings: Vec<Diagnostic>,
     opts: &Options,
     shared: &Shared,
-    hooks: Hooks,
     t0: Instant,
 ) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let hooks = Hooks::of(opts);
     let (Request { checked, objective, thresholds }, warnings) = request(checked, warnings, opts)?;
     let (built, mut warnings) = build_checked(source, checked, warnings, opts.limits, hooks, Some(shared), t0)?;
     let Built { checked, mdp, task, secret, opaque, product, mut timings } = built;
@@ -717,7 +710,8 @@ fn largest_task_probability(
             let task_only = product::build_within(mdp, task, &OpaqueDfa::blind(mdp.n_obs()), opts.limits)
                 .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], opts.limits))?;
             let best = Lp::new(&task_only, opts.solver, opts.limits)
-                .with_progress(opts.progress)
+                .with_progress(opts.progress.clone())
+                .with_cancel(opts.cancel.clone())
                 .max_task()
                 .map_err(|e| lp_error(source, "computing the largest task probability", e, opts.limits))?;
             lp::trace_time(&format!("largest task probability ({} states)", task_only.n_states()), t);
@@ -732,6 +726,24 @@ fn largest_task_probability(
         warnings.push(fallback_warning("computing the largest task probability", why));
     }
     Ok(max_task)
+}
+
+/// The largest task probability of a checked scenario on its own (what the editor
+/// offers to lower a threshold to): the task-only product's LP, within `limits`.
+pub fn largest_task_probability_of(source: &str, checked: &Checked, limits: Limits) -> Result<f64, Vec<Diagnostic>> {
+    let estimate = model::estimate_states(checked);
+    if estimate > limits.max_states as u64 {
+        let e = Exceeded::states("the model (grid cells × drone positions)", estimate, limits.max_states, true);
+        return Err(refuse(source, e, &["grid", "drone", "states"], limits));
+    }
+    let mdp = model::lower(checked);
+    let task = ltlf::compile_within(&checked.task, limits).map_err(|d| vec![d])?;
+    let task_only = product::build_within(&mdp, &task, &OpaqueDfa::blind(mdp.n_obs()), limits)
+        .map_err(|e| refuse(source, e, &["grid", "states", "drone", "task"], limits))?;
+    let best = Lp::new(&task_only, Solver::PolicyIteration, limits)
+        .max_task()
+        .map_err(|e| lp_error(source, "computing the largest task probability", e, limits))?;
+    Ok(best.task_probability.min(1.0))
 }
 
 /// The occupancy LP's solutions, one per threshold, and its size.
@@ -763,7 +775,9 @@ fn solve(
         return Err(refuse(source, e, PRODUCT_DRIVERS, opts.limits));
     }
     hooks.note(|| format!("solving the occupancy LP ({} variables)", crate::limit::group(choices as u64)))?;
-    let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits).with_progress(opts.progress);
+    let lp = Lp::new(&quotient.mdp, opts.solver, opts.limits)
+        .with_progress(opts.progress.clone())
+        .with_cancel(opts.cancel.clone());
     let (lp_variables, lp_constraints) = lp.size();
     let infeasible = |t: f64, sp: Option<Span>| {
         let mut d = Diagnostic::error(
@@ -793,6 +807,9 @@ fn solve(
     // solved at the maximum.
     let capped: Vec<f64> = thresholds.iter().map(|&(eps, _)| eps.min(max_task)).collect();
     let occupancies = lp.sweep(goal, &capped);
+    if occupancies.iter().any(|o| matches!(o, Err(LpError::Cancelled))) {
+        return Err(cancelled_while("solving the occupancy LP"));
+    }
     hooks.check()?;
     for (&(eps, _), occ) in thresholds.iter().zip(&occupancies) {
         if let Ok(lp::Occupancy { fallback: Some(why), .. }) = occ {

@@ -11,8 +11,8 @@ static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
 
 /// The hook for [`crate::pipeline::Options::progress`], or `None` when stderr is not a
 /// terminal or `--quiet` was given.
-pub fn hook() -> Option<fn(&str)> {
-    (std::io::stderr().is_terminal() && !crate::output::quiet()).then_some(stage as fn(&str))
+pub fn hook() -> Option<crate::control::Progress> {
+    (std::io::stderr().is_terminal() && !crate::output::quiet()).then(|| crate::control::Progress::new(stage))
 }
 
 /// Shows the stage that starts now (the spinner keeps the time since the compile began).

@@ -66,7 +66,7 @@ fn the_exact_solver_matches_clarabel_on_random_mdps() {
         let ipm = InteriorLp::new(&t, Limits::NONE).unwrap();
         for sign in [1.0, -1.0] {
             let mut f = Frontier::new(&t, sign).unwrap();
-            let tmax = total(&t, &frontier::max_task(&t).unwrap().x, 1);
+            let tmax = total(&t, &frontier::max_task(&t, &opq::control::Cancel::never()).unwrap().x, 1);
             // At the maximum, and a rounding error above it, the threshold is feasible
             // (the pipeline's maximum comes from another product), and no better than
             // any lower threshold.
@@ -85,7 +85,7 @@ fn the_exact_solver_matches_clarabel_on_random_mdps() {
                     continue; // on the edge of feasibility, either answer is fair
                 }
                 let exact = f.solve(eps);
-                let other = ipm.solve(&t, [sign, 0.0], eps, None);
+                let other = ipm.solve(&t, [sign, 0.0], eps, None, &opq::control::Cancel::never());
                 match (exact, other) {
                     (Err(LpError::Infeasible), Err(LpError::Infeasible)) => {
                         assert!(eps > tmax, "case {case}: infeasible at {eps} below the maximum {tmax}");

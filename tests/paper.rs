@@ -102,7 +102,7 @@ fn the_progress_hook_hears_clarabels_iterations() {
     let opts = Options {
         thresholds: Some(vec![0.6]),
         solver: Solver::Clarabel,
-        progress: Some(hear as fn(&str)),
+        progress: Some(opq::control::Progress::new(hear)),
         ..Options::default()
     };
     compile(RUNNING, &opts).unwrap_or_else(|d| panic!("{d:?}"));

@@ -3,16 +3,27 @@
 //! in `docs/` are exactly what `opq render` draws (snapshots).
 
 use opq::report::compile::GivenThreshold;
-use opq::report::render::{self, CELL, ORIGIN, Output, START_COLOUR, START_RADIUS, WALL};
+use opq::report::render::{CELL, ORIGIN, Output, START_COLOUR, START_RADIUS, WALL};
 use std::path::Path;
 
 const POWER_PLANT: &str = include_str!("../examples/power_plant.opq");
 const TRANSPARENCY: &str = include_str!("../examples/power_plant_transparency.opq");
 const NOISY: &str = include_str!("../examples/power_plant_noisy.opq");
 
+/// The options of `opq render --threshold T`.
+fn at(threshold: Option<&str>) -> opq::api::Options {
+    let mut o = opq::api::Options::new();
+    if let Some(t) = threshold {
+        let t: GivenThreshold = t.parse().unwrap();
+        (o.thresholds, o.threshold_texts) = (Some(vec![t.value]), Some(vec![t.text]));
+    }
+    o
+}
+
 fn draw(src: &str, threshold: Option<&str>, out: &str) -> Output {
-    let t: Option<GivenThreshold> = threshold.map(|t| t.parse().unwrap());
-    render::command(src, t.as_ref(), None, None, Path::new(out)).unwrap_or_else(|d| panic!("{:?}", d[0].message)).0
+    let ext = Path::new(out).extension().and_then(|e| e.to_str()).unwrap_or("");
+    let s = opq::api::Scenario::from_source(src, "test.opq");
+    opq::api::render(&s, &at(threshold), ext).unwrap_or_else(|e| panic!("{}", e.message())).0
 }
 
 fn svg(src: &str, threshold: Option<&str>) -> String {
@@ -137,9 +148,9 @@ fn explicit_scenario_is_dot_with_observation_clusters_and_weighted_choices() {
 
 #[test]
 fn unknown_picture_format_is_a_coded_error() {
-    let t: GivenThreshold = "0.8".parse().unwrap();
-    let e = render::command(POWER_PLANT, Some(&t), None, None, Path::new("plan.jpg")).err().unwrap();
-    assert_eq!(e[0].code, opq::diag::Code::Render);
+    let s = opq::api::Scenario::from_source(POWER_PLANT, "power_plant.opq");
+    let e = opq::api::render(&s, &at(Some("0.8")), "jpg").err().unwrap();
+    assert_eq!(e.code(), opq::diag::Code::Render);
 }
 
 /// A small grid with a region of a long name and a drone whose camera looks onto a wall

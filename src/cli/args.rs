@@ -35,6 +35,18 @@ impl PickArgs {
     pub fn objective(&self) -> Option<Objective> {
         self.objective.map(Into::into)
     }
+
+    /// The library's options for this pick and `thresholds` (as written), with the
+    /// default solver and limits and no progress.
+    pub fn options(&self, thresholds: &ThresholdArgs) -> crate::api::Options {
+        crate::api::Options {
+            variant: self.variant.clone(),
+            objective: self.objective(),
+            thresholds: thresholds.values(),
+            threshold_texts: thresholds.texts(),
+            ..crate::api::Options::default()
+        }
+    }
 }
 
 /// The task thresholds, one or more, in place of the file's.

@@ -2,8 +2,8 @@
 //! as text on stderr, or (`--format json`) as the result, one JSON object per line.
 
 use super::args::{CheckFormat, OutputArgs, PickArgs, ThresholdArgs};
-use super::scenario::Scenario;
-use crate::pipeline;
+use super::scenario::{self, Reports};
+use crate::api;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -35,7 +35,7 @@ pub fn run(a: Args) -> i32 {
     let mut status = 0;
     let mut lines = String::new();
     for file in &a.files {
-        let sc = match Scenario::read(file) {
+        let sc = match scenario::read(file) {
             Ok(s) => s,
             Err(code) => {
                 status = status.max(code);
@@ -44,25 +44,29 @@ pub fn run(a: Args) -> i32 {
         };
         // What `compile` needs and the file lacks is an error unless given here, as
         // `compile` would be given it.
-        let supplied =
-            pipeline::Supplied { objective: a.pick.objective.is_some(), thresholds: a.thresholds.threshold.is_some() };
-        let given = pipeline::given_threshold_errors(&a.thresholds.values().unwrap_or_default());
-        let (checked, mut diags) = pipeline::front_end_for(&sc.source, a.pick.variant.as_deref(), &sc.files, supplied);
-        let ok = checked.is_some() && given.is_empty();
-        diags.splice(0..0, given);
+        let opts = api::Options {
+            variant: a.pick.variant.clone(),
+            objective: a.pick.objective(),
+            thresholds: a.thresholds.values(),
+            ..api::Options::default()
+        };
+        let (ok, diags) = match sc.check_with(&opts) {
+            Ok(warnings) => (true, warnings),
+            Err(e) => (false, e.diagnostics().to_vec()),
+        };
         match format {
             CheckFormat::Text => sc.report(&diags),
             CheckFormat::Json => {
                 let quiet = crate::output::quiet();
                 for d in diags.iter().filter(|d| d.is_error() || !quiet) {
-                    lines.push_str(&crate::diag::json(d, &sc.name, &sc.source));
+                    lines.push_str(&crate::diag::json(d, sc.name(), sc.source()));
                     lines.push('\n');
                 }
             }
         }
         if ok {
             if format == CheckFormat::Text {
-                crate::output::message(&format!("{}: no errors\n", crate::diag::escape_controls(&sc.name)));
+                crate::output::message(&format!("{}: no errors\n", crate::diag::escape_controls(sc.name())));
             }
         } else {
             status = 1;

@@ -1,9 +1,9 @@
 //! `opq compile`: policies, one per task threshold, as a table, JSON or CSV.
 
 use super::args::{LimitArgs, OutputArgs, ResultFormat, ScenarioArgs, SolverArgs, ThresholdArgs};
-use super::scenario::Scenario;
+use super::scenario::{self, Reports};
+use crate::api;
 use crate::diag::Diagnostic;
-use crate::pipeline::{self, Options};
 use crate::report::compile::{self as fmt, TableOptions, View};
 
 #[derive(clap::Args, Debug)]
@@ -48,15 +48,15 @@ pub fn run(a: Args) -> i32 {
         Ok(f) => f,
         Err(code) => return code,
     };
-    let given = a.thresholds.texts();
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
     let variants: Vec<Option<String>> = if a.all_variants {
-        let (checked, diags) = pipeline::front_end_with(&sc.source, None, &sc.files);
-        let Some(checked) = checked else { return sc.fail(&diags) };
-        std::iter::once(None).chain(checked.variants.into_iter().map(Some)).collect()
+        match sc.variants() {
+            Ok(vs) => std::iter::once(None).chain(vs.into_iter().map(Some)).collect(),
+            Err(e) => return scenario::fail(&e),
+        }
     } else {
         vec![a.scenario.pick.variant.clone()]
     };
@@ -64,37 +64,30 @@ pub fn run(a: Args) -> i32 {
     // A warning about the file itself comes from every variant: it is shown once.
     let mut shown: Vec<Diagnostic> = Vec::new();
     for v in &variants {
-        let opts = Options {
-            objective: a.scenario.pick.objective(),
-            thresholds: a.thresholds.values(),
+        let opts = api::Options {
             variant: v.clone(),
             solver: a.solver.solver.into(),
             limits: a.limits.limits(),
             progress: super::progress(),
+            ..a.scenario.pick.options(&a.thresholds)
         };
-        match pipeline::compile_with(&sc.source, &opts, &sc.files) {
-            Ok((c, mut warnings)) => {
+        match api::compile(&sc, &opts) {
+            Ok(c) => {
+                let mut warnings = c.warnings().to_vec();
                 warnings.retain(|w| !shown.contains(w));
                 sc.report(&warnings);
                 shown.extend(warnings);
                 compiled.push(c);
             }
-            Err(mut diags) => {
+            Err(e) => {
+                let mut diags = e.diagnostics().to_vec();
                 diags.retain(|d| !shown.contains(d));
                 return sc.fail(&diags);
             }
         }
     }
     let t_out = std::time::Instant::now();
-    let views: Vec<View> = compiled
-        .iter()
-        .zip(variants)
-        .map(|(c, variant)| {
-            let mut view = View::new(c, &sc.source, given.as_deref());
-            view.variant = variant;
-            view
-        })
-        .collect();
+    let views: Vec<View> = compiled.iter().map(api::Compilation::view).collect();
     let policies = a.policy != PolicyView::None;
     let topts = TableOptions { timings: a.timings, full: a.policy == PolicyView::Full, values_only: !policies };
     let jopts = fmt::JsonOptions { timings: !a.no_timings, policies };

@@ -4,10 +4,9 @@
 
 use super::args::{DesignFormat, LimitArgs, OutputArgs, ScenarioArgs, ThresholdArgs};
 use super::frontier::{Output, write};
-use super::scenario::Scenario;
-use crate::design::{self, DesignOptions};
+use super::scenario::{self, Reports};
+use crate::api::{self, DesignSearch};
 use crate::diag::{Code, Diagnostic};
-use crate::pipeline::Options;
 use crate::report::design as out;
 
 #[derive(clap::Args, Debug)]
@@ -29,7 +28,7 @@ pub struct Args {
     #[arg(long)]
     no_prune: bool,
     /// The most designs the search may solve (refused with `opq::limit` before solving any).
-    #[arg(long, value_name = "N", default_value_t = design::DEFAULT_MAX_DESIGNS as u64, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, value_name = "N", default_value_t = api::DEFAULT_MAX_DESIGNS as u64, value_parser = clap::value_parser!(u64).range(1..))]
     max_designs: u64,
     #[command(flatten)]
     limit: LimitArgs,
@@ -42,27 +41,21 @@ pub fn run(a: Args) -> i32 {
         Ok(f) => f,
         Err(code) => return code,
     };
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let opts = DesignOptions {
-        compile: Options {
-            objective: a.scenario.pick.objective(),
-            thresholds: a.thresholds.values(),
-            variant: a.scenario.pick.variant.clone(),
-            limits: a.limit.limits(),
-            ..Options::default()
-        },
+    let opts = api::Options { limits: a.limit.limits(), ..a.scenario.pick.options(&a.thresholds) };
+    let search = DesignSearch {
         budget: a.budget,
         top: usize::try_from(a.top).unwrap_or(usize::MAX),
         prune: !a.no_prune,
         max_designs: usize::try_from(a.max_designs).unwrap_or(usize::MAX),
     };
     let (svg, text) = if a.by_budget {
-        let (answers, warnings) = match design::by_budget(&sc.source, &sc.files, &opts) {
+        let (answers, warnings) = match api::design_by_budget(&sc, &opts, &search) {
             Ok(x) => x,
-            Err(diags) => return sc.fail(&diags),
+            Err(e) => return scenario::fail(&e),
         };
         sc.report(&warnings);
         match format {
@@ -72,9 +65,9 @@ pub fn run(a: Args) -> i32 {
             DesignFormat::Table => (None, out::budget_table(&answers)),
         }
     } else {
-        let (answer, warnings) = match design::design(&sc.source, &sc.files, &opts) {
+        let (answer, warnings) = match api::design(&sc, &opts, &search) {
             Ok(x) => x,
-            Err(diags) => return sc.fail(&diags),
+            Err(e) => return scenario::fail(&e),
         };
         sc.report(&warnings);
         match format {

@@ -2,11 +2,11 @@
 //! or of the uniform random policy.
 
 use super::args::{LimitArgs, OutputArgs, ResultFormat, ScenarioArgs, ThresholdArgs};
-use super::scenario::{Scenario, read_policy};
+use super::scenario::{self, Reports, read_policy};
+use crate::api;
 use crate::diag::{Code, Diagnostic};
-use crate::pipeline;
 use crate::policy::load;
-use crate::sim::{Model, output};
+use crate::sim::output;
 use crate::syntax::ast::Objective;
 use std::path::PathBuf;
 
@@ -45,40 +45,27 @@ pub fn run(a: Args) -> i32 {
         Ok(f) => f,
         Err(code) => return code,
     };
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
     let pick = &a.scenario.pick;
-    let (built, warnings) =
-        match pipeline::build_with(&sc.source, pick.variant.as_deref(), &sc.files, a.limits.limits()) {
-            Ok(x) => x,
-            Err(diags) => return sc.fail(&diags),
-        };
-    sc.report(&warnings);
+    let opts = api::Options { limits: a.limits.limits(), ..pick.options(&a.thresholds) };
+    let model = match api::build(&sc, &opts) {
+        Ok(m) => m,
+        Err(e) => return scenario::fail(&e),
+    };
+    sc.report(model.warnings());
     let (policy_name, file, policies) = match &a.policy {
-        None => {
-            let dist = crate::policy::evaluate::uniform(&built.product);
-            let p = load::LoadedPolicy {
-                threshold: None,
-                threshold_text: None,
-                recorded_value: None,
-                recorded_task_probability: None,
-                dist: load::Rows::from_dense(dist),
-            };
-            ("uniform".to_string(), None, vec![p])
-        }
+        None => ("uniform".to_string(), None, vec![model.uniform()]),
         Some(path) => {
             let pt = match read_policy(path) {
                 Ok(p) => p,
                 Err(code) => return code,
             };
-            let (f, w) = match load::load(&pt.text, &Model::of_built(&built)) {
+            let (f, w) = match model.load_policies(&pt.text, &pt.name) {
                 Ok(x) => x,
-                Err(diags) => {
-                    pt.report(&diags);
-                    return 1;
-                }
+                Err(e) => return scenario::fail(&e),
             };
             pt.report(&w);
             let from_file = match f.objective.as_deref() {
@@ -101,10 +88,10 @@ pub fn run(a: Args) -> i32 {
     };
     // JSON and CSV give the objective's value: the command line's objective, else the
     // scenario's, else the policy file's (the table shows PH and PT both).
-    let objective = pick.objective().or(built.checked.objective).or(file.as_ref().and_then(|f| f.1));
+    let objective = pick.objective().or(model.objective()).or(file.as_ref().and_then(|f| f.1));
     let mut rows = Vec::new();
     for p in &policies {
-        match crate::policy::evaluate::evaluate(&built.product, &p.dist) {
+        match model.evaluate(p) {
             Ok(e) => rows.push(output::Evaluated {
                 threshold: p.threshold,
                 label: p.threshold_text.clone(),
@@ -112,8 +99,7 @@ pub fn run(a: Args) -> i32 {
                 recorded_value: p.recorded_value,
                 recorded_task_probability: p.recorded_task_probability,
             }),
-            Err(m) => {
-                let d = p.error(&m);
+            Err(d) => {
                 match &file {
                     Some((pt, _)) => pt.report(&[d]),
                     None => sc.report(&[d]),
@@ -122,7 +108,7 @@ pub fn run(a: Args) -> i32 {
             }
         }
     }
-    let sc_name = built.checked.name.as_str();
+    let sc_name = model.name();
     let out = match (format, objective) {
         (ResultFormat::Table, _) => output::evaluate_table(sc_name, &policy_name, &rows),
         (_, None) => {

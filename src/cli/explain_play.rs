@@ -2,7 +2,8 @@
 //! its secret.
 
 use super::args::{OutputArgs, ReportFormat, ScenarioArgs, ThresholdArgs};
-use super::scenario::Scenario;
+use super::scenario::{self, Reports};
+use crate::api;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -32,24 +33,25 @@ pub fn run(a: Args) -> i32 {
         }
         Err(code) => return code,
     };
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let pick = &a.scenario.pick;
+    let opts = api::Options {
+        thresholds: Some(vec![threshold.value]),
+        threshold_texts: Some(vec![threshold.text.clone()]),
+        ..a.scenario.pick.options(&a.thresholds)
+    };
+    let compiled = match api::compile(&sc, &opts) {
+        Ok(c) => c,
+        Err(e) => return scenario::fail(&e),
+    };
     let json = format == ReportFormat::Json;
-    match crate::report::witness::command(
-        &sc.source,
-        &threshold,
-        a.seed,
-        pick.objective(),
-        pick.variant.as_deref(),
-        json,
-    ) {
-        Ok((out, warnings)) => {
-            sc.report(&warnings);
-            super::frontier::write(&a.out, out)
+    match crate::report::witness::report(compiled.compiled(), &threshold.text, a.seed, json) {
+        Ok(out) => {
+            sc.report(compiled.warnings());
+            super::frontier::write(&a.out, crate::report::render::Output::Text(out))
         }
-        Err(diags) => sc.fail(&diags),
+        Err(d) => sc.fail(&[d]),
     }
 }

@@ -2,9 +2,10 @@
 //! into a folder, all of them or none ([`crate::export::write_files`]).
 
 use super::args::{LimitArgs, ScenarioArgs, ThresholdArgs};
-use super::scenario::Scenario;
-use crate::diag::{Code, Diagnostic, escape_controls};
-use crate::export::{Request, Target};
+use super::scenario::{self, Reports};
+use crate::api;
+use crate::diag::escape_controls;
+use crate::export::Target;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -39,33 +40,21 @@ pub fn run(a: Args) -> i32 {
             "name a folder with `--out-dir DIR` (it is created if missing)",
         );
     }
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let req = Request {
-        objective: a.scenario.pick.objective(),
-        thresholds: a.thresholds.values(),
-        variant: a.scenario.pick.variant.clone(),
-        files: sc.files.clone(),
-        max_dot_states: a.max_dot_states,
-        limits: a.limits.limits(),
-    };
-    let (files, warnings) = match crate::export::export(&sc.source, a.to, &req) {
+    let opts = api::Options { limits: a.limits.limits(), ..a.scenario.pick.options(&a.thresholds) };
+    let export = match api::export_files(&sc, &opts, a.to, a.max_dot_states) {
         Ok(x) => x,
-        Err(diags) => return sc.fail(&diags),
+        Err(e) => return scenario::fail(&e),
     };
-    sc.report(&warnings);
-    if let Err(e) = std::fs::create_dir_all(dir) {
-        let d = Diagnostic::error(Code::Io, format!("cannot create {}: {e}", shown()))
-            .help("check the path and its permissions");
-        return sc.fail(&[d]);
+    sc.report(export.warnings());
+    if let Err(e) = export.write(dir) {
+        return scenario::fail(&e);
     }
-    let names: Vec<&str> = files.iter().map(|f| f.name.as_str()).collect();
-    if let Err(d) = crate::export::write_files(dir, &files) {
-        return sc.fail(&[d]);
-    }
+    let names = export.names();
     // The list of files written goes to stderr: stdout carries results only.
-    crate::say!("{}: wrote {} to {}", escape_controls(&sc.name), names.join(", "), shown());
+    crate::say!("{}: wrote {} to {}", escape_controls(sc.name()), names.join(", "), shown());
     0
 }

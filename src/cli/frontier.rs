@@ -1,7 +1,9 @@
 //! `opq frontier`: the exact trade-off curve as a table, JSON, CSV or a plot.
 
 use super::args::{CurveFormat, OutputArgs, ScenarioArgs};
-use super::scenario::Scenario;
+use super::args::ThresholdArgs;
+use super::scenario::{self, Reports};
+use crate::api;
 use crate::diag::{Code, Diagnostic};
 use crate::report::frontier;
 
@@ -18,14 +20,13 @@ pub fn run(a: Args) -> i32 {
         Ok(f) => f,
         Err(code) => return code,
     };
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let pick = &a.scenario.pick;
-    let (curve, warnings) = match frontier::compute(&sc.source, pick.objective(), pick.variant.as_deref()) {
+    let (curve, warnings) = match api::frontier(&sc, &a.scenario.pick.options(&ThresholdArgs::default())) {
         Ok(x) => x,
-        Err(diags) => return sc.fail(&diags),
+        Err(e) => return scenario::fail(&e),
     };
     sc.report(&warnings);
     let out = match format {

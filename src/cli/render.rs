@@ -1,7 +1,8 @@
 //! `opq render`: a picture of the scenario, and with a threshold (one) of its plan.
 
 use super::args::{Format, OutputArgs, PictureFormat, ScenarioArgs, ThresholdArgs};
-use super::scenario::Scenario;
+use super::scenario::{self, Reports};
+use crate::api;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -22,19 +23,19 @@ pub fn run(a: Args) -> i32 {
         Ok(t) => t,
         Err(code) => return code,
     };
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
-    // The renderer picks the picture by a file name's extension: it is given the
-    // format's canonical one.
-    let named = std::path::PathBuf::from(format!("picture.{}", format.extensions()[0]));
-    let pick = &a.scenario.pick;
-    match crate::report::render::command(&sc.source, threshold, pick.objective(), pick.variant.as_deref(), &named) {
+    let mut opts = a.scenario.pick.options(&a.thresholds);
+    if let Some(t) = threshold {
+        (opts.thresholds, opts.threshold_texts) = (Some(vec![t.value]), Some(vec![t.text.clone()]));
+    }
+    match api::render(&sc, &opts, format.extensions()[0]) {
         Ok((out, warnings)) => {
             sc.report(&warnings);
             super::frontier::write(&a.out, out)
         }
-        Err(diags) => sc.fail(&diags),
+        Err(e) => scenario::fail(&e),
     }
 }

@@ -2,9 +2,9 @@
 //! values, or (`--policy FILE`) with the exact evaluation of a policy file's policies.
 
 use super::args::{LimitArgs, OutputArgs, ResultFormat, ScenarioArgs, SolverArgs, ThresholdArgs};
-use super::scenario::{Scenario, read_policy};
+use super::scenario::{self, Reports as _, read_policy};
+use crate::api;
 use crate::diag::{Code, Diagnostic};
-use crate::pipeline::{self, Options};
 use crate::policy::load;
 use crate::sim::{Model, Report, Simulator, output};
 use crate::syntax::ast::Objective;
@@ -46,7 +46,7 @@ pub fn run(a: Args) -> i32 {
         super::scenario::report(&[d], "", "");
         return 1;
     }
-    let sc = match Scenario::read(&a.scenario.file) {
+    let sc = match scenario::read(&a.scenario.file) {
         Ok(s) => s,
         Err(code) => return code,
     };
@@ -77,37 +77,32 @@ pub fn run(a: Args) -> i32 {
 type Reports = (Vec<Report>, String);
 
 /// Compiles, then simulates every threshold's policy.
-fn compiled(a: &Args, sc: &Scenario) -> Result<(Objective, Reports), i32> {
-    let opts = Options {
-        objective: a.scenario.pick.objective(),
-        thresholds: a.thresholds.values(),
-        variant: a.scenario.pick.variant.clone(),
+fn compiled(a: &Args, sc: &api::Scenario) -> Result<(Objective, Reports), i32> {
+    let opts = api::Options {
         solver: a.solver.solver.into(),
         limits: a.limits.limits(),
         progress: super::progress(),
+        ..a.scenario.pick.options(&a.thresholds)
     };
-    let (compiled, warnings) = pipeline::compile_with(&sc.source, &opts, &sc.files).map_err(|d| sc.fail(&d))?;
-    sc.report(&warnings);
-    crate::sim::check_runs(a.runs, compiled.results.len(), a.max_runs).map_err(|d| sc.fail(&[d]))?;
-    let labels = crate::report::compile::threshold_labels(&compiled, &sc.source, a.thresholds.texts().as_deref());
-    let mut reports = crate::sim::simulate_all_with(&compiled, a.runs, a.seed, super::progress())
-        .map_err(|m| sc.fail(&[Diagnostic::error(Code::Simulation, m)]))?;
-    reports.iter_mut().zip(labels).for_each(|(r, l)| r.label = Some(l));
-    Ok((compiled.objective, (reports, compiled.scenario)))
+    let compiled = api::compile(sc, &opts).map_err(|e| scenario::fail(&e))?;
+    sc.report(compiled.warnings());
+    let reports = compiled.simulations(a.runs, a.seed, a.max_runs).map_err(|e| scenario::fail(&e))?;
+    Ok((compiled.objective(), (reports, compiled.scenario().to_string())))
 }
 
 /// Simulates the policies of a policy file beside their exact evaluation.
-fn of_policy_file(a: &Args, sc: &Scenario, policy: &std::path::Path) -> Result<(Objective, Reports), i32> {
+fn of_policy_file(a: &Args, sc: &api::Scenario, policy: &std::path::Path) -> Result<(Objective, Reports), i32> {
     let pick = &a.scenario.pick;
-    let (built, warnings) = pipeline::build_with(&sc.source, pick.variant.as_deref(), &sc.files, a.limits.limits())
-        .map_err(|d| sc.fail(&d))?;
-    sc.report(&warnings);
+    let opts = api::Options { limits: a.limits.limits(), ..pick.options(&a.thresholds) };
+    let model = api::build(sc, &opts).map_err(|e| scenario::fail(&e))?;
+    sc.report(model.warnings());
+    let built = model.built();
     let pt = read_policy(policy)?;
     let fail = |d: &[Diagnostic]| {
         pt.report(d);
         1
     };
-    let (f, w) = load::load(&pt.text, &Model::of_built(&built)).map_err(|d| fail(&d))?;
+    let (f, w) = model.load_policies(&pt.text, &pt.name).map_err(|e| scenario::fail(&e))?;
     pt.report(&w);
     // The objective: the command line's, else the scenario's, else the policy file's.
     let from_file = match f.objective.as_deref() {
@@ -115,7 +110,7 @@ fn of_policy_file(a: &Args, sc: &Scenario, policy: &std::path::Path) -> Result<(
         Some("transparency") => Some(Objective::Transparency),
         _ => None,
     };
-    let Some(objective) = pick.objective().or(built.checked.objective).or(from_file) else {
+    let Some(objective) = pick.objective().or(model.objective()).or(from_file) else {
         let d = Diagnostic::error(
             Code::Policy,
             "no objective: the scenario, the policy file and the command line give none",
@@ -128,7 +123,7 @@ fn of_policy_file(a: &Args, sc: &Scenario, policy: &std::path::Path) -> Result<(
         None => f.policies,
     };
     crate::sim::check_runs(a.runs, policies.len(), a.max_runs).map_err(|d| fail(&[d]))?;
-    let mut sim = Simulator::new(Model::of_built(&built))
+    let mut sim = Simulator::new(Model::of_built(built))
         .map_err(|m| sc.fail(&[Diagnostic::error(Code::Simulation, m)]))?
         .with_progress(crate::progress::hook());
     let mut reports = Vec::new();
@@ -141,5 +136,5 @@ fn of_policy_file(a: &Args, sc: &Scenario, policy: &std::path::Path) -> Result<(
             .map_err(|m| fail(&[p.error(&m)]))?;
         reports.push(r);
     }
-    Ok((objective, (reports, built.checked.name.clone())))
+    Ok((objective, (reports, model.name().to_string())))
 }

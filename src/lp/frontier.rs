@@ -33,6 +33,7 @@
 //! checks one policy). Lowering its task probability to `ε` would gain nothing.
 
 use super::LpError;
+use crate::control::Cancel;
 use super::iterate::{self, GAIN};
 use super::quotient::Transient;
 
@@ -76,9 +77,9 @@ fn stop_at_once(t: &Transient) -> Vec<u32> {
 /// The largest task probability and a policy's occupancy that achieves it. The bound
 /// is that policy's own value: its optimality rests on policy iteration's stopping rule
 /// (no choice gains more than [`GAIN`]), not on a separate dual solution.
-pub fn max_task(t: &Transient) -> Result<Solution, LpError> {
+pub fn max_task(t: &Transient, cancel: &Cancel) -> Result<Solution, LpError> {
     let mut policy = stop_at_once(t);
-    let (h, _) = iterate::optimize(t, [0.0, 1.0], &mut policy)?;
+    let (h, _) = iterate::optimize_among(t, [0.0, 1.0], &mut policy, None, None, cancel)?;
     Ok(Solution { x: occupancy(t, &policy, None, 0.0)?, bound: h[t.initial as usize][1], lambda: f64::INFINITY })
 }
 
@@ -130,13 +131,22 @@ pub struct Frontier<'a> {
     cache: iterate::Cache,
     /// Policy evaluations so far, for the trace.
     pub evaluations: usize,
+    /// Asked by every policy iteration.
+    cancel: Cancel,
 }
 
 impl<'a> Frontier<'a> {
     pub fn new(t: &'a Transient, sign: f64) -> Result<Self, LpError> {
+        Frontier::cancellable(t, sign, Cancel::never())
+    }
+
+    /// [`Frontier::new`], whose policy iterations (here and in [`Frontier::solve`]) stop
+    /// with [`LpError::Cancelled`] once `cancel` says so.
+    pub fn cancellable(t: &'a Transient, sign: f64, cancel: Cancel) -> Result<Self, LpError> {
         let mut f = Frontier {
             t,
             sign,
+            cancel,
             free: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
             top: Vertex { policy: Vec::new(), a: 0.0, t: 0.0 },
             free_values: Vec::new(),
@@ -166,8 +176,8 @@ impl<'a> Frontier<'a> {
         w: [f64; 2],
         policy: &mut [u32],
         allowed: Option<&[bool]>,
-    ) -> Result<(Vertex, Vec<[f64; 2]>), String> {
-        let (h, n) = iterate::optimize_among(self.t, w, policy, allowed, Some(&mut self.cache))?;
+    ) -> Result<(Vertex, Vec<[f64; 2]>), LpError> {
+        let (h, n) = iterate::optimize_among(self.t, w, policy, allowed, Some(&mut self.cache), &self.cancel)?;
         self.evaluations += n;
         let h0 = h[self.t.initial as usize];
         Ok((Vertex { policy: policy.to_vec(), a: self.sign * h0[0], t: h0[1] }, h))
@@ -264,7 +274,7 @@ impl<'a> Frontier<'a> {
 
     /// The optimum at the multiplier where the lines of vertices `lo` and `hi` meet, by
     /// policy iteration from `lo`'s policy (found once per pair).
-    fn split(&mut self, lo: usize, hi: usize, lambda: f64) -> Result<usize, String> {
+    fn split(&mut self, lo: usize, hi: usize, lambda: f64) -> Result<usize, LpError> {
         if let Some(&id) = self.between.get(&(lo, hi)) {
             return Ok(id);
         }

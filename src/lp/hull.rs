@@ -12,6 +12,7 @@
 //! threshold, but all of them).
 
 use super::LpError;
+use crate::control::Cancel;
 use super::iterate::{self, GAIN};
 use super::quotient::Transient;
 
@@ -36,7 +37,11 @@ fn slack(lambda: f64) -> f64 {
 }
 
 /// The curve's vertices in increasing task probability, for the objective `sign · PH`.
-pub fn hull(t: &Transient, sign: f64) -> Result<Vec<Breakpoint>, LpError> {
+/// Every policy iteration asks `cancel` ([`LpError::Cancelled`] once it says so).
+pub fn hull(t: &Transient, sign: f64, cancel: &Cancel) -> Result<Vec<Breakpoint>, LpError> {
+    let optimize = |w: [f64; 2], policy: &mut [u32], allowed: Option<&[bool]>| {
+        iterate::optimize_among(t, w, policy, allowed, None, cancel)
+    };
     // Stopping at once is a policy that stops surely: policy iteration starts there.
     let start: Vec<u32> = (0..t.n_nodes())
         .map(|u| {
@@ -49,17 +54,17 @@ pub fn hull(t: &Transient, sign: f64) -> Result<Vec<Breakpoint>, LpError> {
         (sign * v[0], v[1])
     };
     let mut policy = start.clone();
-    let (h, _) = iterate::optimize(t, [sign, 0.0], &mut policy)?;
+    let (h, _) = optimize([sign, 0.0], &mut policy, None)?;
     let free = (at(&h), policy.clone());
     // The top end: among the policies of greatest task probability, the best for `A`.
     let mut policy = start;
-    let (h, _) = iterate::optimize(t, [0.0, 1.0], &mut policy)?;
+    let (h, _) = optimize([0.0, 1.0], &mut policy, None)?;
     let tol = slack(0.0);
     let allowed: Vec<bool> = (0..t.n_nodes())
         .flat_map(|u| t.choices(u).map(move |c| (u, c)))
         .map(|(u, c)| iterate::q_value(t, [0.0, 1.0], &h, c) >= h[u][1] - tol)
         .collect();
-    let (h, _) = iterate::optimize_among(t, [sign, 0.0], &mut policy, Some(&allowed), None)?;
+    let (h, _) = optimize([sign, 0.0], &mut policy, Some(&allowed))?;
     let top = (at(&h), policy);
 
     // Vertices as ((A, T), policy); `edges` collects the hull's vertices left to right.
@@ -75,7 +80,7 @@ pub fn hull(t: &Transient, sign: f64) -> Result<Vec<Breakpoint>, LpError> {
             let ((al, tl), (ar, tr)) = (l.0, r.0);
             let lambda = ((al - ar) / (tr - tl)).max(0.0);
             let mut policy = l.1.clone();
-            let (h, _) = iterate::optimize(t, [sign, lambda], &mut policy)?;
+            let (h, _) = optimize([sign, lambda], &mut policy, None)?;
             let (av, tv) = at(&h);
             let above = av + lambda * tv > al + lambda * tl + slack(lambda);
             if above && tv > tl + 1e-12 && tv < tr - 1e-12 {

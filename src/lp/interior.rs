@@ -9,6 +9,7 @@
 //! and a factor past the limit is an `opq::limit` refusal instead of an abort.
 
 use super::LpError;
+use crate::control::{Cancel, Progress};
 use super::quotient::Transient;
 use crate::limit::{self, Exceeded, Limits};
 use crate::sparse::symbolic::{self, FactorSize};
@@ -83,8 +84,16 @@ impl InteriorLp {
     }
 
     /// Maximizes `w · r` subject to `Pr(task) ≥ eps`: the occupancy of each choice.
-    /// `progress` hears of each iteration (a factorization can take a minute).
-    pub fn solve(&self, t: &Transient, w: [f64; 2], eps: f64, progress: Option<fn(&str)>) -> Result<Vec<f64>, LpError> {
+    /// `progress` hears of each iteration (a factorization can take a minute), and
+    /// `cancel` is asked after each one ([`LpError::Cancelled`] once it says so).
+    pub fn solve(
+        &self,
+        t: &Transient,
+        w: [f64; 2],
+        eps: f64,
+        progress: Option<&Progress>,
+        cancel: &Cancel,
+    ) -> Result<Vec<f64>, LpError> {
         let q: Vec<f64> = t.reward.iter().map(|r| -(w[0] * r[0] + w[1] * r[1])).collect();
         let nv = q.len();
         let mut b = vec![0.0; self.n_nodes + 1 + nv];
@@ -93,7 +102,8 @@ impl InteriorLp {
         let cones = [SupportedConeT::ZeroConeT(self.n_nodes), SupportedConeT::NonnegativeConeT(1 + nv)];
         let what =
             if w == [0.0, 1.0] { "the largest task probability".to_string() } else { format!("threshold {eps}") };
-        let x = run(&self.a, &q, &b, &cones, self.ldl, Watch { what, progress })?;
+        let watch = Watch { what, progress: progress.cloned(), cancel: cancel.clone() };
+        let x = run(&self.a, &q, &b, &cones, self.ldl, watch)?;
         Ok(x.into_iter().map(|v| v.max(0.0)).collect())
     }
 }
@@ -156,10 +166,12 @@ fn kkt_pattern(a: &CscMatrix<f64>) -> Result<(Vec<usize>, Vec<usize>), Exceeded>
     Ok((colptr, rowval))
 }
 
-/// Who hears of a solve's iterations: the trace, and the progress hook under `what`.
+/// Who hears of a solve's iterations: the trace, and the progress hook under `what`;
+/// and who may stop it.
 struct Watch {
     what: String,
-    progress: Option<fn(&str)>,
+    progress: Option<Progress>,
+    cancel: Cancel,
 }
 
 fn run(
@@ -184,13 +196,14 @@ fn run(
     let mut solver =
         DefaultSolver::new(&pm, q, a, b, cones, settings).map_err(|e| LpError::Solver(format!("solver setup: {e}")))?;
     let trace = super::trace();
-    if trace || watch.progress.is_some() {
-        // A factorization can take a minute on a large product: each iteration is told.
+    {
+        // A factorization can take a minute on a large product: each iteration is told,
+        // and the caller asked whether to go on (`true` ends the solve).
         let start = std::time::Instant::now();
         let ldl = ldl.to_string();
         solver.set_termination_callback(move |info: &clarabel::solver::DefaultInfo<f64>| {
-            if let Some(p) = watch.progress {
-                p(&format!(
+            if let Some(p) = &watch.progress {
+                p.tell(&format!(
                     "clarabel ({ldl}), {}: iteration {}, relative gap {:.1e}",
                     watch.what, info.iterations, info.gap_rel
                 ));
@@ -208,7 +221,7 @@ fn run(
                     info.res_dual
                 );
             }
-            false
+            watch.cancel.requested()
         });
     }
     solver.solve();
@@ -226,6 +239,7 @@ fn run(
     match sol.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(sol.x.clone()),
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Err(LpError::Infeasible),
+        SolverStatus::CallbackTerminated => Err(LpError::Cancelled),
         s => Err(LpError::Solver(format!("clarabel stopped with status {s:?}"))),
     }
 }
@@ -279,7 +293,7 @@ mod tests {
             let mut lp = InteriorLp::new(&t, Limits::NONE).unwrap();
             let mut solve = |ldl| {
                 lp.ldl = ldl;
-                lp.solve(&t, [1.0, 0.0], 0.0, None).unwrap()
+                lp.solve(&t, [1.0, 0.0], 0.0, None, &Cancel::never()).unwrap()
             };
             let (q, f) = (solve("qdldl"), solve("faer"));
             let value = |x: &[f64]| x.iter().zip(&t.reward).map(|(x, r)| x * r[0]).sum::<f64>();

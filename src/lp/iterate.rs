@@ -11,7 +11,9 @@
 //! on the components, not on the length of the chains between them (a task `X X … X a`
 //! once needed a round per `X`).
 
+use super::LpError;
 use super::quotient::Transient;
+use crate::control::{self, Cancel};
 use crate::hash::FxMap;
 use crate::sparse::chain::{self, Chain, Components, Earlier, Factors, Warm};
 
@@ -110,21 +112,23 @@ fn tolerance(w: [f64; 2], value: f64) -> f64 {
 
 /// Improves `policy` in place until it is optimal for `w · r`; returns its values and
 /// the number of evaluations.
-pub fn optimize(t: &Transient, w: [f64; 2], policy: &mut [u32]) -> Result<(Vec<[f64; 2]>, usize), String> {
-    optimize_among(t, w, policy, None, None)
+pub fn optimize(t: &Transient, w: [f64; 2], policy: &mut [u32]) -> Result<(Vec<[f64; 2]>, usize), LpError> {
+    optimize_among(t, w, policy, None, None, &Cancel::never())
 }
 
 /// [`optimize`] over the choices `allowed` marks (all when `None`); `policy` must start
 /// on allowed choices. `cache` keeps the components and factorizations across calls
 /// (only for the unrestricted MDP). Returns the values and the most rounds any one
-/// component took.
+/// component took. `cancel` is asked every [`control::STRIDE`] components and every
+/// round on a larger one: [`LpError::Cancelled`] once it says so.
 pub fn optimize_among(
     t: &Transient,
     w: [f64; 2],
     policy: &mut [u32],
     allowed: Option<&[bool]>,
     cache: Option<&mut Cache>,
-) -> Result<(Vec<[f64; 2]>, usize), String> {
+    cancel: &Cancel,
+) -> Result<(Vec<[f64; 2]>, usize), LpError> {
     let n = t.n_nodes();
     let ok = |c: usize| allowed.is_none_or(|a| a[c]);
     let owned;
@@ -141,6 +145,9 @@ pub fn optimize_among(
     let mut local = vec![u32::MAX; n];
     let mut rounds = 1;
     for k in 0..comps.count() {
+        if k % control::STRIDE == 0 && cancel.requested() {
+            return Err(LpError::Cancelled);
+        }
         let mem = comps.of(k);
         if let [u] = *mem {
             // One exact Bellman step: each choice's value, its self-loop solved for.
@@ -167,7 +174,7 @@ pub fn optimize_among(
                 }
             }
             let Some((c, _, v)) = best else {
-                return Err(never_stops());
+                return Err(LpError::Solver(never_stops()));
             };
             policy[u] = c as u32;
             h[u] = v;
@@ -214,7 +221,7 @@ pub fn optimize_among(
             None => &mut own,
         };
         let sub_ok = allowed.map(|_| &sub_allowed[..]);
-        let (sh, r) = settle(&sub, w, &mut sub_policy, sub_ok, f)?;
+        let (sh, r) = settle(&sub, w, &mut sub_policy, sub_ok, f, cancel)?;
         rounds = rounds.max(r);
         for (a, &u) in mem.iter().enumerate() {
             let u = u as usize;
@@ -250,7 +257,8 @@ fn settle(
     policy: &mut [u32],
     allowed: Option<&[bool]>,
     factors: &mut Factors,
-) -> Result<(Vec<[f64; 2]>, usize), String> {
+    cancel: &Cancel,
+) -> Result<(Vec<[f64; 2]>, usize), LpError> {
     let n = t.n_nodes();
     let scale = (w[0].abs() + w[1].abs()).max(1.0);
     let floor = GAIN * scale;
@@ -263,6 +271,9 @@ fn settle(
     let mut err = vec![0.0f64; n];
     let max_rounds = MAX_ROUNDS.max(n);
     for round in 1..=max_rounds {
+        if cancel.requested() {
+            return Err(LpError::Cancelled);
+        }
         if round > 1 {
             let earlier = Some(Earlier { values: &h, changed: &switched });
             h = evaluate_after(t, policy, earlier, Some(factors), warm.as_mut())?;
@@ -308,7 +319,9 @@ fn settle(
         }
         return Ok((h, round));
     }
-    Err(format!("policy iteration did not settle within {max_rounds} rounds on a component of {n} nodes"))
+    Err(LpError::Solver(format!(
+        "policy iteration did not settle within {max_rounds} rounds on a component of {n} nodes"
+    )))
 }
 
 #[cfg(test)]
@@ -388,7 +401,7 @@ mod tests {
                 .map(|(u, c)| !(u % 2 == 0 && c == t.choices(u).start))
                 .collect();
             let mut fast: Vec<u32> = (0..t.n_nodes()).map(|u| t.choices(u).start as u32 + 1).collect();
-            let (h, _) = optimize_among(&t, w, &mut fast, Some(&allowed), None).unwrap();
+            let (h, _) = optimize_among(&t, w, &mut fast, Some(&allowed), None, &Cancel::never()).unwrap();
             assert!(fast.iter().all(|&c| allowed[c as usize]));
             let exact = evaluate_after(&t, &fast, None, Some(&mut Factors::default()), None).unwrap();
             // No allowed choice gains on the exact values of the policy returned.

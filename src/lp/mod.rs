@@ -36,6 +36,7 @@ pub mod mec;
 pub mod quotient;
 pub mod recover;
 
+use crate::control::{Cancel, Progress};
 use crate::limit::{Exceeded, Limits};
 use crate::product::ProductMdp;
 
@@ -101,6 +102,8 @@ pub enum LpError {
     Solver(String),
     /// The solver would need more than the limits allow (clarabel's factor).
     Limit(Exceeded),
+    /// The caller's [`Cancel`] asked to stop.
+    Cancelled,
 }
 
 impl From<String> for LpError {
@@ -127,7 +130,8 @@ pub struct Lp<'a> {
     q: quotient::MecQuotient,
     solver: Solver,
     limits: Limits,
-    progress: Option<fn(&str)>,
+    progress: Option<Progress>,
+    cancel: Cancel,
 }
 
 impl<'a> Lp<'a> {
@@ -136,12 +140,19 @@ impl<'a> Lp<'a> {
         let t = std::time::Instant::now();
         let q = quotient::build(p);
         trace_time(&format!("MEC quotient ({} MECs, {} nodes)", q.mecs.count, q.mdp.n_nodes()), t);
-        Lp { p, q, solver, limits, progress: None }
+        Lp { p, q, solver, limits, progress: None, cancel: Cancel::never() }
     }
 
     /// Tells `progress` how far a long solve is (clarabel's iterations).
-    pub fn with_progress(self, progress: Option<fn(&str)>) -> Self {
+    pub fn with_progress(self, progress: Option<Progress>) -> Self {
         Lp { progress, ..self }
+    }
+
+    /// Stops every solve with [`LpError::Cancelled`] soon after `cancel` says so: it is
+    /// asked every round of policy iteration (and every [`crate::control::STRIDE`]
+    /// components), every split of the trade-off curve, every clarabel iteration.
+    pub fn with_cancel(self, cancel: Cancel) -> Self {
+        Lp { cancel, ..self }
     }
 
     fn interior(&self) -> Result<interior::InteriorLp, LpError> {
@@ -158,7 +169,7 @@ impl<'a> Lp<'a> {
         let t = &self.q.mdp;
         match self.solver {
             Solver::PolicyIteration => {
-                let exact = frontier::max_task(t).and_then(|s| {
+                let exact = frontier::max_task(t, &self.cancel).and_then(|s| {
                     let occ = self.finish(&s.x)?;
                     // Policy iteration's own value of its policy against the occupancy's.
                     if (occ.task_probability - s.bound).abs() > TOLERANCE {
@@ -177,7 +188,7 @@ impl<'a> Lp<'a> {
 
     /// clarabel's answer for `w · r` subject to `Pr(task) ≥ eps`, checked.
     fn clarabel(&self, lp: &interior::InteriorLp, w: [f64; 2], eps: f64) -> Result<Occupancy, LpError> {
-        let x = lp.solve(&self.q.mdp, w, eps, self.progress)?;
+        let x = lp.solve(&self.q.mdp, w, eps, self.progress.as_ref(), &self.cancel)?;
         let occ = self.finish(&x)?;
         self.task_bound(&occ, eps)?;
         Ok(occ)
@@ -204,7 +215,7 @@ impl<'a> Lp<'a> {
     /// Every vertex of the trade-off curve `ε ↦ max PH` (or min) s.t. `Pr(task) ≥ ε`
     /// ([`hull`]), in increasing task probability.
     pub fn hull(&self, goal: Goal) -> Result<Vec<hull::Breakpoint>, LpError> {
-        hull::hull(&self.q.mdp, goal.sign())
+        hull::hull(&self.q.mdp, goal.sign(), &self.cancel)
     }
 
     /// Solves for `goal` subject to `Pr(task) ≥ eps` for each `eps`, and verifies each
@@ -215,7 +226,7 @@ impl<'a> Lp<'a> {
         match self.solver {
             Solver::PolicyIteration => {
                 let start = std::time::Instant::now();
-                let mut f = frontier::Frontier::new(t, sign);
+                let mut f = frontier::Frontier::cancellable(t, sign, self.cancel.clone());
                 trace_time("the two ends of the frontier", start);
                 // Thresholds whose quotient solution is the same (bit for bit: several
                 // thresholds below the objective's own task probability share its
@@ -224,6 +235,9 @@ impl<'a> Lp<'a> {
                 let mut seen = crate::hash::FirstEqual::default();
                 eps.iter()
                     .map(|&e| {
+                        if self.cancel.requested() {
+                            return Err(LpError::Cancelled);
+                        }
                         let exact = f.as_mut().map_err(|e| e.clone()).and_then(|f| {
                             let before = f.evaluations;
                             let start = std::time::Instant::now();

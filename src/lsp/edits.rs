@@ -360,7 +360,8 @@ impl<'d> Parsed<'d> {
             }));
         };
 
-        let (checked, diags) = crate::pipeline::front_end(text, None);
+        let scenario = crate::api::Scenario::from_source(text.as_str(), "");
+        let (diags, _) = scenario.diagnostics(&|| true);
         let states_decl = self.ast.decls.iter().find(|d| matches!(d.kind, DeclKind::States(_)));
         let actions_decl = self.ast.decls.iter().find(|d| matches!(d.kind, DeclKind::Actions(_)));
         for d in &diags {
@@ -445,8 +446,8 @@ impl<'d> Parsed<'d> {
                 _ => Vec::new(),
             })
             .collect();
-        if let (false, Some(checked)) = (thresholds.is_empty(), checked.as_ref())
-            && let Some(best) = max_task_probability(checked)
+        if !thresholds.is_empty()
+            && let Ok(best) = scenario.largest_task_probability(None)
         {
             let lowered = (best * 1e6).floor() / 1e6;
             for (p, _) in thresholds.iter().filter(|(p, _)| p.value > best + 1e-9) {
@@ -461,19 +462,6 @@ impl<'d> Parsed<'d> {
         }
         actions
     }
-}
-
-/// The largest probability with which any policy achieves the task (the product with a
-/// blind observer suffices: the task does not depend on observations).
-fn max_task_probability(checked: &crate::check::Checked) -> Option<f64> {
-    let mdp = crate::model::lower(checked);
-    let task = crate::ltlf::compile(&checked.task).ok()?;
-    let blind = crate::opacity::OpaqueDfa::blind(mdp.n_obs());
-    let product = crate::product::build(&mdp, &task, &blind);
-    let best = crate::lp::Lp::new(&product, crate::lp::Solver::PolicyIteration, crate::limit::Limits::default())
-        .max_task()
-        .ok()?;
-    Some(best.task_probability.min(1.0))
 }
 
 /// The offset of the end of the line that `at` is on.

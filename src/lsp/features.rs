@@ -153,17 +153,6 @@ impl Doc {
         self.fresh
     }
 
-    /// The variants the current text declares (none while it does not parse).
-    pub fn variants(&self) -> Vec<String> {
-        let Some(g) = self.good.as_ref().filter(|_| self.fresh) else { return Vec::new() };
-        g.index
-            .defs
-            .iter()
-            .filter(|d| d.kind == DefKind::Variant && d.variant.is_none())
-            .map(|d| d.name.clone())
-            .collect()
-    }
-
     /// Carries a byte offset of the good text over to the current text: the same line
     /// content, nearest the old line number. `None` when that line is gone.
     fn carry_offset(&self, g: &Good, off: usize) -> Option<usize> {

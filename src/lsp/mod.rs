@@ -548,13 +548,12 @@ fn analyse(
     docs.insert(uri.clone(), doc.clone());
     // A scenario that imports its model (`model prism ...`) is checked with the files
     // beside it, as `opq check` would.
-    let files = uri
-        .as_str()
-        .strip_prefix("file://")
-        .map(|p| crate::import::read_imports(&doc.text, std::path::Path::new(p)))
-        .unwrap_or_default();
+    let scenario = match uri.as_str().strip_prefix("file://") {
+        Some(p) => crate::api::Scenario::from_source_at(doc.text.as_str(), p),
+        None => crate::api::Scenario::from_source(doc.text.as_str(), uri.as_str()),
+    };
     let deadline = Instant::now() + VARIANT_BUDGET;
-    let (diags, unchecked) = diagnostics_within(&doc, &files, &|| Instant::now() > deadline || stale());
+    let (diags, unchecked) = scenario.diagnostics(&|| Instant::now() > deadline || stale());
     let mut out: Vec<lsp_types::Diagnostic> =
         diags.iter().map(|d| convert::diagnostic(d, uri, &doc.text, &doc.lines)).collect();
     if unchecked > 0 && !stale() {
@@ -572,35 +571,7 @@ fn analyse(
 /// problems (prefixed with the variant's name).
 #[cfg(test)]
 fn diagnostics(doc: &Doc) -> Vec<diag::Diagnostic> {
-    diagnostics_within(doc, &crate::pipeline::Files::default(), &|| false).0
-}
-
-/// [`diagnostics`], checking variants only until `stop` says so; also the number of
-/// variants left unchecked.
-fn diagnostics_within(
-    doc: &Doc,
-    files: &crate::pipeline::Files,
-    stop: &dyn Fn() -> bool,
-) -> (Vec<diag::Diagnostic>, usize) {
-    // The editor has no command line: a file without an objective or thresholds does not
-    // compile as it is, which is an error, as in plain `opq check`.
-    let none = crate::pipeline::Supplied::NONE;
-    let (_, mut diags) = crate::pipeline::front_end_for(&doc.text, None, files, none);
-    let mut seen = diags.clone();
-    let variants = doc.variants();
-    for (i, v) in variants.iter().enumerate() {
-        if stop() {
-            return (diags, variants.len() - i);
-        }
-        for mut d in crate::pipeline::front_end_for(&doc.text, Some(v), files, none).1 {
-            if !seen.contains(&d) {
-                seen.push(d.clone());
-                d.message = format!("in variant `{v}`: {}", d.message);
-                diags.push(d);
-            }
-        }
-    }
-    (diags, 0)
+    crate::api::Scenario::from_source(doc.text.as_str(), "test.opq").diagnostics(&|| false).0
 }
 
 /// What the server does with a document, without the protocol: analyse `texts` as

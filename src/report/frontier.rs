@@ -6,10 +6,10 @@
 //! own optimum) the curve is flat. Printed as a table, JSON, CSV, or an SVG plot with the
 //! file's thresholds marked.
 
-use super::render::Output;
+
 use super::svg::{Svg, esc, num, text_width};
 use crate::diag::{Code, Diagnostic};
-use crate::lp::{Goal, Lp, Solver, hull};
+use crate::lp::{Goal, Lp, LpError, Solver, hull};
 use crate::pipeline;
 use crate::syntax::ast::Objective;
 use serde::Serialize;
@@ -70,17 +70,19 @@ pub fn compute(
     objective: Option<Objective>,
     variant: Option<&str>,
 ) -> Result<(Curve, Vec<Diagnostic>), Vec<Diagnostic>> {
-    compute_with(source, objective, variant, &pipeline::Files::default(), crate::limit::Limits::default())
+    let opts = pipeline::Options { objective, variant: variant.map(str::to_string), ..pipeline::Options::default() };
+    compute_with(source, &pipeline::Files::default(), &opts)
 }
 
-/// [`compute`] with the files the scenario imports, within `limits`.
+/// [`compute`] with the files the scenario imports, for `opts`' objective (else the
+/// file's) and variant, within its limits; its cancel question is asked at every split
+/// of the curve.
 pub fn compute_with(
     source: &str,
-    objective: Option<Objective>,
-    variant: Option<&str>,
     files: &pipeline::Files,
-    limits: crate::limit::Limits,
+    opts: &pipeline::Options,
 ) -> Result<(Curve, Vec<Diagnostic>), Vec<Diagnostic>> {
+    let (objective, variant, limits) = (opts.objective, opts.variant.as_deref(), opts.limits);
     let (built, warnings) = pipeline::build_with(source, variant, files, limits)?;
     let Some(objective) = objective.or(built.checked.objective) else {
         return Err(vec![
@@ -89,13 +91,14 @@ pub fn compute_with(
         ]);
     };
     let quotient = pipeline::bisimulation(source, &built.product, limits)?;
-    let lp = Lp::new(&quotient.mdp, Solver::PolicyIteration, limits);
+    let lp = Lp::new(&quotient.mdp, Solver::PolicyIteration, limits).with_cancel(opts.cancel.clone());
     let goal = match objective {
         Objective::Opacity => Goal::MaxOpacity,
         Objective::Transparency => Goal::MinOpacity,
     };
-    let pts = lp.hull(goal).map_err(|e| {
-        vec![
+    let pts = lp.hull(goal).map_err(|e| match e {
+        LpError::Cancelled => pipeline::cancelled_while("computing the trade-off curve"),
+        e => vec![
             Diagnostic::error(Code::Solver, format!("computing the trade-off curve: {e:?}"))
                 .help("this is a bug or a numerically hard instance; please report it together with the scenario file"),
         ]
@@ -346,26 +349,4 @@ pub fn svg(c: &Curve) -> String {
     }
     g.close_group();
     g.finish()
-}
-
-/// `opq frontier`: the curve in the format the output file's extension asks for (a
-/// table on stdout or for any other extension), with the warnings of the scenario.
-pub fn command(
-    source: &str,
-    objective: Option<Objective>,
-    variant: Option<&str>,
-    output: Option<&std::path::Path>,
-) -> Result<(Output, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let (curve, warnings) = compute(source, objective, variant)?;
-    let out = match output.and_then(|p| p.extension()).and_then(|e| e.to_str()) {
-        Some("svg") => Output::Text(svg(&curve)),
-        Some("png") => Output::Bytes(
-            super::render::png(&svg(&curve))
-                .map_err(|m| vec![Diagnostic::error(Code::Render, m).help("this is a bug; please report it")])?,
-        ),
-        Some("json") => Output::Text(json(&curve)),
-        Some("csv") => Output::Text(csv(&curve)),
-        _ => Output::Text(table(&curve)),
-    };
-    Ok((out, warnings))
 }

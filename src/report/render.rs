@@ -13,17 +13,15 @@
 //! SVG is written by [`super::svg`]; PNG is that SVG rendered by `resvg` at twice the
 //! size, with the system's fonts.
 
-use super::compile::GivenThreshold;
 use super::svg::{Svg, num, text_width};
 use crate::check::ModelSpec;
 use crate::check::grid::GridSpec;
 use crate::diag::{Code, Diagnostic};
 use crate::model::Mdp;
-use crate::pipeline::{self, Compiled, Options};
+use crate::pipeline::Compiled;
 use crate::product::{START, STOP, TOP};
 use crate::syntax::ast::{Direction, Objective, SensorKind};
 use std::fmt::Write;
-use std::path::Path;
 
 /// The largest grid drawn: more cells would not be readable and would make huge files.
 pub const MAX_CELLS: u32 = 10_000;
@@ -79,37 +77,28 @@ fn render_error(msg: impl Into<String>, help: &str) -> Diagnostic {
     Diagnostic::error(Code::Render, msg.into()).help(help.to_string())
 }
 
-/// `opq render`: the picture the output file's extension asks for.
-pub fn command(
-    source: &str,
-    threshold: Option<&GivenThreshold>,
-    objective: Option<Objective>,
-    variant: Option<&str>,
-    output: &Path,
-) -> Result<(Output, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let ext = output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    if !matches!(ext.as_str(), "svg" | "png" | "dot") {
-        return Err(vec![render_error(
-            format!("cannot tell the picture's format from `{}`", output.display()),
-            "name the output file `.svg`, `.png` or (explicit scenarios) `.dot`",
-        )]);
+/// Whether `ext` names a picture format (`svg`, `png`, `dot`, lower case).
+pub fn picture_format(ext: &str) -> Result<(), Diagnostic> {
+    if matches!(ext, "svg" | "png" | "dot") {
+        return Ok(());
     }
-    let (checked, mut warnings) = pipeline::front_end(source, variant);
-    let Some(checked) = checked else { return Err(warnings) };
-    let compiled = match threshold {
-        Some(t) => {
-            let opts = Options {
-                objective,
-                thresholds: Some(vec![t.value]),
-                variant: variant.map(str::to_string),
-                ..Options::default()
-            };
-            let (c, _) = pipeline::compile(source, &opts)?;
-            Some(c)
-        }
-        None => None,
-    };
-    let label = threshold.map(|t| t.text.as_str()).unwrap_or("");
+    Err(render_error(
+        format!("cannot draw a picture as `{}`", crate::diag::escape_controls(ext)),
+        "ask for `svg`, `png` or (explicit scenarios) `dot`",
+    ))
+}
+
+/// `opq render`: the picture of the checked scenario in the format `ext` (`svg`, `png`,
+/// `dot`), with `plan`'s first threshold drawn on top (its label as written).
+pub fn picture(
+    checked: &crate::check::Checked,
+    variant: Option<&str>,
+    plan: Option<(&Compiled, &str)>,
+    ext: &str,
+) -> Result<Output, Vec<Diagnostic>> {
+    picture_format(ext).map_err(|d| vec![d])?;
+    let label = plan.map_or("", |p| p.1);
+    let compiled = plan.map(|p| p.0);
     match &checked.model {
         ModelSpec::Grid(g) => {
             if ext == "dot" {
@@ -124,25 +113,22 @@ pub fn command(
                     "render a smaller grid; a picture of this one would not be readable",
                 )]);
             }
-            let plan = compiled.as_ref().map(|c| Plan::of(c, g, label));
+            let plan = compiled.map(|c| Plan::of(c, g, label));
             let svg = grid_svg(&checked.name, variant, g, plan.as_ref());
-            let out = if ext == "png" {
-                Output::Bytes(png(&svg).map_err(|m| vec![render_error(m, RESVG)])?)
+            if ext == "png" {
+                Ok(Output::Bytes(png(&svg).map_err(|m| vec![render_error(m, RESVG)])?))
             } else {
-                Output::Text(svg)
-            };
-            Ok((out, std::mem::take(&mut warnings)))
+                Ok(Output::Text(svg))
+            }
         }
         ModelSpec::Explicit(_) => {
-            let mdp = crate::model::lower(&checked);
-            let dot =
-                explicit_dot(&checked.name, &mdp, &checked.start_name, &checked.stop_name, compiled.as_ref(), label);
-            let out = match ext.as_str() {
+            let mdp = crate::model::lower(checked);
+            let dot = explicit_dot(&checked.name, &mdp, &checked.start_name, &checked.stop_name, compiled, label);
+            Ok(match ext {
                 "dot" => Output::Text(dot),
                 "svg" => Output::Text(run_dot(&dot)?),
                 _ => Output::Bytes(png(&run_dot(&dot)?).map_err(|m| vec![render_error(m, RESVG)])?),
-            };
-            Ok((out, warnings))
+            })
         }
     }
 }

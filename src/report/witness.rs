@@ -19,9 +19,7 @@ use crate::hash::FxMap;
 use crate::limit::{Exceeded, Limits};
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
-use crate::pipeline::{self, Compiled, Options};
-use crate::report::compile::GivenThreshold;
-use crate::report::render::Output;
+use crate::pipeline::Compiled;
 use crate::sim::{Model, Simulator};
 use crate::syntax::ast::{Formula, Objective};
 use crate::wrap;
@@ -338,26 +336,12 @@ pub fn holds_on(formula: &Formula, mdp: &Mdp, states: &[u32]) -> bool {
     crate::ltlf::eval::satisfies(formula, states.len(), &holds)
 }
 
-/// `opq explain-play`: compile at one threshold, sample a play, explain its verdict, as
-/// text or (`json`) as JSON.
-pub fn command(
-    source: &str,
-    threshold: &GivenThreshold,
-    seed: u64,
-    objective: Option<Objective>,
-    variant: Option<&str>,
-    json: bool,
-) -> Result<(Output, Vec<Diagnostic>), Vec<Diagnostic>> {
-    let opts = Options {
-        objective,
-        thresholds: Some(vec![threshold.value]),
-        variant: variant.map(str::to_string),
-        ..Options::default()
-    };
-    let (compiled, warnings) = pipeline::compile(source, &opts)?;
-    let e = explanation(&compiled, seed, Limits::default()).map_err(|d| vec![d])?;
-    let out = if json { to_json(&compiled, &e, &threshold.text) } else { text(&compiled, &e, &threshold.text) };
-    Ok((Output::Text(out), warnings))
+/// `opq explain-play`: the play sampled from the policy of `compiled.results[0]` (its
+/// threshold as written: `threshold`) and why its verdict holds, as text or (`json`)
+/// as JSON.
+pub fn report(compiled: &Compiled, threshold: &str, seed: u64, json: bool) -> Result<String, Diagnostic> {
+    let e = explanation(compiled, seed, Limits::default())?;
+    Ok(if json { to_json(compiled, &e, threshold) } else { text(compiled, &e, threshold) })
 }
 
 fn bug(m: impl Into<String>) -> Diagnostic {

@@ -36,6 +36,7 @@ pub mod output;
 
 use crate::policy::load;
 
+use crate::control::Progress;
 use crate::diag::{Code, Diagnostic};
 use crate::hash::FxMap;
 use crate::ltlf::LtlfDfa;
@@ -322,7 +323,7 @@ pub struct Simulator<'a> {
     /// MDP states where the atom holds (from `L`).
     atoms: Vec<(&'a str, Vec<bool>)>,
     /// Told how many runs are done, now and then (see [`Simulator::with_progress`]).
-    progress: Option<fn(&str)>,
+    progress: Option<Progress>,
     /// What the progress line says is being simulated.
     pub progress_label: String,
 }
@@ -429,15 +430,15 @@ impl<'a> Simulator<'a> {
 
     /// Tells `progress` how many runs are done, every few thousand runs (the hook of
     /// [`crate::progress::hook`]: a spinner on a terminal).
-    pub fn with_progress(self, progress: Option<fn(&str)>) -> Self {
+    pub fn with_progress(self, progress: Option<Progress>) -> Self {
         Simulator { progress, ..self }
     }
 
     /// Reports `done` of `runs` runs to the progress hook.
     fn tick(&self, done: u64, runs: u64) {
-        if let Some(p) = self.progress {
+        if let Some(p) = &self.progress {
             let what = if self.progress_label.is_empty() { "" } else { " " };
-            p(&format!(
+            p.tell(&format!(
                 "simulating{what}{}: {} of {} runs",
                 self.progress_label,
                 crate::limit::group(done),
@@ -845,7 +846,7 @@ pub fn simulate_all_with(
     compiled: &Compiled,
     runs: u64,
     seed: u64,
-    progress: Option<fn(&str)>,
+    progress: Option<Progress>,
 ) -> Result<Vec<Report>, String> {
     let mut sim = Simulator::new(Model::of_compiled(compiled))?.with_progress(progress);
     let n = compiled.results.len();
