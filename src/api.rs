@@ -35,19 +35,19 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+pub use crate::control::Progress;
+pub use crate::design::{Answer as DesignAnswer, DEFAULT_MAX_DESIGNS};
 pub use crate::diag::{Code, Diagnostic, Severity, Span, Style};
+pub use crate::export::OutFile as ExportFile;
 pub use crate::export::Target as ExportTarget;
 pub use crate::limit::Limits;
 pub use crate::lp::Solver;
-pub use crate::control::Progress;
-pub use crate::design::{Answer as DesignAnswer, DEFAULT_MAX_DESIGNS};
-pub use crate::export::OutFile as ExportFile;
 pub use crate::pipeline::{Built, Compiled, Stats, Timings};
-pub use crate::policy::load::{LoadedPolicy, PolicyFile};
-pub use crate::report::render::Output;
 pub use crate::policy::evaluate::Evaluation;
+pub use crate::policy::load::{LoadedPolicy, PolicyFile};
 pub use crate::report::compile::{MemoryRow, StateRow};
 pub use crate::report::frontier::{Curve, Mark, Point};
+pub use crate::report::render::Output;
 pub use crate::sim::Report as Simulation;
 pub use crate::syntax::ast::Objective;
 
@@ -130,8 +130,10 @@ impl Scenario {
     /// ```
     pub fn check_with(&self, options: &Options) -> Result<Vec<Diagnostic>, Error> {
         let given = pipeline::given_threshold_errors(options.thresholds.as_deref().unwrap_or_default());
-        let supplied = pipeline::Supplied { objective: options.objective.is_some(), thresholds: options.thresholds.is_some() };
-        let (checked, mut diags) = pipeline::front_end_for(&self.source, options.variant.as_deref(), &self.files, supplied);
+        let supplied =
+            pipeline::Supplied { objective: options.objective.is_some(), thresholds: options.thresholds.is_some() };
+        let (checked, mut diags) =
+            pipeline::front_end_for(&self.source, options.variant.as_deref(), &self.files, supplied);
         let ok = checked.is_some() && given.is_empty();
         diags.splice(0..0, given);
         if ok { Ok(diags) } else { Err(self.error(diags)) }
@@ -830,8 +832,8 @@ impl Export {
         let sc = &self.scenario;
         std::fs::create_dir_all(dir).map_err(|e| {
             let shown = crate::diag::escape_controls(&dir.display().to_string()).into_owned();
-            let d =
-                Diagnostic::error(Code::Io, format!("cannot create {shown}: {e}")).help("check the path and its permissions");
+            let d = Diagnostic::error(Code::Io, format!("cannot create {shown}: {e}"))
+                .help("check the path and its permissions");
             sc.error(vec![d])
         })?;
         crate::export::write_files(dir, &self.files).map_err(|d| sc.error(vec![d]))?;
@@ -973,7 +975,7 @@ mod tests {
         assert!(compile(&s, &Options::new().cancel(flag)).is_ok());
     }
 
-    /// Compiles `source` with `solver`, and sets the cancel flag from another thread
+    /// Compiles `source` at threshold 0.6 with `solver`, and sets the cancel flag from another thread
     /// once the progress hook has said something `trigger` picks (after `delay`): the
     /// compile's error, and whether the flag was set.
     fn cancelled_once(
@@ -985,7 +987,7 @@ mod tests {
         let flag = Arc::new(AtomicBool::new(false));
         let (tx, rx) = std::sync::mpsc::channel::<String>();
         let tx = std::sync::Mutex::new(tx);
-        let opts = Options::new().solver(solver).cancel(flag.clone()).progress(move |m| {
+        let opts = Options::new().solver(solver).thresholds([0.6]).cancel(flag.clone()).progress(move |m| {
             let _ = tx.lock().map(|t| t.send(m.to_string()));
         });
         let setter = std::thread::spawn(move || {
@@ -1008,20 +1010,21 @@ mod tests {
         (r, setter.join().expect("the setter does not panic"))
     }
 
-    /// The LP alone takes seconds here (the transparency variant of the power plant
-    /// with a long patrol): a flag set while it runs stops it, and the error says so.
+    /// The LP alone takes seconds here (the power plant's transparency variant: a
+    /// quotient of 62,774 nodes): a flag set while it runs stops it, and the error says
+    /// so (a flag seen only after the LP would give `cancelled` without `while`).
     #[test]
     fn a_long_lp_stops_when_cancelled_from_another_thread() {
         let lp_started = |m: &str| m.starts_with("solving the occupancy LP");
-        let (r, set) =
-            cancelled_once(BIG, Solver::PolicyIteration, lp_started, std::time::Duration::from_millis(100));
+        let (r, set) = cancelled_once(BIG, Solver::PolicyIteration, lp_started, std::time::Duration::from_millis(100));
         let e = r.expect_err("cancelled");
         assert!(set, "the LP started");
         assert_eq!(e.code(), Code::Cancelled, "{e}");
         assert_eq!(e.message(), "the compile was cancelled while solving the occupancy LP");
-        // clarabel asks after every iteration: cancelled at its second on a threshold.
-        let second = |m: &str| m.contains("threshold") && m.contains(": iteration 2,");
-        let (r, set) = cancelled_once(BIG, Solver::Clarabel, second, std::time::Duration::ZERO);
+        // clarabel asks after every iteration (seconds each here): cancelled once it
+        // has begun on the threshold.
+        let begun = |m: &str| m.contains("threshold 0.6: iteration 0,");
+        let (r, set) = cancelled_once(BIG, Solver::Clarabel, begun, std::time::Duration::ZERO);
         let e = r.expect_err("cancelled");
         assert!(set, "clarabel iterated");
         assert_eq!(e.message(), "the compile was cancelled while solving the occupancy LP", "{e}");

@@ -1,7 +1,7 @@
 //! `opq frontier`: the exact trade-off curve as a table, JSON, CSV or a plot.
 
-use super::args::{CurveFormat, OutputArgs, ScenarioArgs};
 use super::args::ThresholdArgs;
+use super::args::{CurveFormat, OutputArgs, ScenarioArgs};
 use super::scenario::{self, Reports};
 use crate::api;
 use crate::diag::{Code, Diagnostic};

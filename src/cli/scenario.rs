@@ -59,11 +59,11 @@ impl Reports for PolicyText {
 
 pub fn read_policy(path: &Path) -> Result<PolicyText, i32> {
     let name = path.display().to_string();
-    crate::input::read_text(path, crate::input::Kind::Policy).map(|text| PolicyText { name: name.clone(), text }).map_err(
-        |e| {
+    crate::input::read_text(path, crate::input::Kind::Policy)
+        .map(|text| PolicyText { name: name.clone(), text })
+        .map_err(|e| {
             let (d, shown) = *e;
             report(&[d], &name, &shown);
             1
-        },
-    )
+        })
 }

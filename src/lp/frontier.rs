@@ -33,9 +33,9 @@
 //! checks one policy). Lowering its task probability to `ε` would gain nothing.
 
 use super::LpError;
-use crate::control::Cancel;
 use super::iterate::{self, GAIN};
 use super::quotient::Transient;
+use crate::control::Cancel;
 
 /// A deterministic policy and its `(A, T)` at the initial node.
 #[derive(Clone)]

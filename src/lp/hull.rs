@@ -12,9 +12,9 @@
 //! threshold, but all of them).
 
 use super::LpError;
-use crate::control::Cancel;
 use super::iterate::{self, GAIN};
 use super::quotient::Transient;
+use crate::control::Cancel;
 
 /// One vertex of the curve.
 #[derive(Clone, Debug, PartialEq)]

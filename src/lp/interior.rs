@@ -9,8 +9,8 @@
 //! and a factor past the limit is an `opq::limit` refusal instead of an abort.
 
 use super::LpError;
-use crate::control::{Cancel, Progress};
 use super::quotient::Transient;
+use crate::control::{Cancel, Progress};
 use crate::limit::{self, Exceeded, Limits};
 use crate::sparse::symbolic::{self, FactorSize};
 use clarabel::algebra::CscMatrix;

@@ -275,7 +275,12 @@ impl<'a> Lp<'a> {
                     Ok(lp) => lp,
                     Err(e) => return eps.iter().map(|_| Err(e.clone())).collect(),
                 };
-                let solve = |&e: &f64| self.clarabel(&lp, [sign, 0.0], e);
+                let solve = |&e: &f64| {
+                    if self.cancel.requested() {
+                        return Err(LpError::Cancelled);
+                    }
+                    self.clarabel(&lp, [sign, 0.0], e)
+                };
                 // Each solve holds its own factor: side by side only where they fit together.
                 if lp.concurrent(self.limits) >= 2 {
                     crate::parallel::map(eps, solve)

@@ -6,7 +6,6 @@
 //! own optimum) the curve is flat. Printed as a table, JSON, CSV, or an SVG plot with the
 //! file's thresholds marked.
 
-
 use super::svg::{Svg, esc, num, text_width};
 use crate::diag::{Code, Diagnostic};
 use crate::lp::{Goal, Lp, LpError, Solver, hull};
@@ -101,7 +100,7 @@ pub fn compute_with(
         e => vec![
             Diagnostic::error(Code::Solver, format!("computing the trade-off curve: {e:?}"))
                 .help("this is a bug or a numerically hard instance; please report it together with the scenario file"),
-        ]
+        ],
     })?;
     let breakpoints: Vec<Point> = pts
         .iter()
