@@ -38,8 +38,8 @@ use std::sync::atomic::AtomicBool;
 pub use crate::control::Progress;
 pub use crate::design::{Answer as DesignAnswer, DEFAULT_MAX_DESIGNS};
 pub use crate::diag::{Code, Diagnostic, Severity, Span, Style};
-pub use crate::export::OutFile as ExportFile;
 pub use crate::export::Target as ExportTarget;
+pub use crate::export::{MAX_DOT_STATES, OutFile as ExportFile};
 pub use crate::limit::Limits;
 pub use crate::lp::Solver;
 pub use crate::pipeline::{Built, Compiled, Stats, Timings};
@@ -305,9 +305,10 @@ pub struct Options {
     /// Told each stage as it starts, with its size, and how far a long solve or a
     /// simulation is.
     pub progress: Option<Progress>,
-    /// Set to stop the compile: it is read between stages and inside the LP (each round
-    /// of policy iteration, each clarabel iteration, each split of the trade-off curve),
-    /// and the compile then fails with `opq::cancelled`.
+    /// Set to stop the compile: it is read between stages and inside the long loops
+    /// (each batch of the bisimulation quotient, each round of policy iteration, each
+    /// clarabel iteration, each split of the trade-off curve), and the compile then
+    /// fails with `opq::cancelled`.
     pub cancel: Option<Arc<AtomicBool>>,
 }
 
@@ -785,13 +786,12 @@ pub struct Export {
 }
 
 /// Makes what `opq export --to TARGET` writes, for the scenario with `options`; a
-/// `dot` export draws at most `max_dot_states` states ([`crate::export::MAX_DOT_STATES`]
-/// by default).
+/// `dot` export draws at most `max_dot_states` states ([`MAX_DOT_STATES`] by default).
 ///
 /// ```
 /// use opq::api::{ExportTarget, Options, Scenario, export_files};
 /// let s = Scenario::from_file("examples/running_example.opq")?;
-/// let e = export_files(&s, &Options::new(), ExportTarget::Prism, opq::export::MAX_DOT_STATES)?;
+/// let e = export_files(&s, &Options::new(), ExportTarget::Prism, opq::api::MAX_DOT_STATES)?;
 /// assert!(e.names().iter().any(|n| n.ends_with(".tra")), "{:?}", e.names());
 /// # Ok::<(), opq::api::Error>(())
 /// ```
@@ -845,7 +845,7 @@ impl Export {
 /// missing), for the scenario with `options`; returns the paths written (see
 /// [`Export::write`]).
 pub fn export(scenario: &Scenario, options: &Options, target: ExportTarget, dir: &Path) -> Result<Vec<PathBuf>, Error> {
-    export_files(scenario, options, target, crate::export::MAX_DOT_STATES)?.write(dir)
+    export_files(scenario, options, target, MAX_DOT_STATES)?.write(dir)
 }
 
 /// How `opq design` searches, besides the compile's [`Options`].

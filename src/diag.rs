@@ -142,7 +142,7 @@ codes! {
     Render => "opq::render",
         "A picture could not be made. The output file's extension names no format `opq render` writes (`.svg`, `.png`, `.dot` for explicit scenarios), the grid is too large to draw, or Graphviz's `dot`, which draws explicit scenarios, is not installed.";
     Cancelled => "opq::cancelled",
-        "A compile was stopped by its caller before it finished. The library API (and the Python package, on Ctrl-C) asks whether to go on between the stages of the compiler and inside the LP (every round of policy iteration, every clarabel iteration, every split of the trade-off curve); once told to stop, it returns this error and nothing else. Compile again to get the result.";
+        "A compile was stopped by its caller before it finished. The library API (and the Python package, on Ctrl-C) asks whether to go on between the stages of the compiler and inside its long loops (each batch of the bisimulation quotient's splits, every round of policy iteration, every clarabel iteration, every split of the trade-off curve); once told to stop, it returns this error and nothing else. Compile again to get the result.";
 }
 
 impl Code {

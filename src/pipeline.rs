@@ -335,13 +335,19 @@ fn refuse(source: &str, e: Exceeded, keywords: &[&str], limits: Limits) -> Vec<D
 const PRODUCT_DRIVERS: &[&str] = &["grid", "states", "sensor", "drone", "task", "secret"];
 
 /// The bisimulation quotient of `source`'s product, or the limit it passed (its tables
-/// are allocated fallibly) as a diagnostic.
+/// are allocated fallibly) as a diagnostic; `opq::cancelled` once `cancel` says so
+/// (asked before each batch of splits).
 pub fn bisimulation(
     source: &str,
     product: &ProductMdp,
     limits: Limits,
+    cancel: &Cancel,
 ) -> Result<product::bisim::Quotient, Vec<Diagnostic>> {
-    product::bisim::quotient_within(product).map_err(|e| refuse(source, e, PRODUCT_DRIVERS, limits))
+    match product::bisim::quotient_cancellable(product, cancel) {
+        Ok(Some(q)) => Ok(q),
+        Ok(None) => Err(cancelled_while("computing the bisimulation quotient")),
+        Err(e) => Err(refuse(source, e, PRODUCT_DRIVERS, limits)),
+    }
 }
 
 /// An LP that failed as a diagnostic: a limit points at what drives the LP's size.
@@ -556,7 +562,7 @@ fn stages(
         format!("bisimulation quotient of {} product states", crate::limit::group(product.n_states() as u64))
     })?;
     let t_q = Instant::now();
-    let quotient = bisimulation(source, &product, opts.limits)?;
+    let quotient = bisimulation(source, &product, opts.limits, &opts.cancel)?;
     timings.product += ms(t_q);
     lp::trace_time(&format!("bisimulation ({} states to {})", product.n_states(), quotient.mdp.n_states()), t_q);
 

@@ -1,11 +1,10 @@
 //! `opq export FILE --to FORMAT --out-dir DIR`: the files other tools read, written
-//! into a folder, all of them or none ([`crate::export::write_files`]).
+//! into a folder, all of them or none ([`crate::api::Export::write`]).
 
 use super::args::{LimitArgs, ScenarioArgs, ThresholdArgs};
 use super::scenario::{self, Reports};
-use crate::api;
+use crate::api::{self, ExportTarget};
 use crate::diag::escape_controls;
-use crate::export::Target;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -14,14 +13,14 @@ pub struct Args {
     scenario: ScenarioArgs,
     /// The format: PRISM explicit files, a PRISM module, Storm DRN, the induced DTMC, DOT, MPS or CPLEX LP.
     #[arg(long, value_enum)]
-    to: Target,
+    to: ExportTarget,
     /// The folder to write the files into (created if missing; files of the same names in it are replaced).
     #[arg(long, short = 'o', visible_alias = "output", value_name = "DIR")]
     out_dir: PathBuf,
     #[command(flatten)]
     thresholds: ThresholdArgs,
     /// The largest graph `--to dot` draws, in states.
-    #[arg(long, value_name = "N", default_value_t = crate::export::MAX_DOT_STATES)]
+    #[arg(long, value_name = "N", default_value_t = api::MAX_DOT_STATES)]
     max_dot_states: usize,
     #[command(flatten)]
     limits: LimitArgs,

@@ -184,7 +184,7 @@ pub fn export(source: &str, target: Target, req: &Request) -> Result<(Vec<OutFil
         Target::Mps | Target::Lp => {
             let objective = objective(&built, req)?;
             let eps = one_threshold(&built, req, &mut warnings)?;
-            let bq = pipeline::bisimulation(source, &built.product, req.limits)?;
+            let bq = pipeline::bisimulation(source, &built.product, req.limits, &crate::control::Cancel::never())?;
             let lp = mps::QuotientLp::new(&built, &bq, objective, eps);
             if target == Target::Mps {
                 vec![OutFile::made("occupancy.mps", move |s| mps::write(&lp, s))]

@@ -27,6 +27,7 @@
 //! signature until nothing changes), for cross-checking.
 
 use super::ProductMdp;
+use crate::control::Cancel;
 use crate::hash::{FxHasher, FxMap};
 use crate::limit::{Exceeded, reserve};
 use std::hash::Hasher;
@@ -336,10 +337,22 @@ pub fn quotient_within(p: &ProductMdp) -> Result<Quotient, Exceeded> {
     quotient_in_batches(p, BATCH, PARALLEL_FROM)
 }
 
+/// [`quotient_within`], asking `cancel` before each batch of splits: `Ok(None)` once it
+/// says so.
+pub fn quotient_cancellable(p: &ProductMdp, cancel: &Cancel) -> Result<Option<Quotient>, Exceeded> {
+    refine(p, BATCH, PARALLEL_FROM, cancel)
+}
+
 /// [`quotient`] with other batch sizes: `batch` states signed at once, on two threads
 /// from `parallel_from` states. They change the schedule, never the result (which the
 /// tests check with tiny batches).
 pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -> Result<Quotient, Exceeded> {
+    Ok(refine(p, batch, parallel_from, &Cancel::never())?.expect("a refinement that is never cancelled ends"))
+}
+
+/// The partition refinement of [`quotient_in_batches`], stopped (`None`) once `cancel`
+/// says so.
+fn refine(p: &ProductMdp, batch: usize, parallel_from: usize, cancel: &Cancel) -> Result<Option<Quotient>, Exceeded> {
     let batch = batch.max(1);
     let n = p.n_states();
     let (pred_start, pred) = predecessors(p)?;
@@ -358,6 +371,9 @@ pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -
     let (mut jobs, mut signed, mut cuts): (Vec<Job>, Vec<u32>, Vec<usize>) = Default::default();
     let (mut group_of, mut remap, mut moved): (Vec<u32>, Vec<u32>, Vec<u32>) = Default::default();
     while !part.queue.is_empty() {
+        if cancel.requested() {
+            return Ok(None);
+        }
         // A batch: the classes at the front of the queue, as many as fit in `batch` states
         // to sign (at least one, however big). All are signed against the partition as
         // it is now, then split one after the other, then the predecessors of the moved
@@ -429,7 +445,7 @@ pub fn quotient_in_batches(p: &ProductMdp, batch: usize, parallel_from: usize) -
         }
     }
     drop((pred_start, pred));
-    finish(p, part.class, part.first.len())
+    finish(p, part.class, part.first.len()).map(Some)
 }
 
 /// Splits a job's class by its states' groups: the groups are laid out as consecutive

@@ -89,7 +89,7 @@ pub fn compute_with(
                 .help("add `objective opacity` (or `transparency`) to the file, or pass `--objective opacity`"),
         ]);
     };
-    let quotient = pipeline::bisimulation(source, &built.product, limits)?;
+    let quotient = pipeline::bisimulation(source, &built.product, limits, &opts.cancel)?;
     let lp = Lp::new(&quotient.mdp, Solver::PolicyIteration, limits).with_cancel(opts.cancel.clone());
     let goal = match objective {
         Objective::Opacity => Goal::MaxOpacity,
