@@ -123,7 +123,8 @@ impl Scenario {
     /// ```
     /// use opq::api::{Code, Options, Scenario};
     /// // A file without thresholds: an error unless the caller gives some.
-    /// let s = Scenario::from_source("scenario s\nstates a\nstart a\nstop a\ntask F a\nsecret F a\nobjective opacity\n", "s.opq");
+    /// let text = std::fs::read_to_string("examples/running_example.opq").unwrap();
+    /// let s = Scenario::from_source(text.replace("thresholds 0.4 0.6 0.8", ""), "s.opq");
     /// assert_eq!(s.check(None).unwrap_err().code(), Code::Threshold);
     /// assert!(s.check_with(&Options::new().thresholds([0.5])).is_ok());
     /// assert_eq!(s.check_with(&Options::new().thresholds([1.5])).unwrap_err().code(), Code::ProbabilityRange);

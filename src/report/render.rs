@@ -68,6 +68,7 @@ const STOP_MAX: f64 = 12.0;
 const PAD: f64 = 4.0;
 
 /// What `opq render` writes.
+#[derive(Debug)]
 pub enum Output {
     Text(String),
     Bytes(Vec<u8>),

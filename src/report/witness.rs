@@ -415,11 +415,6 @@ pub fn explanation(compiled: &Compiled, seed: u64, limits: Limits) -> Result<Exp
     Ok(Explanation { seed, sampled, word, verdict })
 }
 
-/// The text `opq explain-play` prints for `compiled.results[0]`.
-pub fn explain(compiled: &Compiled, threshold: &str, seed: u64, limits: Limits) -> Result<String, Diagnostic> {
-    Ok(text(compiled, &explanation(compiled, seed, limits)?, threshold))
-}
-
 fn objective_names(o: Objective) -> (&'static str, &'static str) {
     match o {
         Objective::Opacity => ("opacity", "PH"),
