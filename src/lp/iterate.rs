@@ -266,6 +266,9 @@ fn settle(
     // of the floor, so that ties (gain exactly `-tolerance`) are decided; the first
     // round starts from 0, later ones from the round before.
     let mut warm = (n > chain::ITERATIVE).then(|| Warm::<2>::new(n, 0.1 * GAIN / 2.0));
+    if cancel.requested() {
+        return Err(LpError::Cancelled);
+    }
     let mut h = evaluate_after(t, policy, None, Some(factors), warm.as_mut())?;
     let mut switched = vec![false; n];
     let mut err = vec![0.0f64; n];
