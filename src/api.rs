@@ -901,6 +901,16 @@ pub fn design(
 
 /// The best design at every budget from the cheapest candidate to all of them (what
 /// `opq design --by-budget` prints), and the warnings.
+///
+/// ```
+/// use opq::api::{DesignSearch, Options, Scenario, design_by_budget};
+/// let s = Scenario::from_file("examples/power_plant_design.opq")?;
+/// let (answers, _) = design_by_budget(&s, &Options::new().thresholds([0.6]), &DesignSearch::default())?;
+/// // A larger budget never leaves the robot more to hide (the defender lowers `PH`).
+/// assert!(answers.len() >= 2 && answers.windows(2).all(|w| w[0].budget < w[1].budget));
+/// assert!(answers.windows(2).all(|w| w[1].thresholds[0].value <= w[0].thresholds[0].value + 1e-9));
+/// # Ok::<(), opq::api::Error>(())
+/// ```
 pub fn design_by_budget(
     scenario: &Scenario,
     options: &Options,

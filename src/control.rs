@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 pub struct Progress(Arc<dyn Fn(&str) + Send + Sync>);
 
 impl Progress {
+    /// The hook of a closure.
     pub fn new(hook: impl Fn(&str) + Send + Sync + 'static) -> Progress {
         Progress(Arc::new(hook))
     }
@@ -22,6 +23,7 @@ impl Progress {
         Progress(hook)
     }
 
+    /// Tells the hook `what` is being done.
     pub fn tell(&self, what: &str) {
         (self.0)(what)
     }

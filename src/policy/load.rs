@@ -100,6 +100,7 @@ impl LoadedPolicy {
     }
 }
 
+/// A policy file read against a product: what it says it is for, and its policies.
 #[derive(Clone, Debug)]
 pub struct PolicyFile {
     pub scenario: Option<String>,
