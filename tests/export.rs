@@ -544,6 +544,24 @@ fn the_command_writes_the_files_into_the_folder() {
     let csv = String::from_utf8(out.stdout).unwrap();
     let value: f64 = csv.lines().nth(1).unwrap().split(',').nth(1).unwrap().parse().unwrap();
     assert!((value - 0.6).abs() < 1e-9, "{csv}");
+    // Every command reads the scenario through the library, imports and all: the
+    // trade-off curve passes through the compiled value, and the plan is drawn.
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_opq"))
+            .arg(args[0])
+            .arg(&scenario)
+            .args(&args[1..])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let curve: serde_json::Value = serde_json::from_str(&run(&["frontier", "--format", "json"])).unwrap();
+    let marked = &curve["thresholds"][0];
+    assert_eq!(marked["threshold"], 0.6, "{curve}");
+    assert!((marked["value"].as_f64().unwrap() - value).abs() < 1e-9, "{curve}");
+    assert!(run(&["render", "--format", "dot", "--threshold", "0.6"]).starts_with("digraph \"back\""));
+    assert!(run(&["explain-play", "--threshold", "0.6"]).starts_with("scenario back, opacity, threshold 0.6"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
