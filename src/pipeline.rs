@@ -521,25 +521,14 @@ pub fn compile_with(
     if let Some(design) = &checked.design {
         warnings.push(undeployed_candidates(design));
     }
-    stages(source, checked, warnings, opts, &Shared::default(), t0)
+    compile_checked(source, checked, warnings, opts, &Shared::default(), t0)
 }
 
-/// Everything of [`compile_with`] after the checker: the checked scenario to verified
-/// policies. `shared` carries what an earlier compilation of the same scenario with
-/// another observer already computed (empty for a single compilation).
+/// Everything of [`compile_with`] after the checker: the paper's stages, one call each,
+/// from the checked scenario to verified policies. `shared` carries what an earlier
+/// compilation of the same scenario with another observer already computed (empty for a
+/// single compilation).
 pub fn compile_checked(
-    source: &str,
-    checked: Checked,
-    warnings: Vec<Diagnostic>,
-    opts: &Options,
-    shared: &Shared,
-    t0: Instant,
-) -> Result<(Compiled, Vec<Diagnostic>), Vec<Diagnostic>> {
-    stages(source, checked, warnings, opts, shared, t0)
-}
-
-/// The paper's stages, one call each, from the checked scenario to verified policies.
-fn stages(
     source: &str,
     checked: Checked,
     warnings: Vec<Diagnostic>,

@@ -20,10 +20,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
     if format == CheckFormat::Text && a.out.output.is_some() {
         return super::usage(
             "`opq check` writes the diagnostics as text on stderr; only their JSON goes to a file",

@@ -44,14 +44,8 @@ enum PolicyView {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let variants: Vec<Option<String>> = if a.all_variants {
         match sc.variants() {
             Ok(vs) => std::iter::once(None).chain(vs.into_iter().map(Some)).collect(),

@@ -37,14 +37,8 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let opts = api::Options { limits: a.limit.limits(), ..a.scenario.pick.options(&a.thresholds) };
     let search = DesignSearch {
         budget: a.budget,

@@ -41,14 +41,8 @@ pub fn run(a: Args) -> i32 {
             "drop `--threshold`, or evaluate a policy file",
         );
     }
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let pick = &a.scenario.pick;
     let opts = api::Options { limits: a.limits.limits(), ..pick.options(&a.thresholds) };
     let model = match api::build(&sc, &opts) {
@@ -59,10 +53,7 @@ pub fn run(a: Args) -> i32 {
     let (policy_name, file, policies) = match &a.policy {
         None => ("uniform".to_string(), None, vec![model.uniform()]),
         Some(path) => {
-            let pt = match read_policy(path) {
-                Ok(p) => p,
-                Err(code) => return code,
-            };
+            let pt = or_exit!(read_policy(path));
             let (f, w) = match model.load_policies(&pt.text, &pt.name) {
                 Ok(x) => x,
                 Err(e) => return scenario::fail(&e),

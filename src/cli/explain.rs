@@ -23,10 +23,7 @@ fn summary(c: Code) -> &'static str {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
     let codes: Vec<Code> = match &a.code {
         None => Code::ALL.to_vec(),
         Some(c) => match Code::named(c) {

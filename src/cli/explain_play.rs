@@ -19,10 +19,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
     let threshold = match a.thresholds.at_most_one("explain-play") {
         Ok(Some(t)) => t.clone(),
         Ok(None) => {
@@ -33,10 +30,7 @@ pub fn run(a: Args) -> i32 {
         }
         Err(code) => return code,
     };
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let opts = api::Options {
         thresholds: Some(vec![threshold.value]),
         threshold_texts: Some(vec![threshold.text.clone()]),

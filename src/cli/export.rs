@@ -39,10 +39,7 @@ pub fn run(a: Args) -> i32 {
             "name a folder with `--out-dir DIR` (it is created if missing)",
         );
     }
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let opts = api::Options { limits: a.limits.limits(), ..a.scenario.pick.options(&a.thresholds) };
     let export = match api::export_files(&sc, &opts, a.to, a.max_dot_states) {
         Ok(x) => x,

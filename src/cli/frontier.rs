@@ -16,14 +16,8 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let (curve, warnings) = match api::frontier(&sc, &a.scenario.pick.options(&ThresholdArgs::default())) {
         Ok(x) => x,
         Err(e) => return scenario::fail(&e),

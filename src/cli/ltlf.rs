@@ -14,10 +14,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
     let f = match crate::syntax::parse_formula(&a.formula) {
         Ok(f) => f,
         Err(d) => {

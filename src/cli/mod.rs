@@ -9,6 +9,17 @@
 //! `--format json` diagnostics are JSON too (docs/json.md). Exit codes: 0 success, 1 the
 //! input is wrong (or the result could not be verified), 2 usage.
 
+/// The value of a step that either succeeds or has already reported why it failed
+/// (`Err(exit code)`): the command then returns that code.
+macro_rules! or_exit {
+    ($step:expr) => {
+        match $step {
+            Ok(value) => value,
+            Err(code) => return code,
+        }
+    };
+}
+
 mod args;
 mod check;
 mod compile;

@@ -15,18 +15,9 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
-    let threshold = match a.thresholds.at_most_one("render") {
-        Ok(t) => t,
-        Err(code) => return code,
-    };
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
+    let threshold = or_exit!(a.thresholds.at_most_one("render"));
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let mut opts = a.scenario.pick.options(&a.thresholds);
     if let Some(t) = threshold {
         (opts.thresholds, opts.threshold_texts) = (Some(vec![t.value]), Some(vec![t.text.clone()]));

@@ -37,28 +37,16 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> i32 {
-    let format = match a.out.resolve() {
-        Ok(f) => f,
-        Err(code) => return code,
-    };
+    let format = or_exit!(a.out.resolve());
     // Refused before anything is compiled; the count of policies is checked once known.
     if let Err(d) = crate::sim::check_runs(a.runs, 1, a.max_runs) {
         super::scenario::report(&[d], "", "");
         return 1;
     }
-    let sc = match scenario::read(&a.scenario.file) {
-        Ok(s) => s,
-        Err(code) => return code,
-    };
+    let sc = or_exit!(scenario::read(&a.scenario.file));
     let (objective, reports) = match &a.policy {
-        Some(policy) => match of_policy_file(&a, &sc, policy) {
-            Ok(x) => x,
-            Err(code) => return code,
-        },
-        None => match compiled(&a, &sc) {
-            Ok(x) => x,
-            Err(code) => return code,
-        },
+        Some(policy) => or_exit!(of_policy_file(&a, &sc, policy)),
+        None => or_exit!(compiled(&a, &sc)),
     };
     let variant = a.scenario.pick.variant.as_deref();
     let h = output::Header { scenario: &reports.1, variant, objective, noise: &reports.2 };

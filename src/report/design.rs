@@ -3,7 +3,7 @@
 
 use crate::design::{Answer, Ranked};
 use crate::report::render;
-use crate::report::svg::{Svg, esc, num};
+use crate::report::svg::Svg;
 
 /// The SVG of design `mask` of `answer`, titled with its value at `threshold`.
 pub fn svg(answer: &Answer, mask: u64, threshold: f64) -> String {
@@ -76,12 +76,7 @@ pub fn budget_svg(answers: &[Answer]) -> String {
         g.text(x(a.budget), top + ph + 18.0, 11.0, "middle", "", &a.budget.to_string());
     }
     g.text(left + pw / 2.0, h - 14.0, 13.0, "middle", "", "budget");
-    g.raw(&format!(
-        r#"<text x="18" y="{}" font-size="13" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
-        num(top + ph / 2.0),
-        num(top + ph / 2.0),
-        esc(&format!("{v} of the best design"))
-    ));
+    g.y_axis_title(top + ph / 2.0, &format!("{v} of the best design"));
     g.close_group();
     const COLOURS: [&str; 6] = ["#1f5fa8", "#c0392b", "#2e8b57", "#8e44ad", "#d35400", "#555555"];
     let n = answers.first().map_or(0, |a| a.thresholds.len());

@@ -6,7 +6,7 @@
 //! own optimum) the curve is flat. Printed as a table, JSON, CSV, or an SVG plot with the
 //! file's thresholds marked.
 
-use super::svg::{Svg, esc, num, text_width};
+use super::svg::{Svg, text_width};
 use crate::diag::{Code, Diagnostic};
 use crate::lp::{Goal, Lp, LpError, Solver, hull};
 use crate::pipeline;
@@ -291,12 +291,7 @@ pub fn svg(c: &Curve) -> String {
         g.text(left - 8.0, y(t) + 4.0, 11.0, "end", "", &format!("{t:.1}"));
     }
     g.text(left + pw / 2.0, h - 14.0, 13.0, "middle", "", "task probability threshold ε");
-    g.raw(&format!(
-        r#"<text x="18" y="{}" font-size="13" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
-        num(top + ph / 2.0),
-        num(top + ph / 2.0),
-        esc(&format!("largest {vn}"))
-    ));
+    g.y_axis_title(top + ph / 2.0, &format!("largest {vn}"));
     g.close_group();
     // The feasible region under the curve, then the curve itself.
     let mut pts: Vec<(f64, f64)> = Vec::new();

@@ -117,6 +117,17 @@ impl Svg {
         );
     }
 
+    /// A plot's vertical axis title, centred on height `y` near the left edge, read
+    /// from the bottom up.
+    pub fn y_axis_title(&mut self, y: f64, text: &str) {
+        self.raw(&format!(
+            r#"<text x="18" y="{}" font-size="13" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
+            num(y),
+            num(y),
+            esc(text)
+        ));
+    }
+
     pub fn finish(mut self) -> String {
         self.out.push_str("</svg>\n");
         self.out
