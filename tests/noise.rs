@@ -82,14 +82,14 @@ fn with_noise(src: &str, clause: impl Fn(Option<SensorKind>) -> String) -> Strin
 }
 
 /// The figures a change of noise must leave alone when the noise is 0.
-fn sizes(b: &Built) -> [usize; 6] {
+fn sizes(mdp: &opq::model::Mdp, opaque: &opq::opacity::OpaqueDfa, product: &opq::product::ProductMdp) -> [usize; 6] {
     [
-        b.mdp.n_states(),
-        b.mdp.n_transitions(),
-        b.mdp.obs_names.len(),
-        b.opaque.dfa.n_states(),
-        b.product.n_states(),
-        b.product.n_choices(),
+        mdp.n_states(),
+        mdp.n_transitions(),
+        mdp.obs_names.len(),
+        opaque.dfa.n_states(),
+        product.n_states(),
+        product.n_choices(),
     ]
 }
 
@@ -109,17 +109,21 @@ fn noise_zero_is_the_noiseless_scenario_exactly() {
         let variants = base.map(|c| c.variants).unwrap_or_default();
         for variant in std::iter::once(None).chain(variants.iter().map(|v| Some(v.as_str()))) {
             let label = format!("{} {variant:?}", path.display());
-            let (a, _) = build(&src, variant).unwrap_or_else(|d| panic!("{label}: {:?}", d[0].message));
-            let (b, _) = build(&zero, variant).unwrap_or_else(|d| panic!("{label} with noise 0: {:?}", d[0].message));
-            assert_eq!(a.mdp.noisy, b.mdp.noisy, "{label}: noise 0 is no noise");
-            assert_eq!(sizes(&a), sizes(&b), "{label}");
-            assert_eq!(a.mdp.succ_prob, b.mdp.succ_prob, "{label}");
-            assert_eq!(a.mdp.succ_obs, b.mdp.succ_obs, "{label}");
-            assert_eq!(a.mdp.obs_names, b.mdp.obs_names, "{label}");
-            assert_eq!(a.product.succ_prob, b.product.succ_prob, "{label}");
+            // A compilation keeps the MDP, the opaque DFA and the product it solved on.
             let opts = Options { variant: variant.map(str::to_string), ..Options::default() };
-            let (ca, _) = compile(&src, &opts).unwrap_or_else(|d| panic!("{label}: {:?}", d[0].message));
-            let (cb, _) = compile(&zero, &opts).unwrap_or_else(|d| panic!("{label}: {:?}", d[0].message));
+            // The two compiles side by side: together they are most of this test's time.
+            let ((ca, _), (cb, _)) = std::thread::scope(|s| {
+                let b = s.spawn(|| compile(&zero, &opts));
+                let a = compile(&src, &opts).unwrap_or_else(|d| panic!("{label}: {:?}", d[0].message));
+                let b = b.join().unwrap().unwrap_or_else(|d| panic!("{label} with noise 0: {:?}", d[0].message));
+                (a, b)
+            });
+            assert_eq!(ca.mdp.noisy, cb.mdp.noisy, "{label}: noise 0 is no noise");
+            assert_eq!(sizes(&ca.mdp, &ca.opaque, &ca.product), sizes(&cb.mdp, &cb.opaque, &cb.product), "{label}");
+            assert_eq!(ca.mdp.succ_prob, cb.mdp.succ_prob, "{label}");
+            assert_eq!(ca.mdp.succ_obs, cb.mdp.succ_obs, "{label}");
+            assert_eq!(ca.mdp.obs_names, cb.mdp.obs_names, "{label}");
+            assert_eq!(ca.product.succ_prob, cb.product.succ_prob, "{label}");
             for (x, y) in ca.results.iter().zip(&cb.results) {
                 assert_eq!(x.value.to_bits(), y.value.to_bits(), "{label} at {}", x.threshold);
                 assert_eq!(x.task_probability.to_bits(), y.task_probability.to_bits(), "{label}");
@@ -379,7 +383,9 @@ fn sweep(
     let index: HashMap<ProductState, u32> = p.states.iter().enumerate().map(|(i, &v)| (v, i as u32)).collect();
     let tl = b.task.letters(&b.mdp);
     let sl = b.secret.letters(&b.mdp);
-    let emits = |t: u32, o: Option<u32>| emit(t).iter().any(|&(x, q)| x == o && q > 0.0);
+    // Each state's readings, drawn once: the sweep asks for them at every step.
+    let emitted: Vec<Vec<(Option<u32>, f64)>> = (0..b.mdp.n_states() as u32).map(emit).collect();
+    let emits = |t: u32, o: Option<u32>| emitted[t as usize].iter().any(|&(x, q)| x == o && q > 0.0);
     // The start move: `⋊`, then every initial state entered.
     let qo = b.opaque.dfa.next(b.product.states[0].opaque, b.opaque.start_letter());
     let init: Vec<(u32, u32)> =
@@ -408,7 +414,8 @@ fn sweep(
         *front.entry((index[&v], init_set.clone())).or_default() += pr;
     }
     let mut ph = 0.0;
-    let mut cache: HashMap<(Estimate, Option<u32>), Estimate> = HashMap::new();
+    // The estimate after each (estimate, symbol), by symbol.
+    let mut cache: HashMap<Option<u32>, HashMap<Estimate, Estimate>> = HashMap::new();
     for _ in 0..steps {
         let mut next: HashMap<(u32, Vec<(u32, u32)>), f64> = HashMap::new();
         let mut keys: Vec<_> = front.into_iter().collect();
@@ -437,7 +444,7 @@ fn sweep(
                     }
                 }
                 for (t, pt) in to {
-                    for (o, po) in emit(t) {
+                    for &(o, po) in &emitted[t as usize] {
                         if po <= 0.0 {
                             continue;
                         }
@@ -450,10 +457,17 @@ fn sweep(
                         let w = *index.get(&w).expect("the product holds every run's state");
                         let set2 = match o {
                             None => set.clone(),
-                            Some(_) => cache
-                                .entry((set.clone(), o))
-                                .or_insert_with(|| step_estimate(b, &set, o, &emits))
-                                .clone(),
+                            Some(_) => {
+                                let known = cache.entry(o).or_default();
+                                match known.get(set.as_slice()) {
+                                    Some(e) => e.clone(),
+                                    None => {
+                                        let e = step_estimate(b, &set, o, &emits);
+                                        known.insert(set.clone(), e.clone());
+                                        e
+                                    }
+                                }
+                            }
                         };
                         *next.entry((w, set2)).or_default() += pr * q * pt * po;
                     }
@@ -461,7 +475,8 @@ fn sweep(
             }
         }
         front = next;
-        if front.is_empty() {
+        // What is still running bounds the error; past 1e-12 it no longer matters.
+        if front.values().sum::<f64>() < 1e-12 {
             break;
         }
     }
