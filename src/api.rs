@@ -910,9 +910,19 @@ impl DesignSearch {
 ///
 /// ```
 /// use opq::api::{DesignSearch, Options, Scenario, design};
-/// let s = Scenario::from_file("examples/power_plant_design.opq")?;
+/// let s = Scenario::from_source(
+///     "scenario corner\ngrid 3 x 3\nslip 0.8\nstart 0\nregion goal = 8\nregion hide = 4\n\
+///      sensor s1 binary covers 1 2\n\
+///      candidate sensor c1 binary covers 4 cost 2\n\
+///      candidate sensor c2 binary covers 3 6\n\
+///      candidate sensor c3 precise covers 7\n\
+///      budget 3\ntask F goal\nsecret F hide\nobjective opacity\nthresholds 0.5\n",
+///     "corner.opq",
+/// );
 /// let (answer, _) = design(&s, &Options::new(), &DesignSearch::default())?;
-/// assert!(!answer.thresholds.is_empty());
+/// // A binary sensor on the hiding place tells the observer the secret.
+/// let best = &answer.thresholds[0].best[0];
+/// assert_eq!((best.candidates.clone(), best.value), (vec!["c1".to_string()], 0.0));
 /// # Ok::<(), opq::api::Error>(())
 /// ```
 pub fn design(
@@ -928,11 +938,20 @@ pub fn design(
 ///
 /// ```
 /// use opq::api::{DesignSearch, Options, Scenario, design_by_budget};
-/// let s = Scenario::from_file("examples/power_plant_design.opq")?;
-/// let (answers, _) = design_by_budget(&s, &Options::new().thresholds([0.6]), &DesignSearch::default())?;
-/// // A larger budget never leaves the robot more to hide (the defender lowers `PH`).
-/// assert!(answers.len() >= 2 && answers.windows(2).all(|w| w[0].budget < w[1].budget));
-/// assert!(answers.windows(2).all(|w| w[1].thresholds[0].value <= w[0].thresholds[0].value + 1e-9));
+/// let s = Scenario::from_source(
+///     "scenario corner\ngrid 3 x 3\nslip 0.8\nstart 0\nregion goal = 8\nregion hide = 4\n\
+///      sensor s1 binary covers 1 2\n\
+///      candidate sensor c1 binary covers 4 cost 2\n\
+///      candidate sensor c2 binary covers 3 6\n\
+///      candidate sensor c3 precise covers 7\n\
+///      budget 3\ntask F goal\nsecret F hide\nobjective opacity\nthresholds 0.5\n",
+///     "corner.opq",
+/// );
+/// let (answers, _) = design_by_budget(&s, &Options::new(), &DesignSearch::default())?;
+/// // Budgets 1 to 4 (all the candidates); a larger budget never leaves the robot more
+/// // to hide (the defender lowers `PH`), and 2 buys the sensor on the hiding place.
+/// let values: Vec<(u64, f64)> = answers.iter().map(|a| (a.budget, a.thresholds[0].value)).collect();
+/// assert_eq!(values, [(1, 1.0), (2, 0.0), (3, 0.0), (4, 0.0)]);
 /// # Ok::<(), opq::api::Error>(())
 /// ```
 pub fn design_by_budget(
