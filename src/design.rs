@@ -323,7 +323,7 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
                 return Err(diags);
             }
             // The file's own budget warnings no longer apply.
-            warnings.retain(|d| !(d.code == Code::Design && d.message.contains("more than the whole budget")));
+            warnings.retain(|d| !over_budget(d));
             warnings.extend(diags);
             b
         }
@@ -567,6 +567,11 @@ pub fn design(source: &str, files: &Files, opts: &DesignOptions) -> Result<(Answ
 /// The most budgets [`by_budget`] sweeps.
 pub const MAX_BUDGETS: usize = 64;
 
+/// The warning that a candidate costs more than the budget (check/design.rs).
+fn over_budget(d: &Diagnostic) -> bool {
+    d.code == Code::Design && d.message.contains("more than the whole budget")
+}
+
 /// The best design at every budget from the cheapest candidate's cost to the cost of all
 /// candidates (at most [`MAX_BUDGETS`] budgets, evenly spread past that): the value
 /// of the best design against the budget. `opts.budget` is ignored.
@@ -600,7 +605,9 @@ pub fn by_budget(
     let mut warnings = Vec::new();
     for b in budgets {
         let (a, w) = design(source, files, &DesignOptions { budget: Some(b), ..opts.clone() })?;
-        for d in w {
+        // The sweep starts at the cheapest candidate: the dearer ones are over its
+        // first budgets by design, not by mistake.
+        for d in w.into_iter().filter(|d| !over_budget(d)) {
             if !warnings.contains(&d) {
                 warnings.push(d);
             }

@@ -271,6 +271,23 @@ fn bounds_prune_without_changing_the_answer() {
     }
 }
 
+/// The sweep over budgets starts at the cheapest candidate, so a dearer one is over its
+/// first budgets: that is the sweep's doing, not the file's, and no warning says it is.
+#[test]
+fn the_sweep_over_budgets_warns_of_no_candidate_over_its_own_budgets() {
+    let src = format!(
+        "{BASE}sensor s1 binary covers 1 2\ncandidate sensor c1 binary covers 6 cost 2\n\
+         candidate sensor c2 binary covers 3 7\nbudget 3\n"
+    );
+    let (sweep, warnings) = opq::design::by_budget(&src, &Files::default(), &DesignOptions::default()).unwrap();
+    assert_eq!(sweep.iter().map(|a| a.budget).collect::<Vec<_>>(), [1, 2, 3]);
+    assert!(warnings.iter().all(|d| !d.message.contains("budget")), "{warnings:#?}");
+    // The same budget given to one search is the user's, and is warned of.
+    let one = DesignOptions { budget: Some(1), ..DesignOptions::default() };
+    let (_, warnings) = opq::design::design(&src, &Files::default(), &one).unwrap();
+    assert!(warnings.iter().any(|d| d.message.contains("more than the whole budget of 1")), "{warnings:#?}");
+}
+
 fn front(src: &str) -> Vec<Diagnostic> {
     pipeline::front_end(src, None).1
 }
