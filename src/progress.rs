@@ -10,9 +10,9 @@ use std::time::Duration;
 static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
 
 /// The hook for [`crate::pipeline::Options::progress`], or `None` when stderr is not a
-/// terminal or `--quiet` was given.
-pub fn hook() -> Option<crate::control::Progress> {
-    (std::io::stderr().is_terminal() && !crate::output::quiet()).then(|| crate::control::Progress::new(stage))
+/// terminal or the caller is `quiet` (`--quiet`).
+pub fn hook(quiet: bool) -> Option<crate::control::Progress> {
+    (std::io::stderr().is_terminal() && !quiet).then(|| crate::control::Progress::new(stage))
 }
 
 /// Shows the stage that starts now (the spinner keeps the time since the compile began).

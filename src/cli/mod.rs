@@ -111,7 +111,7 @@ fn usage(message: &str, help: &str) -> i32 {
 
 /// Progress on stderr: on a terminal only, and not under `--quiet` (`src/progress.rs`).
 fn progress() -> Option<crate::control::Progress> {
-    crate::progress::hook()
+    crate::progress::hook(crate::output::quiet())
 }
 
 pub fn main() -> i32 {

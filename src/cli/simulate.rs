@@ -114,7 +114,7 @@ fn of_policy_file(a: &Args, sc: &api::Scenario, policy: &std::path::Path) -> Res
     crate::sim::check_runs(a.runs, policies.len(), a.max_runs).map_err(|d| fail(&[d]))?;
     let mut sim = Simulator::new(Model::of_built(built))
         .map_err(|m| sc.fail(&[Diagnostic::error(Code::Simulation, m)]))?
-        .with_progress(crate::progress::hook());
+        .with_progress(super::progress());
     let mut reports = Vec::new();
     let n = policies.len();
     for (i, p) in policies.iter().enumerate() {
