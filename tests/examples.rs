@@ -223,17 +223,20 @@ fn clarabel_reaches_the_same_values_on_every_small_shipped_scenario() {
     let stored = parse_expected(&std::fs::read_to_string(Path::new(ROOT).join(EXPECTED)).unwrap());
     let mut compared = 0;
     for (file, variant, src) in cases() {
+        // Built within the size clarabel is given, so that a larger product is refused
+        // as soon as it passes it rather than built in full only to be skipped.
         let built = opq::pipeline::build_with(
             &src,
             variant.as_deref(),
             &opq::import::read_imports(&src, &Path::new(ROOT).join(&file)),
-            Default::default(),
-        )
-        .unwrap_or_else(|d| panic!("{}: {d:#?}", file.display()))
-        .0;
-        if built.product.n_states() > CLARABEL_STATES {
-            continue;
+            opq::limit::Limits { max_states: CLARABEL_STATES },
+        );
+        match built {
+            Ok(_) => {}
+            Err(d) if d.iter().any(|d| d.code == opq::diag::Code::Limit) => continue,
+            Err(d) => panic!("{}: {d:#?}", file.display()),
         }
+        let t = std::time::Instant::now();
         let ipm = compile_one(&file, &src, variant.as_deref(), Solver::Clarabel);
         for b in rows_of(&file, variant.as_deref(), &ipm) {
             let a = stored.iter().find(|w| w.key() == b.key()).unwrap_or_else(|| panic!("not stored: {}", b.line()));
@@ -246,6 +249,7 @@ fn clarabel_reaches_the_same_values_on_every_small_shipped_scenario() {
                 b.value
             );
         }
+        eprintln!("{} {variant:?}: clarabel in {:.1} s", file.display(), t.elapsed().as_secs_f64());
         compared += 1;
     }
     assert!(compared >= 5, "clarabel compared on {compared} scenarios only");

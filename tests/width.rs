@@ -54,28 +54,47 @@ fn check_width(what: &str, text: &str, problems: &mut Vec<String>) {
 fn every_command_prints_lines_that_fit_80_columns() {
     let mut problems = Vec::new();
     let mut outputs = 0;
+    let mut runs: Vec<Vec<String>> = Vec::new();
     for path in scenarios() {
         let file = path.to_str().expect("a UTF-8 path");
         let src = std::fs::read_to_string(&path).expect("readable");
         let t = first_threshold(&src);
-        let runs: &[&[&str]] = &[
-            &["compile", file, "--format", "table"],
-            &["compile", file, "--format", "table", "--policy", "full", "--threshold", &t],
-            &["compile", file, "--format", "table", "--all-variants", "--threshold", &t],
-            &["simulate", file, "--runs", "50", "--format", "table"],
-            &["evaluate", file, "--uniform", "--format", "table"],
-            &["explain-play", file, "--threshold", &t],
-            &["frontier", file],
-            &["check", file],
-        ];
-        for args in runs {
-            let (out, err, ok) = opq(args);
-            let what = args.join(" ");
-            assert!(ok, "`opq {what}` failed:\n{err}");
-            assert!(!out.is_empty() || !err.is_empty(), "`opq {what}` printed nothing");
-            check_width(&format!("opq {what} (stdout)"), &out, &mut problems);
-            outputs += 1;
+        let of = |args: &[&str]| args.iter().map(|a| a.to_string()).collect::<Vec<_>>();
+        runs.extend([
+            of(&["compile", file, "--format", "table"]),
+            of(&["compile", file, "--format", "table", "--policy", "full", "--threshold", &t]),
+            of(&["compile", file, "--format", "table", "--all-variants", "--threshold", &t]),
+            of(&["simulate", file, "--runs", "50", "--format", "table"]),
+            of(&["evaluate", file, "--uniform", "--format", "table"]),
+            of(&["explain-play", file, "--threshold", &t]),
+            of(&["frontier", file]),
+            of(&["check", file]),
+        ]);
+    }
+    // Two commands at a time (each is its own process); the results in the list's order.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let worker = || {
+        let mut done = Vec::new();
+        loop {
+            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let Some(args) = runs.get(i) else { return done };
+            done.push((i, opq(&args.iter().map(String::as_str).collect::<Vec<_>>())));
         }
+    };
+    let mut printed: Vec<(usize, (String, String, bool))> = std::thread::scope(|s| {
+        let other = s.spawn(worker);
+        let mut mine = worker();
+        mine.extend(other.join().expect("a worker"));
+        mine
+    });
+    printed.sort_by_key(|r| r.0);
+    assert_eq!(printed.len(), runs.len());
+    for (args, (_, (out, err, ok))) in runs.iter().zip(printed) {
+        let what = args.join(" ");
+        assert!(ok, "`opq {what}` failed:\n{err}");
+        assert!(!out.is_empty() || !err.is_empty(), "`opq {what}` printed nothing");
+        check_width(&format!("opq {what} (stdout)"), &out, &mut problems);
+        outputs += 1;
     }
     for formula in ["F goal & G !alarm", "(a U b) | X (c R d)", "G (a -> F b)"] {
         let (out, err, ok) = opq(&["ltlf", formula]);
