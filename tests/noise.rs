@@ -962,7 +962,7 @@ fn an_exact_scenario_states_no_noise() {
 }
 
 #[test]
-fn simulate_and_evaluate_state_the_noise_as_compile_does() {
+fn simulate_evaluate_and_explain_play_state_the_noise_as_compile_does() {
     let file = "tests/support/small_noisy.opq";
     let want = vec![
         reading("sensor", "s", 0.1, 0.0),
@@ -974,6 +974,7 @@ fn simulate_and_evaluate_state_the_noise_as_compile_does() {
         &["compile", file, "--policy", "none"][..],
         &["simulate", file, "--runs", "300"],
         &["evaluate", file, "--uniform"],
+        &["explain-play", file, "--threshold", "0.5"],
     ] {
         let mut a = args.to_vec();
         a.extend(["--format", "json"]);

@@ -41,7 +41,7 @@ pub fn run(a: Args) -> i32 {
         Err(e) => return scenario::fail(&e),
     };
     let json = format == ReportFormat::Json;
-    match crate::report::witness::report(compiled.compiled(), &threshold.text, a.seed, json) {
+    match crate::report::witness::report(compiled.compiled(), opts.variant.as_deref(), &threshold.text, a.seed, json) {
         Ok(out) => {
             sc.report(compiled.warnings());
             super::frontier::write(&a.out, crate::report::render::Output::Text(out))

@@ -339,9 +339,15 @@ pub fn holds_on(formula: &Formula, mdp: &Mdp, states: &[u32]) -> bool {
 /// `opq explain-play`: the play sampled from the policy of `compiled.results[0]` (its
 /// threshold as written: `threshold`) and why its verdict holds, as text or (`json`)
 /// as JSON.
-pub fn report(compiled: &Compiled, threshold: &str, seed: u64, json: bool) -> Result<String, Diagnostic> {
+pub fn report(
+    compiled: &Compiled,
+    variant: Option<&str>,
+    threshold: &str,
+    seed: u64,
+    json: bool,
+) -> Result<String, Diagnostic> {
     let e = explanation(compiled, seed, Limits::default())?;
-    Ok(if json { to_json(compiled, &e, threshold) } else { text(compiled, &e, threshold) })
+    Ok(if json { to_json(compiled, variant, &e, threshold) } else { text(compiled, &e, threshold) })
 }
 
 fn bug(m: impl Into<String>) -> Diagnostic {
@@ -529,7 +535,11 @@ struct KnownJson {
 #[derive(serde::Serialize)]
 struct ExplainJson<'a> {
     scenario: &'a str,
+    variant: Option<&'a str>,
     objective: &'a str,
+    /// The noisy sensors, cameras or states; absent when every observation is exact.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    noise: Vec<crate::model::NoiseSource>,
     threshold: f64,
     threshold_text: &'a str,
     seed: u64,
@@ -564,7 +574,7 @@ fn steps(c: &Compiled, play: &Play) -> Vec<StepJson> {
         .collect()
 }
 
-fn to_json(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
+fn to_json(compiled: &Compiled, variant: Option<&str>, e: &Explanation, threshold: &str) -> String {
     let mdp = &compiled.mdp;
     let r = &compiled.results[0];
     let name = |o: u32| mdp.obs_names[o as usize].clone();
@@ -587,7 +597,9 @@ fn to_json(compiled: &Compiled, e: &Explanation, threshold: &str) -> String {
     };
     let j = ExplainJson {
         scenario: &compiled.scenario,
+        variant,
         objective: compiled.objective.as_str(),
+        noise: crate::model::noise_sources(&compiled.checked.model),
         threshold: r.threshold,
         threshold_text: threshold,
         seed: e.seed,
