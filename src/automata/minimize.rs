@@ -8,21 +8,35 @@ use crate::hash::FxMap;
 
 pub fn minimize(dfa: &Dfa) -> Dfa {
     let k = dfa.n_letters as usize;
-    let reach = canonical_order(dfa);
+    let states = canonical_order(dfa);
     // Dense renumbering of reachable states.
-    let states: Vec<u32> = reach;
     let mut local = vec![u32::MAX; dfa.n_states()];
     for (i, &q) in states.iter().enumerate() {
         local[q as usize] = i as u32;
     }
     let n = states.len();
-    // The successor table in local numbers, built once rather than looked up through
-    // two indirections in every round.
-    let local_delta: Vec<u32> = states
-        .iter()
-        .flat_map(|&q| dfa.delta[q as usize * k..q as usize * k + k].iter().map(|&t| local[t as usize]))
-        .collect();
-    let succ = |i: usize, a: usize| local_delta[i * k + a];
+    // The opaque-observation DFA is mostly its rejecting sink: a subset has successors
+    // on a few of the letters. So each state's row is kept as the `(letter, target)`
+    // pairs whose target is not the sink (a rejecting state that loops on every letter),
+    // and a round costs the DFA's other transitions, not states × letters.
+    let sink = (0..n).find(|&i| {
+        let q = states[i] as usize;
+        !dfa.accepting[q] && dfa.delta[q * k..q * k + k].iter().all(|&t| t as usize == q)
+    });
+    let sink_local = sink.map_or(u32::MAX, |z| z as u32);
+    let mut row_start = Vec::with_capacity(n + 1);
+    let mut row: Vec<(u32, u32)> = Vec::new();
+    row_start.push(0usize);
+    for &q in &states {
+        let q = q as usize;
+        for (a, &t) in dfa.delta[q * k..q * k + k].iter().enumerate() {
+            let t = local[t as usize];
+            if t != sink_local {
+                row.push((a as u32, t));
+            }
+        }
+        row_start.push(row.len());
+    }
 
     let mut block: Vec<u32> = states.iter().map(|&q| u32::from(dfa.accepting[q as usize])).collect();
     let mut n_blocks = {
@@ -31,14 +45,24 @@ pub fn minimize(dfa: &Dfa) -> Dfa {
         seen.iter().filter(|&&x| x).count()
     };
     let mut sig: FxMap<Vec<u32>, u32> = FxMap::default();
-    let mut key: Vec<u32> = Vec::with_capacity(k + 1);
+    let mut key: Vec<u32> = Vec::new();
+    let mut next = vec![0u32; n];
     loop {
         sig.clear();
-        let mut next = vec![0u32; n];
+        // Moore's round: a state's key is its block and its successors' blocks. Letters
+        // into the sink's block are left out of the key (as the sink's own are), so two
+        // keys are equal exactly when the full rows of blocks are.
+        let sink_block = sink.map_or(u32::MAX, |z| block[z]);
         for i in 0..n {
             key.clear();
             key.push(block[i]);
-            key.extend(local_delta[i * k..i * k + k].iter().map(|&t| block[t as usize]));
+            for &(a, t) in &row[row_start[i]..row_start[i + 1]] {
+                let b = block[t as usize];
+                if b != sink_block {
+                    key.push(a);
+                    key.push(b);
+                }
+            }
             // A key is copied into the map only when it is new (most are not).
             next[i] = match sig.get(&key) {
                 Some(&b) => b,
@@ -50,30 +74,44 @@ pub fn minimize(dfa: &Dfa) -> Dfa {
             };
         }
         let count = sig.len();
-        block = next;
+        std::mem::swap(&mut block, &mut next);
         if count == n_blocks {
             break;
         }
         n_blocks = count;
     }
-
-    // Quotient, then canonical numbering.
+    // The quotient, numbered canonically as it is built: blocks in breadth-first order
+    // from the initial state's, each read off its first member's row.
     let mut rep = vec![u32::MAX; n_blocks];
     for i in 0..n {
         if rep[block[i] as usize] == u32::MAX {
             rep[block[i] as usize] = i as u32;
         }
     }
-    let quotient = Dfa {
+    let mut new_id = vec![u32::MAX; n_blocks];
+    let first = block[local[dfa.initial as usize] as usize];
+    new_id[first as usize] = 0;
+    let mut order = vec![first];
+    let mut delta = Vec::with_capacity(n_blocks * k);
+    let mut i = 0;
+    while i < order.len() {
+        let q = states[rep[order[i] as usize] as usize] as usize;
+        for &t in &dfa.delta[q * k..q * k + k] {
+            let b = block[local[t as usize] as usize] as usize;
+            if new_id[b] == u32::MAX {
+                new_id[b] = order.len() as u32;
+                order.push(b as u32);
+            }
+            delta.push(new_id[b]);
+        }
+        i += 1;
+    }
+    Dfa {
         n_letters: dfa.n_letters,
-        initial: block[local[dfa.initial as usize] as usize],
-        accepting: rep.iter().map(|&i| dfa.accepting[states[i as usize] as usize]).collect(),
-        delta: rep
-            .iter()
-            .flat_map(|&i| (0..k).map(|a| block[succ(i as usize, a) as usize]).collect::<Vec<_>>())
-            .collect(),
-    };
-    renumber(&quotient)
+        initial: 0,
+        accepting: order.iter().map(|&b| dfa.accepting[states[rep[b as usize] as usize] as usize]).collect(),
+        delta,
+    }
 }
 
 /// Reachable states of `dfa` in breadth-first order (letters ascending).
@@ -97,25 +135,6 @@ fn canonical_order(dfa: &Dfa) -> Vec<u32> {
     order
 }
 
-/// Renumbers the reachable part in canonical breadth-first order.
-pub fn renumber(dfa: &Dfa) -> Dfa {
-    let k = dfa.n_letters as usize;
-    let order = canonical_order(dfa);
-    let mut new_id = vec![u32::MAX; dfa.n_states()];
-    for (i, &q) in order.iter().enumerate() {
-        new_id[q as usize] = i as u32;
-    }
-    Dfa {
-        n_letters: dfa.n_letters,
-        initial: 0,
-        accepting: order.iter().map(|&q| dfa.accepting[q as usize]).collect(),
-        delta: order
-            .iter()
-            .flat_map(|&q| (0..k).map(|a| new_id[dfa.delta[q as usize * k + a] as usize]).collect::<Vec<_>>())
-            .collect(),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,5 +151,76 @@ mod tests {
         };
         let m = minimize(&dfa);
         assert_eq!(m, Dfa { n_letters: 2, initial: 0, accepting: vec![false, true], delta: vec![0, 1, 1, 1] });
+    }
+
+    /// Moore's rounds on the full table, then the breadth-first numbering: what
+    /// [`minimize`] computes with its sparse rows.
+    fn dense_reference(dfa: &Dfa) -> Dfa {
+        let k = dfa.n_letters as usize;
+        let n = dfa.n_states();
+        let mut block: Vec<u32> = dfa.accepting.iter().map(|&a| a as u32).collect();
+        let mut count = 0;
+        loop {
+            let mut ids: FxMap<Vec<u32>, u32> = FxMap::default();
+            let next: Vec<u32> = (0..n)
+                .map(|i| {
+                    let key: Vec<u32> =
+                        std::iter::once(block[i]).chain((0..k).map(|a| block[dfa.delta[i * k + a] as usize])).collect();
+                    let fresh = ids.len() as u32;
+                    *ids.entry(key).or_insert(fresh)
+                })
+                .collect();
+            block = next;
+            if ids.len() == count {
+                break;
+            }
+            count = ids.len();
+        }
+        let mut rep = vec![u32::MAX; count];
+        (0..n).rev().for_each(|i| rep[block[i] as usize] = i as u32);
+        let (mut id, mut order) = (vec![u32::MAX; count], vec![block[dfa.initial as usize]]);
+        id[order[0] as usize] = 0;
+        let mut delta = Vec::new();
+        let mut i = 0;
+        while i < order.len() {
+            let q = rep[order[i] as usize] as usize;
+            for a in 0..k {
+                let b = block[dfa.delta[q * k + a] as usize] as usize;
+                if id[b] == u32::MAX {
+                    id[b] = order.len() as u32;
+                    order.push(b as u32);
+                }
+                delta.push(id[b]);
+            }
+            i += 1;
+        }
+        let accepting = order.iter().map(|&b| dfa.accepting[rep[b as usize] as usize]).collect();
+        Dfa { n_letters: dfa.n_letters, initial: 0, accepting, delta }
+    }
+
+    /// Random DFAs that are mostly their rejecting sink (as opaque-observation DFAs are),
+    /// some with states that reject everything without being the sink, and some with no
+    /// sink at all: the sparse rounds give the dense rounds' DFA, state for state.
+    #[test]
+    fn sparse_rows_give_the_dense_result() {
+        let mut rng = crate::rng::Rng::new(7);
+        for case in 0..300 {
+            let n = 2 + rng.below(40);
+            let k = 1 + rng.below(12);
+            let with_sink = case % 3 != 0;
+            let sink = n - 1;
+            let mut delta = Vec::with_capacity(n * k);
+            for q in 0..n {
+                for _ in 0..k {
+                    let t = if with_sink && (q == sink || rng.below(4) != 0) { sink } else { rng.below(n) };
+                    delta.push(t as u32);
+                }
+            }
+            let accepting: Vec<bool> = (0..n).map(|q| !(with_sink && q == sink) && rng.below(3) == 0).collect();
+            let dfa = Dfa { n_letters: k as u32, initial: rng.below(n) as u32, accepting, delta };
+            let m = minimize(&dfa);
+            assert_eq!(m, dense_reference(&dfa), "case {case}");
+            assert!(m.n_states() <= dfa.n_states());
+        }
     }
 }
