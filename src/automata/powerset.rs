@@ -46,45 +46,117 @@ pub(super) fn subset_construction(
     }
     subsets.insert(&init, WHAT)?;
     let mut delta: Vec<u32> = Vec::new();
-    let mut succ = Successors::new(nfa, eps);
+    // Successors are computed for a batch of subsets at a time, on both cores (it only
+    // reads the subsets), then interned one subset after the other in order: the same
+    // numbering as one subset at a time.
+    let mut workers = [Successors::new(nfa, eps), Successors::new(nfa, eps)];
+    let mut found: [Found; 2] = Default::default();
     let mut i = 0;
     while i < subsets.len() {
-        let row = delta.len();
-        if row + k > max_entries {
-            return Err(Exceeded::entries(format!("{WHAT} (its transition table)"), (row + k) as u64, max_entries));
+        let end = (i + BATCH).min(subsets.len());
+        let mid = if end - i >= PARALLEL_FROM { i + (end - i) / 2 } else { end };
+        {
+            let subsets = &subsets;
+            let [w0, w1] = &mut workers;
+            let [f0, f1] = &mut found;
+            if mid < end {
+                crate::parallel::join(|| f0.compute(w0, subsets, i..mid), || f1.compute(w1, subsets, mid..end));
+            } else {
+                f0.compute(w0, subsets, i..end);
+                f1.clear();
+            }
         }
-        reserve(&mut delta, k, WHAT)?;
-        delta.resize(row + k, u32::MAX);
-        if let Some(e) = eps {
-            delta[row + e as usize] = i as u32;
-        }
-        // The successors are computed first, then interned (they borrow the arena).
-        let mut next = std::mem::take(&mut succ.out);
-        succ.compute(subsets.get(i), &mut next);
-        for (letter, target) in next.iter() {
-            let id = match subsets.find(target) {
-                Some(id) => id,
-                None => {
-                    if subsets.len() >= max_states {
-                        return Err(Exceeded::states(WHAT, subsets.len() as u64 + 1, max_states, false));
-                    }
-                    let members = subsets.members.len() + target.len();
-                    if members > max_entries {
-                        return Err(Exceeded::entries(
-                            format!("{WHAT} (its subsets' members)"),
-                            members as u64,
-                            max_entries,
-                        ));
-                    }
-                    subsets.insert(target, WHAT)?
+        for f in &found {
+            for row_succs in f.subsets() {
+                let row = delta.len();
+                if row + k > max_entries {
+                    return Err(Exceeded::entries(
+                        format!("{WHAT} (its transition table)"),
+                        (row + k) as u64,
+                        max_entries,
+                    ));
                 }
-            };
-            delta[row + letter as usize] = id;
+                reserve(&mut delta, k, WHAT)?;
+                delta.resize(row + k, u32::MAX);
+                if let Some(e) = eps {
+                    delta[row + e as usize] = (row / k) as u32;
+                }
+                for (letter, target) in row_succs {
+                    let id = match subsets.find(target) {
+                        Some(id) => id,
+                        None => {
+                            if subsets.len() >= max_states {
+                                return Err(Exceeded::states(WHAT, subsets.len() as u64 + 1, max_states, false));
+                            }
+                            let members = subsets.members.len() + target.len();
+                            if members > max_entries {
+                                return Err(Exceeded::entries(
+                                    format!("{WHAT} (its subsets' members)"),
+                                    members as u64,
+                                    max_entries,
+                                ));
+                            }
+                            subsets.insert(target, WHAT)?
+                        }
+                    };
+                    delta[row + letter as usize] = id;
+                }
+            }
         }
-        succ.out = next;
-        i += 1;
+        i = end;
     }
     finish(nfa.n_letters, subsets, delta, accept, WHAT)
+}
+
+/// Subsets whose successors are computed at once, and from how many on two threads.
+const BATCH: usize = 4096;
+const PARALLEL_FROM: usize = 256;
+
+/// The successors of a run of subsets, flattened: per subset its letters' range, per
+/// letter its members' range.
+#[derive(Default)]
+struct Found {
+    out: SuccessorList,
+    subset_end: Vec<usize>,
+    letters: Vec<(u32, usize)>,
+    members: Vec<u32>,
+}
+
+impl Found {
+    fn clear(&mut self) {
+        self.subset_end.clear();
+        self.letters.clear();
+        self.members.clear();
+    }
+
+    fn compute(&mut self, succ: &mut Successors<'_>, subsets: &Subsets, range: std::ops::Range<usize>) {
+        self.clear();
+        let mut out = std::mem::take(&mut self.out);
+        for j in range {
+            succ.compute(subsets.get(j), &mut out);
+            for (letter, target) in out.iter() {
+                self.members.extend_from_slice(target);
+                self.letters.push((letter, self.members.len()));
+            }
+            self.subset_end.push(self.letters.len());
+        }
+        self.out = out;
+    }
+
+    /// Each subset's successors in order, as `(letter, members)`.
+    fn subsets(&self) -> impl Iterator<Item = impl Iterator<Item = (u32, &[u32])>> {
+        let mut first_letter = 0;
+        self.subset_end.iter().map(move |&end| {
+            let letters = &self.letters[first_letter..end];
+            let from = if first_letter == 0 { 0 } else { self.letters[first_letter - 1].1 };
+            first_letter = end;
+            letters.iter().scan(from, move |at, &(letter, to)| {
+                let members = &self.members[*at..to];
+                *at = to;
+                Some((letter, members))
+            })
+        })
+    }
 }
 
 /// The successor subsets of one subset on every letter, in increasing letter order:
@@ -99,11 +171,10 @@ pub struct Successors<'a> {
     buckets: Vec<Vec<u32>>,
     used: Vec<u32>,
     seen: Stamps,
-    /// Reusable result storage: `(letter, sorted members)`, only the first `len` valid.
-    out: SuccessorList,
 }
 
-/// The successors of one subset, as [`Successors::compute`] leaves them.
+/// The successors of one subset, as [`Successors::compute`] leaves them: `(letter,
+/// sorted members)`, only the first `len` valid (the storage is reused).
 #[derive(Default)]
 pub struct SuccessorList {
     lists: Vec<(u32, Vec<u32>)>,
@@ -125,7 +196,6 @@ impl<'a> Successors<'a> {
             buckets: vec![Vec::new(); nfa.n_letters as usize],
             used: Vec::new(),
             seen: Stamps::new(nfa.n_states()),
-            out: SuccessorList::default(),
         }
     }
 
