@@ -51,7 +51,7 @@ fn is_bisimulation(p: &ProductMdp, class: &[u32]) -> bool {
         p.choices(v)
             .map(|c| {
                 let mut to: Vec<(u32, f64)> =
-                    p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob[e])).collect();
+                    p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob.get(e))).collect();
                 to.sort_by_key(|x| x.0);
                 let mut sums: Vec<(u32, u64)> = Vec::new();
                 let mut i = 0;

@@ -209,7 +209,7 @@ fn brute_force_opacity_equals_the_exact_evaluation() {
                         let w = p.succ_target[e];
                         let mut t = trace.clone();
                         t.push(p.states[w as usize].mdp);
-                        stack.push((w, t, pr * q * p.succ_prob[e]));
+                        stack.push((w, t, pr * q * p.succ_prob.get(e)));
                     }
                 }
             }

@@ -174,7 +174,7 @@ pub fn build(b: View) -> ExplicitProduct {
                 let o = (p.task_reward[c] as usize) | (p.opaque_reward[c] as usize) << 1;
                 e.succs.push((sink_id[o], 1.0));
             } else {
-                e.succs.extend(p.succs(c).map(|i| (p.succ_target[i], p.succ_prob[i])));
+                e.succs.extend(p.succs(c).map(|i| (p.succ_target[i], p.succ_prob.get(i))));
             }
             e.succ_start.push(e.succs.len());
         }

@@ -324,7 +324,7 @@ impl<'a> Lp<'a> {
             for c in p.choices(v) {
                 balance[v as usize] += m[c];
                 for e in p.succs(c) {
-                    balance[p.succ_target[e] as usize] -= p.succ_prob[e] * m[c];
+                    balance[p.succ_target[e] as usize] -= p.succ_prob.get(e) * m[c];
                 }
                 if p.task_reward[c] {
                     task += m[c];

@@ -85,7 +85,7 @@ pub fn build(p: &ProductMdp) -> MecQuotient {
         for &v in mem {
             for c in p.choices(v).filter(|&c| !mecs.internal[c]) {
                 col.clear();
-                col.extend(p.succs(c).map(|e| (node_of[p.succ_target[e] as usize], p.succ_prob[e])));
+                col.extend(p.succs(c).map(|e| (node_of[p.succ_target[e] as usize], p.succ_prob.get(e))));
                 crate::sparse::sum_duplicates(&mut col);
                 mdp.push_choice(&col, [p.opaque_reward[c] as u8 as f64, p.task_reward[c] as u8 as f64]);
                 choice.push(c as u32);

@@ -74,7 +74,7 @@ fn gather(
         let closer = |c: usize| -> f64 {
             p.succs(c)
                 .filter(|&e| layer[local[p.succ_target[e] as usize] as usize] < layer[a])
-                .map(|e| p.succ_prob[e])
+                .map(|e| p.succ_prob.get(e))
                 .sum()
         };
         let mut best = (0.0, u32::MAX);
@@ -94,7 +94,7 @@ fn gather(
     for (a, &c) in policy.iter().enumerate() {
         row.clear();
         if a != s {
-            row.extend(p.succs(c as usize).map(|e| (local[p.succ_target[e] as usize], p.succ_prob[e])));
+            row.extend(p.succs(c as usize).map(|e| (local[p.succ_target[e] as usize], p.succ_prob.get(e))));
             crate::sparse::sum_duplicates(&mut row);
         }
         cut.push_row(row.iter().copied());
@@ -132,7 +132,7 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
         for c in p.choices(v).filter(|&c| !mecs.internal[c] && m[c] != 0.0) {
             out[v as usize] += m[c];
             for e in p.succs(c) {
-                inflow[p.succ_target[e] as usize] += p.succ_prob[e] * m[c];
+                inflow[p.succ_target[e] as usize] += p.succ_prob.get(e) * m[c];
             }
         }
     }
@@ -166,7 +166,7 @@ pub fn recover(p: &ProductMdp, mecs: &Mecs, m: &mut [f64]) -> Result<(), String>
             row.clear();
             let k = p.choices(v).filter(|&c| mecs.internal[c]).count() as f64;
             for c in p.choices(v).filter(|&c| mecs.internal[c]) {
-                row.extend(p.succs(c).map(|e| (local[p.succ_target[e] as usize], p.succ_prob[e] / k)));
+                row.extend(p.succs(c).map(|e| (local[p.succ_target[e] as usize], p.succ_prob.get(e) / k)));
             }
             crate::sparse::sum_duplicates(&mut row);
             if a == r {
@@ -282,7 +282,7 @@ mod tests {
                 assert!(m[c] >= 0.0, "negative flow {} on choice {c}", m[c]);
                 balance[v as usize] += m[c];
                 for e in p.succs(c) {
-                    balance[p.succ_target[e] as usize] -= p.succ_prob[e] * m[c];
+                    balance[p.succ_target[e] as usize] -= p.succ_prob.get(e) * m[c];
                 }
             }
         }

@@ -79,7 +79,7 @@ pub(crate) fn induced<D: Distribution + ?Sized>(p: &ProductMdp, dist: &D) -> Res
                     local[t] = order.len() as u32;
                     order.push(t as u32);
                 }
-                row.push((local[t], pr * p.succ_prob[e]));
+                row.push((local[t], pr * p.succ_prob.get(e)));
             }
         }
         crate::sparse::sum_duplicates(&mut row);

@@ -818,7 +818,7 @@ pub fn load(text: &str, m: &Model) -> Result<(PolicyFile, Vec<Diagnostic>), Vec<
                 for &(c, _) in d {
                     for e in p.succs(c as usize) {
                         let t = p.succ_target[e];
-                        if p.succ_prob[e] > 0.0 && seen.insert(t) {
+                        if p.succ_prob.get(e) > 0.0 && seen.insert(t) {
                             stack.push(t);
                         }
                     }

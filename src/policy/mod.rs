@@ -175,7 +175,7 @@ pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
             for &c in &live {
                 for e in p.succs(c) {
                     let t = p.succ_target[e] as usize;
-                    if p.succ_prob[e] > 0.0 && !vanishing[t] && !p.choices(t as u32).any(|d| !banned[d]) {
+                    if p.succ_prob.get(e) > 0.0 && !vanishing[t] && !p.choices(t as u32).any(|d| !banned[d]) {
                         if live.len() == 1 && stop_of(t as u32).is_some() {
                             vanishing[t] = true;
                             continue;
@@ -189,7 +189,7 @@ pub fn extract(p: &ProductMdp, occ: &Occupancy) -> Result<Policy, String> {
             for &c in &live {
                 for e in p.succs(c) {
                     let t = p.succ_target[e];
-                    if p.succ_prob[e] > 0.0 && !seen[t as usize] {
+                    if p.succ_prob.get(e) > 0.0 && !seen[t as usize] {
                         seen[t as usize] = true;
                         stack.push(t);
                     }
@@ -247,7 +247,7 @@ pub fn lift(
         for &(c, _) in row.actions {
             for e in p.succs((first_p + (c - first_q)) as usize) {
                 let t = p.succ_target[e];
-                if p.succ_prob[e] > 0.0 && !seen[t as usize] {
+                if p.succ_prob.get(e) > 0.0 && !seen[t as usize] {
                     seen[t as usize] = true;
                     stack.push(t);
                 }

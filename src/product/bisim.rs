@@ -44,7 +44,7 @@ fn signature(p: &ProductMdp, class: &[u32], v: u32, key: &mut Vec<i64>, acc: &mu
         key.push(-1 - p.choice_action[c] as i64);
         key.push(p.task_reward[c] as i64 * 2 + p.opaque_reward[c] as i64);
         acc.clear();
-        acc.extend(p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob[e])));
+        acc.extend(p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob.get(e))));
         // A choice has a handful of successors: insertion sort beats a general sort.
         if acc.len() <= 16 {
             for i in 1..acc.len() {
@@ -566,11 +566,11 @@ fn finish(p: &ProductMdp, mut class: Vec<u32>, n_classes: usize) -> Result<Quoti
     reserve(&mut q.task_reward, choices, WHAT)?;
     reserve(&mut q.opaque_reward, choices, WHAT)?;
     reserve(&mut q.succ_target, succs, WHAT)?;
-    reserve(&mut q.succ_prob, succs, WHAT)?;
+    q.succ_prob.reserve(succs, WHAT)?;
     for &r in &rep {
         for c in p.choices(r) {
             acc.clear();
-            acc.extend(p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob[e])));
+            acc.extend(p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob.get(e))));
             crate::sparse::sum_duplicates(&mut acc);
             for &(b, s) in &acc {
                 q.succ_target.push(b);

@@ -6,11 +6,13 @@
 //! no decision and gets no variable, and it carries the two rewards.
 
 pub mod bisim;
+pub mod probs;
 
 use crate::limit::{Exceeded, Limits, reserve};
 use crate::ltlf::LtlfDfa;
 use crate::model::Mdp;
 use crate::opacity::OpaqueDfa;
+pub use probs::Probs;
 
 /// `mdp` value of the start state `⊤`.
 pub const TOP: u32 = u32::MAX;
@@ -32,7 +34,8 @@ pub struct ProductMdp {
     pub choice_action: Vec<u32>,
     pub succ_start: Vec<u32>,
     pub succ_target: Vec<u32>,
-    pub succ_prob: Vec<f64>,
+    /// Each transition's probability: `succ_prob.get(e)`.
+    pub succ_prob: Probs,
     /// Per stop choice: `q_task` accepting (task reward) and `δ̂(q̂, ⋉)` accepting
     /// (opacity reward). False on every other choice.
     pub task_reward: Vec<bool>,
@@ -63,7 +66,7 @@ impl ProductMdp {
             choice_action: Vec::new(),
             succ_start: vec![0],
             succ_target: Vec::new(),
-            succ_prob: Vec::new(),
+            succ_prob: Probs::default(),
             task_reward: Vec::new(),
             opaque_reward: Vec::new(),
         }
@@ -86,6 +89,10 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
     let (tdfa, odfa) = (&task.dfa, &opaque.dfa);
     let v0 = ProductState { mdp: TOP, task: tdfa.initial, opaque: odfa.initial };
     let mut p = ProductMdp::with_states(Vec::new());
+    // The id of every MDP transition's probability, found once: the product's
+    // transitions copy them (all of them, unless there are too many distinct values).
+    let start_ids: Option<Vec<u16>> = mdp.initial.iter().map(|&(_, pr)| p.succ_prob.id_of(pr)).collect();
+    let move_ids: Option<Vec<u16>> = mdp.succ_prob.iter().map(|&pr| p.succ_prob.id_of(pr)).collect();
     let mut index = Index::new();
     index.id(v0, &mut p.states)?;
     let mut i = 0;
@@ -99,11 +106,14 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
         };
         if v.mdp == TOP {
             let qo = odfa.next(v.opaque, opaque.start_letter());
-            for &(s0, pr) in &mdp.initial {
+            for (k, &(s0, pr)) in mdp.initial.iter().enumerate() {
                 let w = ProductState { mdp: s0, task: tdfa.next(v.task, letters[s0 as usize]), opaque: qo };
                 let t = index.id(w, &mut p.states)?;
                 p.succ_target.push(t);
-                p.succ_prob.push(pr);
+                match &start_ids {
+                    Some(ids) => p.succ_prob.push_id(ids[k]),
+                    None => p.succ_prob.push(pr),
+                }
             }
             close_choice(&mut p, START, false, false);
         } else {
@@ -118,7 +128,10 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
                     };
                     let t = index.id(w, &mut p.states)?;
                     p.succ_target.push(t);
-                    p.succ_prob.push(mdp.succ_prob[e]);
+                    match &move_ids {
+                        Some(ids) => p.succ_prob.push_id(ids[e]),
+                        None => p.succ_prob.push(mdp.succ_prob[e]),
+                    }
                 }
                 if mdp.noisy {
                     merge_targets(&mut p, first);
@@ -143,7 +156,9 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
         let room = p.succ_target.len().max(1024) / 8;
         if p.succ_target.capacity() - p.succ_target.len() < 64 {
             reserve(&mut p.succ_target, room, WHAT)?;
-            reserve(&mut p.succ_prob, room, WHAT)?;
+        }
+        if p.succ_prob.nearly_full(64) {
+            p.succ_prob.reserve(room, WHAT)?;
         }
         i += 1;
     }
@@ -161,56 +176,62 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
 /// probabilities added up (semantics.md §3c), in increasing target order.
 fn merge_targets(p: &mut ProductMdp, first: usize) {
     let mut pairs: Vec<(u32, f64)> =
-        p.succ_target[first..].iter().copied().zip(p.succ_prob[first..].iter().copied()).collect();
+        (first..p.succ_target.len()).map(|e| (p.succ_target[e], p.succ_prob.get(e))).collect();
     pairs.sort_by_key(|x| x.0);
     p.succ_target.truncate(first);
     p.succ_prob.truncate(first);
+    let mut merged: Vec<(u32, f64)> = Vec::with_capacity(pairs.len());
     for (t, q) in pairs {
-        if p.succ_target.len() > first && p.succ_target.last() == Some(&t) {
-            *p.succ_prob.last_mut().expect("a target was pushed") += q;
-        } else {
-            p.succ_target.push(t);
-            p.succ_prob.push(q);
+        match merged.last_mut() {
+            Some(last) if last.0 == t => last.1 += q,
+            _ => merged.push((t, q)),
         }
+    }
+    for (t, q) in merged {
+        p.succ_target.push(t);
+        p.succ_prob.push(q);
     }
 }
 
-/// The build's index from product state to id: open addressing over the ids themselves
-/// (4 bytes a slot; the states are looked up in the list being built), linear probing,
-/// at most half full. A map from state to id would hold 16 bytes and a control byte per
-/// slot, and both tables at once while it grows.
+/// The build's index from product state to id: open addressing with linear probing, at
+/// most half full, each slot holding the state and its id (16 bytes), so that finding a
+/// state reads one slot, not a slot and then the list of states. Nearly every lookup
+/// finds a state already built (a state has tens of transitions and is new once).
 struct Index {
-    slots: Vec<u32>,
+    slots: Vec<[u32; 4]>,
 }
 
 const EMPTY: u32 = u32::MAX;
 
 impl Index {
     fn new() -> Index {
-        Index { slots: vec![EMPTY; 1024] }
+        Index { slots: vec![[0, 0, 0, EMPTY]; 1024] }
     }
 
-    fn slot(&self, v: ProductState) -> usize {
+    fn slot(v: ProductState, mask: usize) -> usize {
         let mut h = (v.mdp as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
             ^ (v.task as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f)
             ^ (v.opaque as u64).wrapping_mul(0x1656_67b1_9e37_79f9);
         h ^= h >> 29;
         h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
         h ^= h >> 32;
-        h as usize & (self.slots.len() - 1)
+        h as usize & mask
     }
 
     /// The id of `v`, listed in `states` (as the next id) if it is new.
     fn id(&mut self, v: ProductState, states: &mut Vec<ProductState>) -> Result<u32, Exceeded> {
         const WHAT: &str = "the product MDP's states";
         let mask = self.slots.len() - 1;
-        let mut i = self.slot(v);
+        let mut i = Self::slot(v, mask);
         loop {
-            match self.slots[i] {
-                EMPTY => break,
-                id if states[id as usize] == v => return Ok(id),
-                _ => i = (i + 1) & mask,
+            let [mdp, task, opaque, id] = self.slots[i];
+            if id == EMPTY {
+                break;
             }
+            if mdp == v.mdp && task == v.task && opaque == v.opaque {
+                return Ok(id);
+            }
+            i = (i + 1) & mask;
         }
         let id = states.len();
         if id >= EMPTY as usize {
@@ -220,27 +241,27 @@ impl Index {
             reserve(states, states.len().max(1024), WHAT)?;
         }
         states.push(v);
-        self.slots[i] = id as u32;
+        self.slots[i] = [v.mdp, v.task, v.opaque, id as u32];
         if 2 * states.len() > self.slots.len() {
-            self.grow(states)?;
+            self.grow()?;
         }
         Ok(id as u32)
     }
 
-    /// Doubles the table and places every id again.
-    fn grow(&mut self, states: &[ProductState]) -> Result<(), Exceeded> {
+    /// Doubles the table and places every state again.
+    fn grow(&mut self) -> Result<(), Exceeded> {
         let n = self.slots.len() * 2;
         let mut slots = Vec::new();
         reserve(&mut slots, n, "the product MDP's index")?;
-        slots.resize(n, EMPTY);
-        drop(std::mem::replace(&mut self.slots, slots));
+        slots.resize(n, [0, 0, 0, EMPTY]);
+        let old = std::mem::replace(&mut self.slots, slots);
         let mask = n - 1;
-        for (id, &v) in states.iter().enumerate() {
-            let mut i = self.slot(v);
-            while self.slots[i] != EMPTY {
+        for s in old.into_iter().filter(|s| s[3] != EMPTY) {
+            let mut i = Self::slot(ProductState { mdp: s[0], task: s[1], opaque: s[2] }, mask);
+            while self.slots[i][3] != EMPTY {
                 i = (i + 1) & mask;
             }
-            self.slots[i] = id as u32;
+            self.slots[i] = s;
         }
         Ok(())
     }
