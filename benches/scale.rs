@@ -34,8 +34,8 @@
 //!   `DEFAULT_SIZES`); empty skips the series.
 //! - `OPQ_SCALE_TIMEOUT`: seconds per case (default 300); the child is killed and the row
 //!   says `timeout` with the peak memory reached.
-//! - `OPQ_SCALE_MAX_STATES`: the pipeline's `--max-states` (default opq's, 2,000,000);
-//!   raise it to try 10^7-state products.
+//! - `OPQ_SCALE_MAX_STATES`: the pipeline's `--max-states` (default opq's, which follows
+//!   the machine's memory).
 //! - `OPQ_SCALE_REPEAT`: runs per case (default 1); the fastest is reported (the machine
 //!   is shared).
 //!

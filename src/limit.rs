@@ -5,9 +5,36 @@
 
 use crate::diag::{Code, Diagnostic, Span};
 
-/// The default of `--max-states`: chosen so that what is accepted finishes on a 2-core,
-/// 24 GiB machine (see docs/performance.md).
+/// The smallest default of `--max-states`, whatever the machine's memory (and the
+/// default where the memory cannot be read).
 pub const DEFAULT_MAX_STATES: usize = 2_000_000;
+
+/// Memory the default allows per state of the limit: a whole compile peaks at about
+/// 700 bytes per product state (docs/performance.md), and the default spends half of
+/// the machine's memory, so what it accepts fits with room to spare.
+pub const BYTES_PER_STATE: u64 = 1024;
+
+/// The default of `--max-states`: one state per [`BYTES_PER_STATE`] of half the
+/// machine's memory (its RAM, or its cgroup's limit if lower), never below
+/// [`DEFAULT_MAX_STATES`]. Read once per process.
+pub fn default_max_states() -> usize {
+    static DEFAULT: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *DEFAULT.get_or_init(|| match machine_memory() {
+        Some(bytes) => usize::try_from(bytes / 2 / BYTES_PER_STATE).unwrap_or(usize::MAX).max(DEFAULT_MAX_STATES),
+        None => DEFAULT_MAX_STATES,
+    })
+}
+
+/// The memory this process may use, in bytes: `MemTotal` from `/proc/meminfo`, lowered
+/// to the cgroup's `memory.max` when that is a number. `None` off Linux.
+pub fn machine_memory() -> Option<u64> {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kib: u64 =
+        meminfo.lines().find_map(|l| l.strip_prefix("MemTotal:"))?.trim().trim_end_matches("kB").trim().parse().ok()?;
+    let total = kib.saturating_mul(1024);
+    let cgroup = std::fs::read_to_string("/sys/fs/cgroup/memory.max").ok().and_then(|s| s.trim().parse::<u64>().ok());
+    Some(cgroup.map_or(total, |c| c.min(total)))
+}
 
 /// Entries (transitions, subset members) allowed per state in the largest tables.
 pub const ENTRIES_PER_STATE: usize = 64;
@@ -19,9 +46,10 @@ pub struct Limits {
     pub max_states: usize,
 }
 
+/// The default follows the machine's memory ([`default_max_states`]).
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_states: DEFAULT_MAX_STATES }
+        Limits { max_states: default_max_states() }
     }
 }
 
@@ -134,9 +162,13 @@ impl Exceeded {
             d = d.also(*sp, label.clone());
         }
         let raise = limits.max_states.saturating_mul(4).max(1);
+        let now = if limits.max_states == default_max_states() {
+            format!("now {}, the default for this machine's memory", group(limits.max_states as u64))
+        } else {
+            format!("now {}", group(limits.max_states as u64))
+        };
         d.help(format!(
-            "make the marked declarations smaller, or raise the limit with `--max-states {raise}` (now {}; tables may hold {ENTRIES_PER_STATE} entries per state) if the machine has the memory",
-            group(limits.max_states as u64)
+            "make the marked declarations smaller, or raise the limit with `--max-states {raise}` ({now}; tables may hold {ENTRIES_PER_STATE} entries per state) if the machine has the memory"
         ))
     }
 }
@@ -171,10 +203,19 @@ mod tests {
         assert_eq!(group(1000), "1,000");
         assert_eq!(group(2_000_000), "2,000,000");
         let d = Exceeded::states("the product MDP", 5_000_000, 2_000_000, true)
-            .diagnostic(&[(Span::new(0, 4), "a grid".into())], Limits::default());
+            .diagnostic(&[(Span::new(0, 4), "a grid".into())], Limits { max_states: 2_000_000 });
         assert_eq!(d.code, Code::Limit);
         assert!(d.message.contains("5,000,000") && d.message.contains("2,000,000"), "{}", d.message);
         assert!(d.help.unwrap().contains("--max-states 8000000"));
+        // The default follows the memory, and the help says so.
+        let d = Exceeded::states("the product MDP", u64::MAX, default_max_states(), true)
+            .diagnostic(&[(Span::new(0, 4), "a grid".into())], Limits::default());
+        assert!(d.help.unwrap().contains("the default for this machine's memory"));
+        assert!(default_max_states() >= DEFAULT_MAX_STATES);
+        if let Some(bytes) = machine_memory() {
+            let by_memory = (bytes / 2 / BYTES_PER_STATE) as usize;
+            assert_eq!(default_max_states(), by_memory.max(DEFAULT_MAX_STATES));
+        }
         let mut v: Vec<u64> = Vec::new();
         assert!(reserve(&mut v, usize::MAX / 16, "a table").is_err(), "an impossible reservation is an error");
     }

@@ -84,8 +84,9 @@ impl ThresholdArgs {
 /// The size limit of every stage.
 #[derive(Args, Debug, Clone, Copy)]
 pub struct LimitArgs {
-    /// The most states any stage may build (see `opq explain limit`).
-    #[arg(long, value_name = "N", default_value_t = crate::limit::DEFAULT_MAX_STATES as u64, value_parser = clap::value_parser!(u64).range(1..))]
+    /// The most states any stage may build; the default follows the machine's memory
+    /// (see `opq explain limit`).
+    #[arg(long, value_name = "N", default_value_t = crate::limit::default_max_states() as u64, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_states: u64,
 }
 
