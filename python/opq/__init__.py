@@ -90,8 +90,9 @@ def compile(
             default: the file's ``objective``.
         variant: the name of a ``variant`` of the scenario to compile instead.
         solver: ``"policy-iteration"`` (exact, the default) or ``"clarabel"``.
-        max_states: the size limit of every stage (default 2,000,000 states); past it
-            the compile raises :class:`OpqError` with code ``opq::limit``.
+        max_states: the size limit of every stage (by default one state per KiB of
+            half the machine's memory, at least 2,000,000); past it the compile raises
+            :class:`OpqError` with code ``opq::limit``.
         progress: called with a line of text as each stage starts.
 
     Returns:
