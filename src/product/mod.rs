@@ -93,6 +93,12 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
     // transitions copy them (all of them, unless there are too many distinct values).
     let start_ids: Option<Vec<u16>> = mdp.initial.iter().map(|&(_, pr)| p.succ_prob.id_of(pr)).collect();
     let move_ids: Option<Vec<u16>> = mdp.succ_prob.iter().map(|&pr| p.succ_prob.id_of(pr)).collect();
+    // A state's moves reach the same successor from several actions (the robot's
+    // actions share outcomes): each MDP transition is numbered by its distinct (target,
+    // observation) among its state's transitions, and the ids found for the state being
+    // built are remembered by that number, so the index is asked once per successor.
+    let (slot_of, slots) = successor_slots(mdp);
+    let mut found = vec![u32::MAX; slots.iter().copied().max().unwrap_or(0) as usize];
     let mut index = Index::new();
     index.id(v0, &mut p.states)?;
     let mut i = 0;
@@ -117,16 +123,25 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
             }
             close_choice(&mut p, START, false, false);
         } else {
+            found[..slots[v.mdp as usize] as usize].fill(u32::MAX);
             for r in mdp.rows(v.mdp) {
                 let first = p.succ_target.len();
                 for e in mdp.succs(r) {
-                    let s2 = mdp.succ_target[e];
-                    let w = ProductState {
-                        mdp: s2,
-                        task: tdfa.next(v.task, letters[s2 as usize]),
-                        opaque: odfa.next(v.opaque, mdp.succ_obs[e]),
+                    let slot = slot_of[e] as usize;
+                    let t = match found[slot] {
+                        u32::MAX => {
+                            let s2 = mdp.succ_target[e];
+                            let w = ProductState {
+                                mdp: s2,
+                                task: tdfa.next(v.task, letters[s2 as usize]),
+                                opaque: odfa.next(v.opaque, mdp.succ_obs[e]),
+                            };
+                            let t = index.id(w, &mut p.states)?;
+                            found[slot] = t;
+                            t
+                        }
+                        t => t,
                     };
-                    let t = index.id(w, &mut p.states)?;
                     p.succ_target.push(t);
                     match &move_ids {
                         Some(ids) => p.succ_prob.push_id(ids[e]),
@@ -169,6 +184,30 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
     p.succ_prob.shrink_to_fit();
     p.states.shrink_to_fit();
     Ok(p)
+}
+
+/// Each MDP transition's number among the distinct `(target, observation)` pairs of its
+/// state's transitions (numbered in sorted order), and how many pairs each state has.
+fn successor_slots(mdp: &Mdp) -> (Vec<u32>, Vec<u32>) {
+    let mut slot_of = vec![0u32; mdp.succ_target.len()];
+    let mut count = Vec::with_capacity(mdp.n_states());
+    let mut keys: Vec<(u32, u32, usize)> = Vec::new();
+    for s in 0..mdp.n_states() as u32 {
+        keys.clear();
+        for r in mdp.rows(s) {
+            keys.extend(mdp.succs(r).map(|e| (mdp.succ_target[e], mdp.succ_obs[e], e)));
+        }
+        keys.sort_unstable();
+        let mut n = 0u32;
+        for i in 0..keys.len() {
+            if i > 0 && (keys[i].0, keys[i].1) != (keys[i - 1].0, keys[i - 1].1) {
+                n += 1;
+            }
+            slot_of[keys[i].2] = n;
+        }
+        count.push(if keys.is_empty() { 0 } else { n + 1 });
+    }
+    (slot_of, count)
 }
 
 /// Under noise, several symbols of one MDP move may lead to the same product state: the
