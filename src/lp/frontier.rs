@@ -328,7 +328,7 @@ impl<'a> Frontier<'a> {
                 return Ok(tk);
             }
             *evaluations += 1;
-            let tk = iterate::evaluate(t, &walk.between(k))?[t.initial as usize][1];
+            let tk = iterate::evaluate_initial(t, &walk.between(k))?[1];
             walk.tasks.insert(k, tk);
             Ok(tk)
         };

@@ -83,11 +83,53 @@ fn evaluate_after(
     chain::values_after(&chain_of(t, policy), &r, earlier, factors.map(|f| (f, policy)), warm)
 }
 
-/// Expected visits of every node under a deterministic policy, from the initial node.
+/// The nodes a deterministic policy reaches from the initial node (the initial node
+/// first, then in order of discovery), and its chain on them in those local numbers.
+/// A component of the policy's chain is reached whole or not at all, so what is solved
+/// on these nodes is what the whole chain gives there; the rest, often most of the MDP,
+/// is never looked at.
+fn reached_chain(t: &Transient, policy: &[u32]) -> (Vec<u32>, Chain) {
+    let mut local = vec![u32::MAX; t.n_nodes()];
+    let mut order = vec![t.initial];
+    local[t.initial as usize] = 0;
+    let mut i = 0;
+    while i < order.len() {
+        for e in t.succs(policy[order[i] as usize] as usize) {
+            let s = t.succ_node[e] as usize;
+            if local[s] == u32::MAX {
+                local[s] = order.len() as u32;
+                order.push(s as u32);
+            }
+        }
+        i += 1;
+    }
+    let mut c = Chain::new();
+    for &u in &order {
+        c.push_row(t.succs(policy[u as usize] as usize).map(|e| (local[t.succ_node[e] as usize], t.succ_prob[e])));
+    }
+    (order, c)
+}
+
+/// The values `[opacity, task]` of a deterministic policy at the initial node, solved on
+/// the nodes it reaches only.
+pub fn evaluate_initial(t: &Transient, policy: &[u32]) -> Result<[f64; 2], String> {
+    let (order, c) = reached_chain(t, policy);
+    let r: Vec<[f64; 2]> = order.iter().map(|&u| t.reward[policy[u as usize] as usize]).collect();
+    Ok(chain::values(&c, &r)?[0])
+}
+
+/// Expected visits of every node under a deterministic policy, from the initial node
+/// (solved on the nodes it reaches; the others are never visited).
 pub fn visits(t: &Transient, policy: &[u32]) -> Result<Vec<f64>, String> {
-    let mut b = vec![0.0; t.n_nodes()];
-    b[t.initial as usize] = 1.0;
-    chain::visits(&chain_of(t, policy), &b)
+    let (order, c) = reached_chain(t, policy);
+    let mut b = vec![0.0; order.len()];
+    b[0] = 1.0;
+    let x = chain::visits(&c, &b)?;
+    let mut all = vec![0.0; t.n_nodes()];
+    for (a, &u) in order.iter().enumerate() {
+        all[u as usize] = x[a];
+    }
+    Ok(all)
 }
 
 /// `w · r(c) + Σ_e P(e) · w · h(target e)`: the value of taking `c`, then following `h`.
