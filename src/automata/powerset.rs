@@ -34,6 +34,18 @@ pub(super) fn subset_construction(
     accept: impl Fn(&[u32]) -> bool,
     limits: Limits,
 ) -> Result<Dfa, Exceeded> {
+    subset_construction_buffered(nfa, eps, accept, limits, BUFFER)
+}
+
+/// [`subset_construction`] with each thread's share of a batch stopped once it holds
+/// `buffer` members (the tests use tiny buffers: the result must not change).
+fn subset_construction_buffered(
+    nfa: &Nfa,
+    eps: Option<u32>,
+    accept: impl Fn(&[u32]) -> bool,
+    limits: Limits,
+    buffer: usize,
+) -> Result<Dfa, Exceeded> {
     const WHAT: &str = "the subset construction of the opaque-observation DFA";
     let k = nfa.n_letters as usize;
     let (max_states, max_entries) = (limits.max_states, limits.max_entries());
@@ -55,17 +67,27 @@ pub(super) fn subset_construction(
     while i < subsets.len() {
         let end = (i + BATCH).min(subsets.len());
         let mid = if end - i >= PARALLEL_FROM { i + (end - i) / 2 } else { end };
-        {
+        // The second share is used only if the first was computed whole.
+        let next = {
             let subsets = &subsets;
             let [w0, w1] = &mut workers;
             let [f0, f1] = &mut found;
-            if mid < end {
-                crate::parallel::join(|| f0.compute(w0, subsets, i..mid), || f1.compute(w1, subsets, mid..end));
+            let (done0, done1) = if mid < end {
+                crate::parallel::join(
+                    || f0.compute(w0, subsets, i..mid, buffer),
+                    || f1.compute(w1, subsets, mid..end, buffer),
+                )
             } else {
-                f0.compute(w0, subsets, i..end);
                 f1.clear();
+                (f0.compute(w0, subsets, i..end, buffer), 0)
+            };
+            if i + done0 < mid.min(end) || mid == end {
+                f1.clear();
+                i + done0
+            } else {
+                mid + done1
             }
-        }
+        };
         for f in &found {
             for row_succs in f.subsets() {
                 let row = delta.len();
@@ -103,7 +125,7 @@ pub(super) fn subset_construction(
                 }
             }
         }
-        i = end;
+        i = next;
     }
     finish(nfa.n_letters, subsets, delta, accept, WHAT)
 }
@@ -111,6 +133,9 @@ pub(super) fn subset_construction(
 /// Subsets whose successors are computed at once, and from how many on two threads.
 const BATCH: usize = 4096;
 const PARALLEL_FROM: usize = 256;
+/// Members a thread's share of a batch may hold before it stops early (huge subsets
+/// then go a few at a time, as the limits on the arena expect).
+const BUFFER: usize = 1 << 22;
 
 /// The successors of a run of subsets, flattened: per subset its letters' range, per
 /// letter its members' range.
@@ -129,10 +154,21 @@ impl Found {
         self.members.clear();
     }
 
-    fn compute(&mut self, succ: &mut Successors<'_>, subsets: &Subsets, range: std::ops::Range<usize>) {
+    /// Computes the successors of the subsets of `range` in order, stopping after the
+    /// one that brings the members held past `buffer`; how many it computed.
+    fn compute(
+        &mut self,
+        succ: &mut Successors<'_>,
+        subsets: &Subsets,
+        range: std::ops::Range<usize>,
+        buffer: usize,
+    ) -> usize {
         self.clear();
         let mut out = std::mem::take(&mut self.out);
         for j in range {
+            if self.members.len() >= buffer {
+                break;
+            }
             succ.compute(subsets.get(j), &mut out);
             for (letter, target) in out.iter() {
                 self.members.extend_from_slice(target);
@@ -141,6 +177,7 @@ impl Found {
             self.subset_end.push(self.letters.len());
         }
         self.out = out;
+        self.subset_end.len()
     }
 
     /// Each subset's successors in order, as `(letter, members)`.
@@ -385,6 +422,48 @@ mod tests {
             for len in 0..6 {
                 let word: Vec<u32> = (0..len).map(|i| (w >> i) & 1).collect();
                 assert_eq!(dfa.accepts(word.iter().copied()), nfa.accepts(&word), "{word:?}");
+            }
+        }
+    }
+
+    /// NFAs for "the m-th letter from the end is 1" (about 2^m subsets, so batches go on
+    /// two threads), with a jump at a random place, with and without an ε letter: however small each
+    /// thread's share of a batch (down to one subset), the DFA is the one built with the
+    /// default share.
+    #[test]
+    fn batches_cut_short_give_the_same_dfa() {
+        let mut rng = crate::rng::Rng::new(11);
+        for case in 0..6 {
+            let m = 10 + case % 3;
+            let n = m + 1;
+            let eps = (case % 2 == 1).then_some(2u32);
+            let k = if eps.is_some() { 3 } else { 2 };
+            let mut lists: Vec<Vec<(u32, u32)>> = (0..n)
+                .map(|q| match q {
+                    0 => vec![(0, 0), (1, 0), (1, 1)],
+                    q if q < m => vec![(0, q as u32 + 1), (1, q as u32 + 1)],
+                    _ => vec![],
+                })
+                .collect();
+            // A letter may also be jumped over at one place (an ε-move, or a move on
+            // either letter two ahead).
+            let at = 1 + rng.below(m - 2);
+            match eps {
+                Some(e) => lists[at].push((e, at as u32 + 1)),
+                None => lists[at].push((rng.below(2) as u32, at as u32 + 2)),
+            }
+            for l in &mut lists {
+                l.sort_unstable();
+                l.dedup();
+            }
+            let accepting: Vec<bool> = (0..n).map(|q| q == m).collect();
+            let nfa = Nfa::from_lists(k as u32, vec![0], accepting.clone(), lists);
+            let accept = |s: &[u32]| s.iter().any(|&q| accepting[q as usize]);
+            let want = subset_construction(&nfa, eps, accept, Limits::NONE).unwrap();
+            assert!(want.n_states() > 2 * PARALLEL_FROM, "case {case}: {} subsets", want.n_states());
+            for buffer in [1, 5, 64, 300, 1000, 3000, 10_000] {
+                let got = subset_construction_buffered(&nfa, eps, accept, Limits::NONE, buffer).unwrap();
+                assert_eq!(got, want, "case {case}, buffer {buffer}");
             }
         }
     }
