@@ -117,7 +117,7 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
                 let t = index.id(w, &mut p.states)?;
                 p.succ_target.push(t);
                 match &start_ids {
-                    Some(ids) => p.succ_prob.push_id(ids[k]),
+                    Some(ids) => p.succ_prob.push_known(ids[k], pr),
                     None => p.succ_prob.push(pr),
                 }
             }
@@ -144,7 +144,7 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
                     };
                     p.succ_target.push(t);
                     match &move_ids {
-                        Some(ids) => p.succ_prob.push_id(ids[e]),
+                        Some(ids) => p.succ_prob.push_known(ids[e], mdp.succ_prob[e]),
                         None => p.succ_prob.push(mdp.succ_prob[e]),
                     }
                 }

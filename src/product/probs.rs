@@ -68,19 +68,20 @@ impl Probs {
         Some(id)
     }
 
-    /// Appends a transition whose probability has id `id` (from [`Probs::id_of`]).
+    /// Appends a transition of probability `p`, whose id [`Probs::id_of`] gave as `id`
+    /// (the column may have turned plain since: then the value is stored).
     #[inline]
-    pub fn push_id(&mut self, id: u16) {
+    pub fn push_known(&mut self, id: u16, p: f64) {
         match self {
             Probs::Indexed { id: ids, .. } => ids.push(id),
-            Probs::Plain(_) => unreachable!("ids are only handed out by an indexed column"),
+            Probs::Plain(v) => v.push(p),
         }
     }
 
     /// Appends a transition of probability `p`.
     pub fn push(&mut self, p: f64) {
         match self.id_of(p) {
-            Some(id) => self.push_id(id),
+            Some(id) => self.push_known(id, p),
             None => {
                 self.make_plain();
                 if let Probs::Plain(v) = self {
@@ -153,5 +154,11 @@ mod tests {
         (0..100).for_each(|e| q.push(value(e % 7)));
         assert!(matches!(q, Probs::Indexed { ref table, .. } if table.len() <= 7));
         assert_eq!(q.to_vec(), (0..100).map(|e| value(e % 7)).collect::<Vec<_>>());
+        // An id handed out before the column turned plain still stores its value.
+        let mut r = Probs::default();
+        let id = r.id_of(0.25).expect("room in the table");
+        (0..120_000).for_each(|e| r.push(value(e)));
+        r.push_known(id, 0.25);
+        assert_eq!(r.get(120_000), 0.25);
     }
 }
