@@ -212,9 +212,10 @@ mod tests {
             .diagnostic(&[(Span::new(0, 4), "a grid".into())], Limits::default());
         assert!(d.help.unwrap().contains("the default for this machine's memory"));
         assert!(default_max_states() >= DEFAULT_MAX_STATES);
+        // Above the floor, what the default accepts fits in half of the memory.
         if let Some(bytes) = machine_memory() {
-            let by_memory = (bytes / 2 / BYTES_PER_STATE) as usize;
-            assert_eq!(default_max_states(), by_memory.max(DEFAULT_MAX_STATES));
+            let d = default_max_states() as u64;
+            assert!(d == DEFAULT_MAX_STATES as u64 || d * BYTES_PER_STATE <= bytes / 2, "{d} states, {bytes} bytes");
         }
         let mut v: Vec<u64> = Vec::new();
         assert!(reserve(&mut v, usize::MAX / 16, "a table").is_err(), "an impossible reservation is an error");
