@@ -81,7 +81,7 @@ fn subset_construction_buffered(
                 f1.clear();
                 (f0.compute(w0, subsets, i..end, buffer), 0)
             };
-            if i + done0 < mid.min(end) || mid == end {
+            if mid == end || i + done0 < mid {
                 f1.clear();
                 i + done0
             } else {

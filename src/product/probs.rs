@@ -128,11 +128,6 @@ impl Probs {
             Probs::Plain(p) => p.shrink_to_fit(),
         }
     }
-
-    /// Every transition's probability, in order.
-    pub fn to_vec(&self) -> Vec<f64> {
-        (0..self.len()).map(|e| self.get(e)).collect()
-    }
 }
 
 #[cfg(test)]
@@ -153,7 +148,7 @@ mod tests {
         let mut q = Probs::default();
         (0..100).for_each(|e| q.push(value(e % 7)));
         assert!(matches!(q, Probs::Indexed { ref table, .. } if table.len() <= 7));
-        assert_eq!(q.to_vec(), (0..100).map(|e| value(e % 7)).collect::<Vec<_>>());
+        assert_eq!((0..100).map(|e| q.get(e)).collect::<Vec<_>>(), (0..100).map(|e| value(e % 7)).collect::<Vec<_>>());
         // An id handed out before the column turned plain still stores its value.
         let mut r = Probs::default();
         let id = r.id_of(0.25).expect("room in the table");
