@@ -62,27 +62,40 @@ pub fn build(p: &ProductMdp) -> MecQuotient {
     // Nodes in order of their first product state, so `v0` is node 0.
     let mut node_of = vec![0u32; p.n_states()];
     let mut mec_node = vec![u32::MAX; mecs.count as usize];
-    let mut members: Vec<Vec<u32>> = Vec::new();
+    let mut nodes = 0u32;
     for (v, node_of_v) in node_of.iter_mut().enumerate() {
         let m = mecs.mec_of[v];
-        let node = if m == mec::NONE {
-            members.push(Vec::new());
-            members.len() - 1
+        *node_of_v = if m == mec::NONE {
+            nodes += 1;
+            nodes - 1
         } else {
             if mec_node[m as usize] == u32::MAX {
-                mec_node[m as usize] = members.len() as u32;
-                members.push(Vec::new());
+                mec_node[m as usize] = nodes;
+                nodes += 1;
             }
-            mec_node[m as usize] as usize
+            mec_node[m as usize]
         };
-        *node_of_v = node as u32;
-        members[node].push(v as u32);
     }
+    // Each node's states in increasing order (a counting sort): `members[first[u]..first[u + 1]]`.
+    let mut first = vec![0u32; nodes as usize + 1];
+    for &u in &node_of {
+        first[u as usize + 1] += 1;
+    }
+    for u in 0..nodes as usize {
+        first[u + 1] += first[u];
+    }
+    let mut fill = first.clone();
+    let mut members = vec![0u32; node_of.len()];
+    for (v, &u) in node_of.iter().enumerate() {
+        members[fill[u as usize] as usize] = v as u32;
+        fill[u as usize] += 1;
+    }
+    drop(fill);
     let mut mdp = Transient::empty(node_of[ProductMdp::INITIAL as usize]);
     let mut choice = Vec::new();
     let mut col: Vec<(u32, f64)> = Vec::new();
-    for mem in &members {
-        for &v in mem {
+    for u in 0..nodes as usize {
+        for &v in &members[first[u] as usize..first[u + 1] as usize] {
             for c in p.choices(v).filter(|&c| !mecs.internal[c]) {
                 col.clear();
                 col.extend(p.succs(c).map(|e| (node_of[p.succ_target[e] as usize], p.succ_prob.get(e))));
