@@ -22,11 +22,16 @@ pub struct Mecs {
 pub fn decompose(p: &ProductMdp) -> Mecs {
     let n = p.n_states();
     let mut allowed: Vec<bool> = p.choice_action.iter().map(|&a| a != STOP && a != START).collect();
+    // How many allowed choices each state has left: a state with none left is in no
+    // MEC, and neither is a choice that can reach it.
+    let mut live: Vec<u32> = (0..n as u32).map(|v| p.choices(v).filter(|&c| allowed[c]).count() as u32).collect();
+    let (owner, pred_start, pred) = choices_into(p, &allowed);
     // The part of the current partition each state is in: the SCC it was last found in.
     let mut part = vec![0u32; n];
     let mut parts = 1u32;
     let mut tarjan = Tarjan::new(n);
     let mut todo: Vec<Vec<u32>> = vec![(0..n as u32).collect()];
+    let mut dead: Vec<u32> = Vec::new();
     while let Some(set) = todo.pop() {
         tarjan.run(p, &allowed, &part, &set);
         for k in 0..tarjan.first.len() - 1 {
@@ -44,12 +49,35 @@ pub fn decompose(p: &ProductMdp) -> Mecs {
                     if allowed[c] && p.succs(c).any(|e| part[p.succ_target[e] as usize] != id) {
                         allowed[c] = false;
                         changed = true;
+                        live[v as usize] -= 1;
+                        if live[v as usize] == 0 {
+                            dead.push(v);
+                        }
+                    }
+                }
+            }
+            // A state with no choice left leaves the SCC, and so does every choice into
+            // it, at once (else each round would peel one more state off a chain).
+            while let Some(w) = dead.pop() {
+                part[w as usize] = parts;
+                parts += 1;
+                for &c in &pred[pred_start[w as usize] as usize..pred_start[w as usize + 1] as usize] {
+                    let u = owner[c as usize] as usize;
+                    if allowed[c as usize] && part[u] == id {
+                        allowed[c as usize] = false;
+                        live[u] -= 1;
+                        if live[u] == 0 {
+                            dead.push(u as u32);
+                        }
                     }
                 }
             }
             // A single state keeps its self-loops whatever it lost: it cannot split.
-            if changed && scc.len() > 1 {
-                todo.push(scc.to_vec());
+            if changed {
+                let rest: Vec<u32> = scc.iter().copied().filter(|&v| part[v as usize] == id).collect();
+                if rest.len() > 1 {
+                    todo.push(rest);
+                }
             }
         }
     }
@@ -68,6 +96,42 @@ pub fn decompose(p: &ProductMdp) -> Mecs {
         }
     }
     Mecs { mec_of, internal: allowed, count }
+}
+
+/// The state of each choice, and for each state the allowed choices that can reach it
+/// (each once), in CSR form: `pred[pred_start[w]..pred_start[w + 1]]`.
+fn choices_into(p: &ProductMdp, allowed: &[bool]) -> (Vec<u32>, Vec<u32>, Vec<u32>) {
+    let n = p.n_states();
+    let mut owner = vec![0u32; p.n_choices()];
+    for v in 0..n as u32 {
+        owner[p.choices(v)].fill(v);
+    }
+    // `last[w] == c`: `c` is already listed at `w` (a choice may reach a state twice).
+    let mut last = vec![u32::MAX; n];
+    let mut each = |f: &mut dyn FnMut(u32, usize)| {
+        last.fill(u32::MAX);
+        for c in (0..p.n_choices()).filter(|&c| allowed[c]) {
+            for e in p.succs(c) {
+                let w = p.succ_target[e] as usize;
+                if last[w] != c as u32 {
+                    last[w] = c as u32;
+                    f(c as u32, w);
+                }
+            }
+        }
+    };
+    let mut start = vec![0u32; n + 1];
+    each(&mut |_, w| start[w + 1] += 1);
+    for w in 0..n {
+        start[w + 1] += start[w];
+    }
+    let mut fill = start.clone();
+    let mut pred = vec![0u32; start[n] as usize];
+    each(&mut |c, w| {
+        pred[fill[w] as usize] = c;
+        fill[w] += 1;
+    });
+    (owner, start, pred)
 }
 
 const UNSEEN: u32 = u32::MAX;
