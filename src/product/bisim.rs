@@ -39,41 +39,62 @@ pub struct Quotient {
 }
 
 /// Appends `v`'s signature (without its own class) to `key`.
+///
+/// Written through slices sized once per state, not pushed entry by entry: a push
+/// through `&mut Vec` reloads and stores the length every time, which was a fifth of
+/// the signing.
 fn signature(p: &ProductMdp, class: &[u32], v: u32, key: &mut Vec<i64>, acc: &mut Vec<(u32, f64)>) {
-    for c in p.choices(v) {
-        key.push(-1 - p.choice_action[c] as i64);
-        key.push(p.task_reward[c] as i64 * 2 + p.opaque_reward[c] as i64);
-        acc.clear();
-        acc.extend(p.succs(c).map(|e| (class[p.succ_target[e] as usize], p.succ_prob.get(e))));
+    let cs = p.choices(v);
+    let edges = (p.succ_start[cs.end] - p.succ_start[cs.start]) as usize;
+    let base = key.len();
+    // At most two entries per choice and two per successor.
+    key.resize(base + 2 * cs.len() + 2 * edges, 0);
+    let out = &mut key[base..];
+    let mut k = 0;
+    for c in cs {
+        out[k] = -1 - p.choice_action[c] as i64;
+        out[k + 1] = p.task_reward[c] as i64 * 2 + p.opaque_reward[c] as i64;
+        k += 2;
+        let r = p.succs(c);
+        let len = r.len();
+        if acc.len() < len {
+            acc.resize(len, (0, 0.0));
+        }
+        let a = &mut acc[..len];
+        for (slot, e) in a.iter_mut().zip(r) {
+            *slot = (class[p.succ_target[e] as usize], p.succ_prob.get(e));
+        }
         // A choice has a handful of successors: insertion sort beats a general sort.
-        if acc.len() <= 16 {
-            for i in 1..acc.len() {
-                let x = acc[i];
+        if len <= 16 {
+            for i in 1..len {
+                let x = a[i];
                 let mut j = i;
-                while j > 0 && acc[j - 1].0 > x.0 {
-                    acc[j] = acc[j - 1];
+                while j > 0 && a[j - 1].0 > x.0 {
+                    a[j] = a[j - 1];
                     j -= 1;
                 }
-                acc[j] = x;
+                a[j] = x;
             }
         } else {
-            acc.sort_unstable_by_key(|e| e.0);
+            a.sort_unstable_by_key(|e| e.0);
         }
         let mut i = 0;
-        while i < acc.len() {
-            let (b, mut s) = acc[i];
+        while i < len {
+            let (b, mut s) = a[i];
             i += 1;
-            while i < acc.len() && acc[i].0 == b {
-                s += acc[i].1;
+            while i < len && a[i].0 == b {
+                s += a[i].1;
                 i += 1;
             }
-            key.push(b as i64);
+            out[k] = b as i64;
             // `round()` is a libm call here (x86-64's baseline has no rounding
             // instruction); for 0 ≤ x < 2^52, adding ½ is exact and truncation floors,
             // so this is the same nearest integer at a fraction of the cost.
-            key.push((s * (1u64 << 40) as f64 + 0.5) as i64);
+            out[k + 1] = (s * (1u64 << 40) as f64 + 0.5) as i64;
+            k += 2;
         }
     }
+    key.truncate(base + k);
 }
 
 fn hash(key: &[i64]) -> u64 {
