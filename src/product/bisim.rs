@@ -13,8 +13,11 @@
 //! Valmari's refinable partition); a state whose successor changes class is marked
 //! (moved to the end of its class's range) and its class queued. Only a class's marked
 //! states are signed again: its unmarked ones kept the signature they all shared when
-//! they last were. The largest part of a split keeps the class and the others move, so a
-//! state moves at most log2(n) times and its predecessors are signed again only then.
+//! they last were. And a marked state is signed by what changed since: its successors
+//! in classes created since its class was last signed ([`changed_signature`]), a few
+//! entries where the whole signature has one pair per successor class of every choice.
+//! The largest part of a split keeps the class and the others move, so a state moves
+//! at most log2(n) times and its predecessors are signed again only then.
 //! Signatures are written into flat buffers and grouped by a 64-bit hash, collisions
 //! resolved by comparing them, so nothing is allocated per state. Probabilities are
 //! compared after rounding to 2^-40, far below the 1e-6 at which results are checked.
@@ -23,8 +26,9 @@
 //! the queue in batches, signed on both cores against the partition as it stands, and
 //! then split one after the other. The result is the coarsest such partition, whatever
 //! the order of the splits (a split only separates states that differ), so it is
-//! deterministic, with or without threads; [`quotient_by_rounds`] computes it the plain way (split every class by
-//! signature until nothing changes), for cross-checking.
+//! deterministic, with or without threads; [`quotient_by_rounds`] computes it the plain
+//! way (split every class by its whole signatures until nothing changes), for
+//! cross-checking.
 
 use super::ProductMdp;
 use crate::control::Cancel;
@@ -97,6 +101,44 @@ fn signature(p: &ProductMdp, class: &[u32], v: u32, key: &mut Vec<i64>, acc: &mu
     key.truncate(base + k);
 }
 
+/// Appends what changed in `v`'s signature since its class was last signed, when its
+/// classes numbered `mark`: per choice (by position, which names the same action in
+/// every member), the sorted (class, probability) pairs of its successors in classes
+/// numbered `mark` or more. A class is only ever split, the largest part keeping its
+/// number, so those are exactly the successors that moved since; every member had the
+/// same signature then, so the members' signatures are equal now exactly where these
+/// are (the mass left in a class that lost members is the old mass less the moved).
+/// Most successors never move again: the key is a few entries, not the whole signature.
+fn changed_signature(p: &ProductMdp, class: &[u32], v: u32, mark: u32, key: &mut Vec<i64>, acc: &mut Vec<(u32, f64)>) {
+    for (i, c) in p.choices(v).enumerate() {
+        acc.clear();
+        for e in p.succs(c) {
+            let b = class[p.succ_target[e] as usize];
+            if b >= mark {
+                acc.push((b, p.succ_prob.get(e)));
+            }
+        }
+        if acc.is_empty() {
+            continue;
+        }
+        if acc.len() > 1 {
+            acc.sort_unstable_by_key(|e| e.0);
+        }
+        key.push(-1 - i as i64);
+        let mut j = 0;
+        while j < acc.len() {
+            let (b, mut s) = acc[j];
+            j += 1;
+            while j < acc.len() && acc[j].0 == b {
+                s += acc[j].1;
+                j += 1;
+            }
+            key.push(b as i64);
+            key.push((s * (1u64 << 40) as f64 + 0.5) as i64);
+        }
+    }
+}
+
 fn hash(key: &[i64]) -> u64 {
     let mut h = FxHasher::default();
     h.write_usize(key.len());
@@ -167,6 +209,9 @@ struct Partition {
     first: Vec<u32>,
     end: Vec<u32>,
     marked: Vec<u32>,
+    /// Per class: how many classes there were when its members were last signed (and
+    /// found to share a signature); 0 before the first signing.
+    mark: Vec<u32>,
     queued: Vec<bool>,
     queue: std::collections::VecDeque<u32>,
 }
@@ -284,25 +329,37 @@ struct Segment {
 
 impl Half {
     /// Signs and groups `states`, batch positions `offset..`; a class begins at each
-    /// position in `cuts` (sorted).
-    fn sign(&mut self, p: &ProductMdp, class: &[u32], states: &[u32], offset: usize, cuts: &[usize]) {
+    /// position in `cuts` (sorted), its [`Partition::mark`] beside it in `marks`.
+    fn sign(
+        &mut self,
+        p: &ProductMdp,
+        class: &[u32],
+        states: &[u32],
+        offset: usize,
+        (cuts, marks): (&[usize], &[u32]),
+    ) {
         self.offset = offset;
         self.groups.clear(states.len());
         self.local.clear();
         self.segments.clear();
         let mut next_cut = cuts.partition_point(|&c| c <= offset);
+        let mut mark = marks[next_cut.saturating_sub(1)];
         for (i, &v) in states.iter().enumerate() {
             let at = offset + i;
             let cut = cuts.get(next_cut) == Some(&at);
             if i == 0 || cut {
                 next_cut += cut as usize;
+                mark = marks[next_cut - 1];
                 self.close(at);
                 let g = self.groups.len() as u32;
                 self.segments.push(Segment { from: at, to: at, g0: g, g1: g });
                 self.groups.forget_hashes(0);
             }
             self.key.clear();
-            signature(p, class, v, &mut self.key, &mut self.acc);
+            match mark {
+                0 => signature(p, class, v, &mut self.key, &mut self.acc),
+                m => changed_signature(p, class, v, m, &mut self.key, &mut self.acc),
+            }
             let h = hash(&self.key);
             self.local.push(self.groups.add(&self.key, h, 1));
         }
@@ -322,7 +379,7 @@ impl Half {
 fn sign_on_all_cores(
     p: &ProductMdp,
     class: &[u32],
-    (states, offset, cuts): (&[u32], usize, &[usize]),
+    (states, offset, cuts): (&[u32], usize, (&[usize], &[u32])),
     parallel_from: usize,
     halves: &mut [Half; 2],
 ) {
@@ -384,12 +441,13 @@ fn refine(p: &ProductMdp, batch: usize, parallel_from: usize, cancel: &Cancel) -
         first: vec![0],
         end: vec![n as u32],
         marked: vec![n as u32],
+        mark: vec![0],
         queued: vec![true],
         queue: [0].into(),
     };
     let mut halves: [Half; 2] = Default::default();
     let mut groups = Groups::default();
-    let (mut jobs, mut signed, mut cuts): (Vec<Job>, Vec<u32>, Vec<usize>) = Default::default();
+    let (mut jobs, mut signed, mut cuts, mut marks): (Vec<Job>, Vec<u32>, Vec<usize>, Vec<u32>) = Default::default();
     let (mut group_of, mut remap, mut moved): (Vec<u32>, Vec<u32>, Vec<u32>) = Default::default();
     while !part.queue.is_empty() {
         if cancel.requested() {
@@ -403,6 +461,7 @@ fn refine(p: &ProductMdp, batch: usize, parallel_from: usize, cancel: &Cancel) -
         jobs.clear();
         signed.clear();
         cuts.clear();
+        marks.clear();
         while let Some(&b) = part.queue.front() {
             let b = b as usize;
             let (lo, hi, m) = (part.first[b] as usize, part.end[b] as usize, part.marked[b] as usize);
@@ -424,17 +483,20 @@ fn refine(p: &ProductMdp, batch: usize, parallel_from: usize, cancel: &Cancel) -
             let marked_from = from + (clean > 0) as usize;
             signed[marked_from..].sort_unstable();
             cuts.push(from);
+            marks.push(part.mark[b]);
             jobs.push(Job { class: b, from, to: signed.len(), clean });
         }
         // Signed in chunks of `batch` (one, unless the batch is one big class), each in
         // two halves grouped on their own; here the halves' groups of a class are merged
         // (a few per class, against one per state) and the class split once it is whole.
         moved.clear();
+        // The classes as they were signed: what moves from here on has a number this high or higher.
+        let mark = part.first.len() as u32;
         let mut job = 0;
         let mut pos = 0;
         while pos < signed.len() {
             let end = (pos + batch).min(signed.len());
-            sign_on_all_cores(p, &part.class, (&signed[pos..end], pos, &cuts), parallel_from, &mut halves);
+            sign_on_all_cores(p, &part.class, (&signed[pos..end], pos, (&cuts, &marks)), parallel_from, &mut halves);
             for half in &halves {
                 for seg in &half.segments {
                     let j = &jobs[job];
@@ -450,6 +512,7 @@ fn refine(p: &ProductMdp, batch: usize, parallel_from: usize, cancel: &Cancel) -
                     let local = &half.local[seg.from - half.offset..seg.to - half.offset];
                     group_of.extend(local.iter().map(|&l| remap[(l - seg.g0) as usize]));
                     if seg.to == j.to {
+                        part.mark[j.class] = mark;
                         if groups.len() > 1 {
                             split(&mut part, j, &signed[j.from..j.to], &group_of, &mut groups, &mut moved);
                         }
@@ -516,6 +579,7 @@ fn split(part: &mut Partition, job: &Job, signed: &[u32], group_of: &[u32], grou
         part.first.push(s);
         part.end.push(e);
         part.marked.push(0);
+        part.mark.push(part.mark[b]);
         part.queued.push(false);
         for i in s..e {
             let v = part.elems[i as usize];
