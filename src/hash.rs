@@ -94,6 +94,22 @@ impl FirstEqual {
     }
 }
 
+/// Asks the processor to bring the cache line holding `x` into the cache, so that a
+/// read of it soon after does not wait for memory: a hint, with no effect on what any
+/// code computes.
+#[inline]
+pub fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing and writes nothing (it cannot fault, whatever the
+    // address); `x` is a valid reference besides. SSE is part of x86-64's baseline.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>((x as *const T).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -124,6 +124,22 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
             close_choice(&mut p, START, false, false);
         } else {
             found[..slots[v.mdp as usize] as usize].fill(u32::MAX);
+            // The successors' index slots are far apart in a big table: asking for all of
+            // them first lets their cache misses overlap, where the lookups below would
+            // wait for one after the other. `found` marks the successors asked for.
+            for e in mdp.rows(v.mdp).flat_map(|r| mdp.succs(r)) {
+                let slot = slot_of[e] as usize;
+                if found[slot] == u32::MAX {
+                    found[slot] = u32::MAX - 1;
+                    let s2 = mdp.succ_target[e];
+                    index.prefetch(ProductState {
+                        mdp: s2,
+                        task: tdfa.next(v.task, letters[s2 as usize]),
+                        opaque: odfa.next(v.opaque, mdp.succ_obs[e]),
+                    });
+                }
+            }
+            found[..slots[v.mdp as usize] as usize].fill(u32::MAX);
             for r in mdp.rows(v.mdp) {
                 let first = p.succ_target.len();
                 for e in mdp.succs(r) {
@@ -255,6 +271,13 @@ impl Index {
         h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
         h ^= h >> 32;
         h as usize & mask
+    }
+
+    /// Asks the processor to bring `v`'s first slot into the cache (a hint; nothing
+    /// else happens).
+    fn prefetch(&self, v: ProductState) {
+        let i = Self::slot(v, self.slots.len() - 1);
+        crate::hash::prefetch(&self.slots[i]);
     }
 
     /// The id of `v`, listed in `states` (as the next id) if it is new.
