@@ -76,21 +76,8 @@ pub fn build(p: &ProductMdp) -> MecQuotient {
             mec_node[m as usize]
         };
     }
-    // Each node's states in increasing order (a counting sort): `members[first[u]..first[u + 1]]`.
-    let mut first = vec![0u32; nodes as usize + 1];
-    for &u in &node_of {
-        first[u as usize + 1] += 1;
-    }
-    for u in 0..nodes as usize {
-        first[u + 1] += first[u];
-    }
-    let mut fill = first.clone();
-    let mut members = vec![0u32; node_of.len()];
-    for (v, &u) in node_of.iter().enumerate() {
-        members[fill[u as usize] as usize] = v as u32;
-        fill[u as usize] += 1;
-    }
-    drop(fill);
+    // Each node's states in increasing order: `members[first[u]..first[u + 1]]`.
+    let (first, members) = crate::sparse::group(nodes as usize, &node_of);
     let mut mdp = Transient::empty(node_of[ProductMdp::INITIAL as usize]);
     let mut choice = Vec::new();
     let mut col: Vec<(u32, f64)> = Vec::new();

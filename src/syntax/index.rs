@@ -124,25 +124,6 @@ struct Names {
     resolved: Vec<Option<u32>>,
 }
 
-/// The indices `0..keys.len()` grouped by their key (keys are below `n`), in order within
-/// each group: where each group starts (`n + 1` entries) and the grouped indices.
-fn group(n: usize, keys: &[u32]) -> (Vec<u32>, Vec<u32>) {
-    let mut start = vec![0u32; n + 1];
-    for &k in keys {
-        start[k as usize + 1] += 1;
-    }
-    for i in 0..n {
-        start[i + 1] += start[i];
-    }
-    let mut next = start.clone();
-    let mut out = vec![0u32; keys.len()];
-    for (i, &k) in keys.iter().enumerate() {
-        out[next[k as usize] as usize] = i as u32;
-        next[k as usize] += 1;
-    }
-    (start, out)
-}
-
 impl Index {
     /// Walks the scenario.
     pub fn build(s: &Scenario) -> Index {
@@ -170,8 +151,8 @@ impl Index {
         let def_keys: Vec<u32> = self.defs.iter().map(|d| number(&d.name)).collect();
         let ref_keys: Vec<u32> = self.refs.iter().map(|r| number(&r.name)).collect();
         let n = id.len();
-        let (def_start, defs) = group(n, &def_keys);
-        let (ref_start, refs) = group(n, &ref_keys);
+        let (def_start, defs) = crate::sparse::group(n, &def_keys);
+        let (ref_start, refs) = crate::sparse::group(n, &ref_keys);
         self.names = Names { id, def_start, defs, ref_start, refs, resolved: Vec::new() };
         let resolved =
             self.refs.iter().zip(&ref_keys).map(|(r, &k)| self.pick(k, r.kind.targets()).map(|d| d as u32)).collect();
