@@ -107,7 +107,8 @@ fn signature(p: &ProductMdp, class: &[u32], v: u32, key: &mut Vec<i64>, acc: &mu
 /// numbered `mark` or more. A class is only ever split, the largest part keeping its
 /// number, so those are exactly the successors that moved since; every member had the
 /// same signature then, so the members' signatures are equal now exactly where these
-/// are (the mass left in a class that lost members is the old mass less the moved).
+/// are (the mass left in a class that lost members is the old mass less the moved; it
+/// is not rounded and compared again, so two masses that rounded alike stay alike).
 /// Most successors never move again: the key is a few entries, not the whole signature.
 fn changed_signature(p: &ProductMdp, class: &[u32], v: u32, mark: u32, key: &mut Vec<i64>, acc: &mut Vec<(u32, f64)>) {
     for (i, c) in p.choices(v).enumerate() {
