@@ -97,8 +97,10 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
     // actions share outcomes): each MDP transition is numbered by its distinct (target,
     // observation) among its state's transitions, and the ids found for the state being
     // built are remembered by that number, so the index is asked once per successor.
-    let (slot_of, slots) = successor_slots(mdp);
-    let mut found = vec![u32::MAX; slots.iter().copied().max().unwrap_or(0) as usize];
+    let Slots { slot_of, start: slot_start, first: slot_first } = successor_slots(mdp);
+    let most = (0..mdp.n_states()).map(|s| slot_start[s + 1] - slot_start[s]).max().unwrap_or(0) as usize;
+    let mut found = vec![u32::MAX; most];
+    let mut pending = vec![ProductState { mdp: 0, task: 0, opaque: 0 }; most];
     let mut index = Index::new();
     index.id(v0, &mut p.states)?;
     let mut i = 0;
@@ -123,36 +125,29 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
             }
             close_choice(&mut p, START, false, false);
         } else {
-            found[..slots[v.mdp as usize] as usize].fill(u32::MAX);
-            // The successors' index slots are far apart in a big table: asking for all of
-            // them first lets their cache misses overlap, where the lookups below would
-            // wait for one after the other. `found` marks the successors asked for.
-            for e in mdp.rows(v.mdp).flat_map(|r| mdp.succs(r)) {
-                let slot = slot_of[e] as usize;
-                if found[slot] == u32::MAX {
-                    found[slot] = u32::MAX - 1;
-                    let s2 = mdp.succ_target[e];
-                    index.prefetch(ProductState {
-                        mdp: s2,
-                        task: tdfa.next(v.task, letters[s2 as usize]),
-                        opaque: odfa.next(v.opaque, mdp.succ_obs[e]),
-                    });
-                }
+            // The state's distinct successors, each from its first transition. Their
+            // index slots are far apart in a big table: asking for all of them first
+            // lets the cache misses overlap, where the lookups below would wait for one
+            // after the other.
+            let firsts = &slot_first[slot_start[v.mdp as usize] as usize..slot_start[v.mdp as usize + 1] as usize];
+            for (k, &e) in firsts.iter().enumerate() {
+                let s2 = mdp.succ_target[e as usize];
+                let w = ProductState {
+                    mdp: s2,
+                    task: tdfa.next(v.task, letters[s2 as usize]),
+                    opaque: odfa.next(v.opaque, mdp.succ_obs[e as usize]),
+                };
+                index.prefetch(w);
+                pending[k] = w;
+                found[k] = u32::MAX;
             }
-            found[..slots[v.mdp as usize] as usize].fill(u32::MAX);
             for r in mdp.rows(v.mdp) {
                 let first = p.succ_target.len();
                 for e in mdp.succs(r) {
                     let slot = slot_of[e] as usize;
                     let t = match found[slot] {
                         u32::MAX => {
-                            let s2 = mdp.succ_target[e];
-                            let w = ProductState {
-                                mdp: s2,
-                                task: tdfa.next(v.task, letters[s2 as usize]),
-                                opaque: odfa.next(v.opaque, mdp.succ_obs[e]),
-                            };
-                            let t = index.id(w, &mut p.states)?;
+                            let t = index.id(pending[slot], &mut p.states)?;
                             found[slot] = t;
                             t
                         }
@@ -203,10 +198,19 @@ pub fn build_within(mdp: &Mdp, task: &LtlfDfa, opaque: &OpaqueDfa, limits: Limit
 }
 
 /// Each MDP transition's number among the distinct `(target, observation)` pairs of its
-/// state's transitions (numbered in sorted order), and how many pairs each state has.
-fn successor_slots(mdp: &Mdp) -> (Vec<u32>, Vec<u32>) {
+/// state's transitions (numbered in sorted order) and, per state, the first transition
+/// of each pair: state `s`'s are `first[start[s]..start[s + 1]]`, by number.
+struct Slots {
+    slot_of: Vec<u32>,
+    start: Vec<u32>,
+    first: Vec<u32>,
+}
+
+fn successor_slots(mdp: &Mdp) -> Slots {
     let mut slot_of = vec![0u32; mdp.succ_target.len()];
-    let mut count = Vec::with_capacity(mdp.n_states());
+    let mut start = Vec::with_capacity(mdp.n_states() + 1);
+    let mut first = Vec::new();
+    start.push(0);
     let mut keys: Vec<(u32, u32, usize)> = Vec::new();
     for s in 0..mdp.n_states() as u32 {
         keys.clear();
@@ -214,16 +218,15 @@ fn successor_slots(mdp: &Mdp) -> (Vec<u32>, Vec<u32>) {
             keys.extend(mdp.succs(r).map(|e| (mdp.succ_target[e], mdp.succ_obs[e], e)));
         }
         keys.sort_unstable();
-        let mut n = 0u32;
         for i in 0..keys.len() {
-            if i > 0 && (keys[i].0, keys[i].1) != (keys[i - 1].0, keys[i - 1].1) {
-                n += 1;
+            if i == 0 || (keys[i].0, keys[i].1) != (keys[i - 1].0, keys[i - 1].1) {
+                first.push(keys[i].2 as u32);
             }
-            slot_of[keys[i].2] = n;
+            slot_of[keys[i].2] = first.len() as u32 - 1 - start[s as usize];
         }
-        count.push(if keys.is_empty() { 0 } else { n + 1 });
+        start.push(first.len() as u32);
     }
-    (slot_of, count)
+    Slots { slot_of, start, first }
 }
 
 /// Under noise, several symbols of one MDP move may lead to the same product state: the
