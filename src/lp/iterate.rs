@@ -40,6 +40,24 @@ const CLOSED: f64 = 1e-12;
 pub struct Cache {
     comps: Option<Components>,
     factors: FxMap<u32, Factors>,
+    first: FxMap<u32, FirstRound>,
+    /// How many first rounds were taken from `first`.
+    reused: usize,
+    parts: Component,
+}
+
+/// The first round's evaluation of a large component in the last call, for the next.
+/// Calls at other multipliers often start a component on the same policy with the same
+/// values outside it (values do not depend on the weights), so the same evaluation
+/// would be solved again. A warm evaluation from nothing is a function of the policy
+/// and of its rewards with the values outside folded in (the component's moves inside
+/// are fixed), so when both are the same, bit for bit, its answer is reused as it is:
+/// a call's answer still does not depend on the calls before it.
+struct FirstRound {
+    policy: Vec<u32>,
+    reward: Vec<[u64; 2]>,
+    values: Vec<[f64; 2]>,
+    warm: Warm<2>,
 }
 
 /// The chain of the deterministic policy `policy[u]` (a choice of node `u`).
@@ -174,18 +192,20 @@ pub fn optimize_among(
     let n = t.n_nodes();
     let ok = |c: usize| allowed.is_none_or(|a| a[c]);
     let owned;
-    let (comps, mut factors) = match cache {
-        Some(Cache { comps, factors }) if allowed.is_none() => {
-            (&*comps.get_or_insert_with(|| self::components(t, None)), Some(factors))
+    let (comps, mut factors, mut first, mut parts) = match cache {
+        Some(Cache { comps, factors, first, reused, parts }) if allowed.is_none() => {
+            let comps = &*comps.get_or_insert_with(|| self::components(t, None));
+            (comps, Some(factors), Some((first, reused)), Some(parts))
         }
         _ => {
             owned = self::components(t, allowed);
-            (&owned, None)
+            (&owned, None, None, None)
         }
     };
     let mut h = vec![[0.0f64; 2]; n];
     let mut local = vec![u32::MAX; n];
     let mut rounds = 1;
+    let mut own_part = Component::default();
     for k in 0..comps.count() {
         if k % control::STRIDE == 0 && cancel.requested() {
             return Err(LpError::Cancelled);
@@ -223,47 +243,27 @@ pub fn optimize_among(
             continue;
         }
         // A larger component: policy iteration on it alone, the values outside folded
-        // into its rewards. Members in increasing order, so its choices keep their
-        // local numbers from one call to the next (they name cached factorizations).
-        let mut mem = mem.to_vec();
-        mem.sort_unstable();
-        for (a, &u) in mem.iter().enumerate() {
-            local[u as usize] = a as u32;
-        }
-        let mut sub = Transient::empty(0);
-        let mut sub_allowed = Vec::new();
-        let mut sub_policy = Vec::with_capacity(mem.len());
-        let mut succ: Vec<(u32, f64)> = Vec::new();
-        for &u in &mem {
-            for c in t.choices(u as usize) {
-                if c == policy[u as usize] as usize {
-                    sub_policy.push(sub.n_choices() as u32);
-                }
-                let mut r = t.reward[c];
-                succ.clear();
-                for e in t.succs(c) {
-                    let s = t.succ_node[e] as usize;
-                    match local[s] {
-                        u32::MAX => (0..2).for_each(|j| r[j] += t.succ_prob[e] * h[s][j]),
-                        a => succ.push((a, t.succ_prob[e])),
-                    }
-                }
-                sub.push_choice(&succ, r);
-                sub_allowed.push(ok(c));
-            }
-            sub.end_node();
-        }
-        for &u in &mem {
-            local[u as usize] = u32::MAX;
-        }
-        // Without a cache (the restricted optimization), the factorizations of this call.
+        // into its rewards.
+        let part = match parts.as_deref_mut() {
+            Some(p) => p,
+            None => &mut own_part,
+        };
+        part.fill(t, mem, &mut local, &h);
+        let (mem, sub) = (&part.members, &part.sub);
+        let mut sub_policy: Vec<u32> = mem
+            .iter()
+            .enumerate()
+            .map(|(a, &u)| policy[u as usize] - t.choice_start[u as usize] + sub.choice_start[a])
+            .collect();
+        let sub_allowed: Option<Vec<bool>> =
+            allowed.map(|_| mem.iter().flat_map(|&u| t.choices(u as usize)).map(ok).collect());
         let mut own = Factors::default();
         let f = match factors.as_deref_mut() {
             Some(f) => f.entry(k as u32).or_default(),
             None => &mut own,
         };
-        let sub_ok = allowed.map(|_| &sub_allowed[..]);
-        let (sh, r) = settle(&sub, w, &mut sub_policy, sub_ok, f, cancel)?;
+        let memo = first.as_mut().map(|(m, reused)| (m.entry(k as u32), &mut **reused));
+        let (sh, r) = settle(sub, w, &mut sub_policy, sub_allowed.as_deref(), f, memo, cancel)?;
         rounds = rounds.max(r);
         for (a, &u) in mem.iter().enumerate() {
             let u = u as usize;
@@ -272,6 +272,53 @@ pub fn optimize_among(
         }
     }
     Ok((h, rounds))
+}
+
+/// One large component of the MDP's graph as an MDP of its own: its members in
+/// increasing order (so its choices keep their local numbers from one call to the next:
+/// they name cached factorizations), its moves inside in those numbers, and each
+/// choice's reward with the values of the nodes it moves out to folded in. Every
+/// component is built into the same buffers, kept across calls in a [`Cache`]: the
+/// large components hold most of a product's MDP, and fresh pages for each of them in
+/// every call cost more than filling them.
+#[derive(Default)]
+struct Component {
+    members: Vec<u32>,
+    sub: Transient,
+    succ: Vec<(u32, f64)>,
+}
+
+impl Component {
+    /// The component of members `mem`, given the values `h` outside it; `local` is all
+    /// `u32::MAX` before and after.
+    fn fill(&mut self, t: &Transient, mem: &[u32], local: &mut [u32], h: &[[f64; 2]]) {
+        self.members.clear();
+        self.members.extend_from_slice(mem);
+        self.members.sort_unstable();
+        for (a, &u) in self.members.iter().enumerate() {
+            local[u as usize] = a as u32;
+        }
+        let sub = &mut self.sub;
+        sub.clear();
+        for &u in &self.members {
+            for c in t.choices(u as usize) {
+                let mut r = t.reward[c];
+                self.succ.clear();
+                for e in t.succs(c) {
+                    let s = t.succ_node[e] as usize;
+                    match local[s] {
+                        u32::MAX => (0..2).for_each(|j| r[j] += t.succ_prob[e] * h[s][j]),
+                        a => self.succ.push((a, t.succ_prob[e])),
+                    }
+                }
+                sub.push_choice(&self.succ, r);
+            }
+            sub.end_node();
+        }
+        for &u in &self.members {
+            local[u as usize] = u32::MAX;
+        }
+    }
 }
 
 fn never_stops() -> String {
@@ -299,6 +346,7 @@ fn settle(
     policy: &mut [u32],
     allowed: Option<&[bool]>,
     factors: &mut Factors,
+    first: Option<(std::collections::hash_map::Entry<'_, u32, FirstRound>, &mut usize)>,
     cancel: &Cancel,
 ) -> Result<(Vec<[f64; 2]>, usize), LpError> {
     let n = t.n_nodes();
@@ -311,7 +359,29 @@ fn settle(
     if cancel.requested() {
         return Err(LpError::Cancelled);
     }
-    let mut h = evaluate_after(t, policy, None, Some(factors), warm.as_mut())?;
+    let mut h = match (first, &mut warm) {
+        (Some((entry, reused)), Some(wm)) => {
+            let reward: Vec<[u64; 2]> = policy.iter().map(|&c| t.reward[c as usize].map(f64::to_bits)).collect();
+            let memo = match entry {
+                std::collections::hash_map::Entry::Occupied(o) => o.into_mut(),
+                std::collections::hash_map::Entry::Vacant(v) => v.insert(FirstRound {
+                    policy: Vec::new(),
+                    reward: Vec::new(),
+                    values: Vec::new(),
+                    warm: wm.clone(),
+                }),
+            };
+            if memo.policy != policy || memo.reward != reward {
+                let values = evaluate_after(t, policy, None, Some(factors), Some(wm))?;
+                *memo = FirstRound { policy: policy.to_vec(), reward, values, warm: wm.clone() };
+            } else {
+                *reused += 1;
+            }
+            *wm = memo.warm.clone();
+            memo.values.clone()
+        }
+        _ => evaluate_after(t, policy, None, Some(factors), warm.as_mut())?,
+    };
     let mut switched = vec![false; n];
     let mut err = vec![0.0f64; n];
     let max_rounds = MAX_ROUNDS.max(n);
@@ -421,6 +491,59 @@ mod tests {
                 return h;
             }
         }
+    }
+
+    /// Two lattices, the first's every node with one more choice, a jump into the
+    /// second: two large components, the first's rewards depending on the second's
+    /// values.
+    fn two_lattices(w: u32) -> Transient {
+        let (a, b) = (lattice(w), lattice(w));
+        let n = a.n_nodes() as u32;
+        let mut t = Transient::empty(0);
+        for u in 0..n as usize {
+            for c in a.choices(u) {
+                let succ: Vec<(u32, f64)> = a.succs(c).map(|e| (a.succ_node[e], a.succ_prob[e])).collect();
+                t.push_choice(&succ, a.reward[c]);
+            }
+            t.push_choice(&[(n + u as u32, 0.9)], [0.0, 0.0]);
+            t.end_node();
+        }
+        for u in 0..n as usize {
+            for c in b.choices(u) {
+                let succ: Vec<(u32, f64)> = b.succs(c).map(|e| (n + b.succ_node[e], b.succ_prob[e])).collect();
+                t.push_choice(&succ, b.reward[c]);
+            }
+            t.end_node();
+        }
+        t
+    }
+
+    /// A call that takes a component's first round from the cache (the same start
+    /// policy and the same values below it, at other weights) answers exactly what it
+    /// answers with a fresh cache, policy and values bit for bit; where the values below
+    /// moved, the first round is solved again.
+    #[test]
+    fn a_reused_first_round_answers_as_a_fresh_call() {
+        let t = two_lattices(14);
+        let half = t.n_nodes() / 2;
+        assert!(half > chain::ITERATIVE);
+        // The first lattice jumps to the second at once; the second moves.
+        let start: Vec<u32> = (0..t.n_nodes())
+            .map(|u| if u < half { t.choices(u).end - 1 } else { t.choices(u).start + 1 } as u32)
+            .collect();
+        let mut shared = Cache::default();
+        let never = Cancel::never();
+        let bits = |h: &[[f64; 2]]| h.iter().map(|v| v.map(f64::to_bits)).collect::<Vec<_>>();
+        for w in [[1.0, 0.0], [1.0, 3.0], [1.0, 3.0], [0.0, 1.0]] {
+            let (mut a, mut b) = (start.clone(), start.clone());
+            let (ha, _) = optimize_among(&t, w, &mut a, None, Some(&mut shared), &never).unwrap();
+            let (hb, _) = optimize_among(&t, w, &mut b, None, Some(&mut Cache::default()), &never).unwrap();
+            assert_eq!(a, b, "w {w:?}");
+            assert_eq!(bits(&ha), bits(&hb), "w {w:?}");
+        }
+        // The second lattice's first round is reused by every call after the first, the
+        // first lattice's only by the third (the second's values of the call before).
+        assert_eq!(shared.reused, 3 + 1);
     }
 
     /// On lattice components (where the rounds are solved iteratively) policy iteration

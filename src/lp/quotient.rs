@@ -44,6 +44,16 @@ impl Transient {
     pub fn end_node(&mut self) {
         self.choice_start.push(self.n_choices() as u32);
     }
+    /// Empty again, keeping the buffers (and `initial`).
+    pub fn clear(&mut self) {
+        for v in [&mut self.choice_start, &mut self.succ_start] {
+            v.clear();
+            v.push(0);
+        }
+        self.succ_node.clear();
+        self.succ_prob.clear();
+        self.reward.clear();
+    }
     pub fn empty(initial: u32) -> Self {
         Transient { choice_start: vec![0], succ_start: vec![0], initial, ..Default::default() }
     }

@@ -279,6 +279,7 @@ pub fn values<const K: usize>(c: &Chain, r: &[[f64; K]]) -> Result<Vec<[f64; K]>
 /// component sums to at most 1 per row: errors coming in do not grow). Components solved
 /// directly (one state, the dense elimination, the sparse LU where the iterative answer
 /// is refused) add nothing, as in [`values`].
+#[derive(Clone)]
 pub struct Warm<const K: usize> {
     /// The last `τ̃` (expected time to leave) of each state's component, the start of
     /// the next `‖A⁻¹‖∞` bound.
@@ -330,7 +331,8 @@ pub struct Earlier<'a, const K: usize> {
 /// successors' values did not move keeps its values (they solve the same equations),
 /// so a policy-iteration round only pays for the part of the chain its switches reach.
 /// With `factors`, the factorizations of large components are looked up first
-/// (`row_of[u]` names state `u`'s row).
+/// (`row_of[u]` names state `u`'s row); with `warm`, only where the iterative answer is
+/// refused.
 pub fn values_after<const K: usize>(
     c: &Chain,
     r: &[[f64; K]],
@@ -451,7 +453,10 @@ fn values_in<const K: usize>(
             _ => None,
         };
         let order: &[u32] = cached.as_ref().map_or(mem, |c| &c.0);
-        let hit = cached.as_ref().is_some_and(|c| c.2);
+        // A warm evaluation solves iteratively even where a factorization is cached, so
+        // its answer depends on the chain and the rewards only, never on which solves
+        // came before (the LU's answer would differ in the last bits).
+        let hit = warm.is_none() && cached.as_ref().is_some_and(|c| c.2);
         local.enter(order);
         let mut q: Vec<Vec<(usize, f64)>> = vec![Vec::new(); if hit { 0 } else { order.len() }];
         let mut rhs: Vec<Vec<f64>> = vec![vec![0.0; order.len()]; K];
