@@ -3,10 +3,15 @@
 //! is numbered canonically, in breadth-first order from the initial state with letters
 //! in increasing order, so equal languages give identical [`Dfa`] values.
 
-use super::Dfa;
+use super::{Dfa, SparseDfa};
 use crate::hash::FxMap;
 
 pub fn minimize(dfa: &Dfa) -> Dfa {
+    minimize_sparse(dfa).to_dense()
+}
+
+/// [`minimize`], its rows listing only the letters that do not lead to the sink.
+pub fn minimize_sparse(dfa: &Dfa) -> SparseDfa {
     let k = dfa.n_letters as usize;
     let states = canonical_order(dfa);
     // Dense renumbering of reachable states.
@@ -81,37 +86,71 @@ pub fn minimize(dfa: &Dfa) -> Dfa {
         n_blocks = count;
     }
     // The quotient, numbered canonically as it is built: blocks in breadth-first order
-    // from the initial state's, each read off its first member's row.
+    // from the initial state's, letters increasing, each read off its first member's
+    // row. The letters a row leaves out lead to the sink's block, met at the first one.
     let mut rep = vec![u32::MAX; n_blocks];
     for i in 0..n {
         if rep[block[i] as usize] == u32::MAX {
             rep[block[i] as usize] = i as u32;
         }
     }
+    // Without a sink state, states that reject everything may still make up a block
+    // that loops on every letter: the quotient's sink (every row lists every letter).
+    let loops = |b: u32| {
+        let r = rep[b as usize] as usize;
+        let row = &row[row_start[r]..row_start[r + 1]];
+        row.len() == k && row.iter().all(|&(_, t)| block[t as usize] == b)
+    };
+    let sink_block = match sink {
+        Some(z) => block[z],
+        None => (0..n_blocks as u32)
+            .find(|&b| !dfa.accepting[states[rep[b as usize] as usize] as usize] && loops(b))
+            .unwrap_or(u32::MAX),
+    };
     let mut new_id = vec![u32::MAX; n_blocks];
     let first = block[local[dfa.initial as usize] as usize];
     new_id[first as usize] = 0;
     let mut order = vec![first];
-    let mut delta = Vec::with_capacity(n_blocks * k);
+    let mut meet = |b: u32, order: &mut Vec<u32>| {
+        if new_id[b as usize] == u32::MAX {
+            new_id[b as usize] = order.len() as u32;
+            order.push(b);
+        }
+    };
     let mut i = 0;
     while i < order.len() {
-        let q = states[rep[order[i] as usize] as usize] as usize;
-        for &t in &dfa.delta[q * k..q * k + k] {
-            let b = block[local[t as usize] as usize] as usize;
-            if new_id[b] == u32::MAX {
-                new_id[b] = order.len() as u32;
-                order.push(b as u32);
+        let r = rep[order[i] as usize] as usize;
+        let mut expected = 0;
+        for &(a, t) in &row[row_start[r]..row_start[r + 1]] {
+            if a > expected {
+                meet(sink_block, &mut order);
             }
-            delta.push(new_id[b]);
+            meet(block[t as usize], &mut order);
+            expected = a + 1;
+        }
+        if (expected as usize) < k {
+            meet(sink_block, &mut order);
         }
         i += 1;
     }
-    Dfa {
-        n_letters: dfa.n_letters,
-        initial: 0,
-        accepting: order.iter().map(|&b| dfa.accepting[states[rep[b as usize] as usize] as usize]).collect(),
-        delta,
+    let mut out = SparseDfa::from_rows(
+        dfa.n_letters,
+        0,
+        order.iter().map(|&b| dfa.accepting[states[rep[b as usize] as usize] as usize]).collect(),
+        if sink_block == u32::MAX { u32::MAX } else { new_id[sink_block as usize] },
+        &[],
+    );
+    for &b in &order {
+        let r = rep[b as usize] as usize;
+        out.push_row(
+            row[row_start[r]..row_start[r + 1]]
+                .iter()
+                .map(|&(a, t)| (a, block[t as usize]))
+                .filter(|&(_, b)| b != sink_block)
+                .map(|(a, b)| (a, new_id[b as usize])),
+        );
     }
+    out
 }
 
 /// Reachable states of `dfa` in breadth-first order (letters ascending).
@@ -221,6 +260,32 @@ mod tests {
             let m = minimize(&dfa);
             assert_eq!(m, dense_reference(&dfa), "case {case}");
             assert!(m.n_states() <= dfa.n_states());
+            // The sparse form: rows in increasing letters, none of them to the sink, which
+            // loops and rejects (and exists exactly when a rejecting state loops).
+            let s = minimize_sparse(&dfa);
+            let loops = |q: u32| !m.accepting[q as usize] && (0..m.n_letters).all(|a| m.next(q, a) == q);
+            match (0..m.n_states() as u32).find(|&q| loops(q)) {
+                Some(z) => assert_eq!(s.sink, z, "case {case}"),
+                None => assert_eq!(s.sink, u32::MAX, "case {case}"),
+            }
+            for q in 0..s.n_states() as u32 {
+                let r = s.row(q);
+                assert!(r.windows(2).all(|w| w[0].0 < w[1].0) && r.iter().all(|e| e.1 != s.sink), "case {case}");
+                // Its moves: each target at the first letter that reaches it, as a walk
+                // over every letter (but the skipped one) meets them.
+                for skip in [None, Some(0), Some(m.n_letters - 1)] {
+                    let mut want: Vec<(u32, u32)> = Vec::new();
+                    for a in (0..m.n_letters).filter(|&a| Some(a) != skip) {
+                        let t = m.next(q, a);
+                        if t != s.sink || !want.iter().any(|e| e.1 == t) {
+                            want.push((a, t));
+                        }
+                    }
+                    let mut got = Vec::new();
+                    s.each_move(q, skip, |a, t| got.push((a, t)));
+                    assert_eq!(got, want, "case {case}, state {q}, skip {skip:?}");
+                }
+            }
         }
     }
 }

@@ -23,7 +23,8 @@
 //! with `S_w` ε-closed, since either side of a pair moves alone on ε.
 
 use crate::automata::epsilon::{determinize_closed_nfa, determinize_closed_within};
-use crate::automata::{Dfa, Nfa, minimize::minimize, powerset::determinize_within};
+use crate::automata::minimize::{minimize, minimize_sparse};
+use crate::automata::{Dfa, Nfa, SparseDfa, powerset::determinize_within};
 use crate::hash::FxMap;
 use crate::limit::{Exceeded, Limits};
 use crate::ltlf::LtlfDfa;
@@ -152,7 +153,7 @@ pub fn secret_nfas(h: &ProductTransducer, secret: &LtlfDfa) -> (Nfa, Nfa) {
 /// The opaque-observation DFA `A^opaque`: accepts exactly the opaque observations.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct OpaqueDfa {
-    pub dfa: Dfa,
+    pub dfa: SparseDfa,
     /// Observation symbols of the MDP; letters `n_obs` and `n_obs + 1` are `⋊` and `⋉`.
     pub n_obs: u32,
     /// Size of the product transducer and of the DFA before minimization (for stats).
@@ -170,7 +171,7 @@ impl OpaqueDfa {
     /// A one-state DFA that accepts nothing: the product with it is `M × A_task` alone,
     /// for questions about the task only (such as its largest achievable probability).
     pub fn blind(n_obs: u32) -> OpaqueDfa {
-        let dfa = Dfa { n_letters: n_obs + 2, initial: 0, accepting: vec![false], delta: vec![0; n_obs as usize + 2] };
+        let dfa = SparseDfa::from_rows(n_obs + 2, 0, vec![false], 0, &[Vec::new()]);
         OpaqueDfa {
             dfa,
             n_obs,
@@ -206,7 +207,7 @@ pub fn build_within(mdp: &Mdp, secret: &LtlfDfa, limits: Limits) -> Result<Opaqu
         Some(eps) => determinize_closed_within(&h.graph, eps, accept, limits)?,
     };
     Ok(OpaqueDfa {
-        dfa: minimize(&raw),
+        dfa: minimize_sparse(&raw),
         n_obs: mdp.n_obs(),
         transducer_states: h.states.len(),
         unminimized_states: raw.n_states(),

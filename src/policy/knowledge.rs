@@ -186,9 +186,7 @@ pub fn observer_knowledge(mdp: &Mdp, secret: &LtlfDfa, opaque: &OpaqueDfa) -> Ve
     let d = &opaque.dfa;
     let mut back: Vec<Vec<u32>> = vec![Vec::new(); d.n_states()];
     for q in 0..d.n_states() as u32 {
-        for l in 0..d.n_letters {
-            back[d.next(q, l) as usize].push(q);
-        }
+        d.each_move(q, None, |_, t| back[t as usize].push(q));
     }
     let mut live = d.accepting.clone();
     let mut stack: Vec<u32> = (0..d.n_states() as u32).filter(|&q| live[q as usize]).collect();
@@ -253,16 +251,12 @@ impl MemoryNames {
         seen[d.initial as usize] = true;
         let mut queue = std::collections::VecDeque::from([d.initial]);
         while let Some(q) = queue.pop_front() {
-            for l in 0..d.n_letters {
-                if Some(l) == opaque.silent {
-                    continue;
-                }
-                let t = d.next(q, l);
+            d.each_move(q, opaque.silent, |l, t| {
                 if !std::mem::replace(&mut seen[t as usize], true) {
                     parent[t as usize] = (q, l);
                     queue.push_back(t);
                 }
-            }
+            });
         }
         let mut count: FxMap<Key, u32> = FxMap::default();
         for k in &knowledge {
