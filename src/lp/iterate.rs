@@ -40,7 +40,7 @@ const CLOSED: f64 = 1e-12;
 pub struct Cache {
     comps: Option<Components>,
     factors: FxMap<u32, Factors>,
-    first: FxMap<u32, FirstRound>,
+    first: FxMap<u32, Option<FirstRound>>,
     /// How many first rounds were taken from `first`.
     reused: usize,
     parts: Component,
@@ -262,7 +262,7 @@ pub fn optimize_among(
             Some(f) => f.entry(k as u32).or_default(),
             None => &mut own,
         };
-        let memo = first.as_mut().map(|(m, reused)| (m.entry(k as u32), &mut **reused));
+        let memo = first.as_mut().map(|(m, reused)| (m.entry(k as u32).or_default(), &mut **reused));
         let (sh, r) = settle(sub, w, &mut sub_policy, sub_allowed.as_deref(), f, memo, cancel)?;
         rounds = rounds.max(r);
         for (a, &u) in mem.iter().enumerate() {
@@ -346,7 +346,7 @@ fn settle(
     policy: &mut [u32],
     allowed: Option<&[bool]>,
     factors: &mut Factors,
-    first: Option<(std::collections::hash_map::Entry<'_, u32, FirstRound>, &mut usize)>,
+    first: Option<(&mut Option<FirstRound>, &mut usize)>,
     cancel: &Cancel,
 ) -> Result<(Vec<[f64; 2]>, usize), LpError> {
     let n = t.n_nodes();
@@ -360,25 +360,21 @@ fn settle(
         return Err(LpError::Cancelled);
     }
     let mut h = match (first, &mut warm) {
-        (Some((entry, reused)), Some(wm)) => {
+        (Some((slot, reused)), Some(wm)) => {
             let reward: Vec<[u64; 2]> = policy.iter().map(|&c| t.reward[c as usize].map(f64::to_bits)).collect();
-            let memo = match entry {
-                std::collections::hash_map::Entry::Occupied(o) => o.into_mut(),
-                std::collections::hash_map::Entry::Vacant(v) => v.insert(FirstRound {
-                    policy: Vec::new(),
-                    reward: Vec::new(),
-                    values: Vec::new(),
-                    warm: wm.clone(),
-                }),
-            };
-            if memo.policy != policy || memo.reward != reward {
-                let values = evaluate_after(t, policy, None, Some(factors), Some(wm))?;
-                *memo = FirstRound { policy: policy.to_vec(), reward, values, warm: wm.clone() };
-            } else {
-                *reused += 1;
+            match slot {
+                Some(m) if m.policy == policy && m.reward == reward => {
+                    *reused += 1;
+                    *wm = m.warm.clone();
+                    m.values.clone()
+                }
+                _ => {
+                    let values = evaluate_after(t, policy, None, Some(factors), Some(wm))?;
+                    *slot =
+                        Some(FirstRound { policy: policy.to_vec(), reward, values: values.clone(), warm: wm.clone() });
+                    values
+                }
             }
-            *wm = memo.warm.clone();
-            memo.values.clone()
         }
         _ => evaluate_after(t, policy, None, Some(factors), warm.as_mut())?,
     };
